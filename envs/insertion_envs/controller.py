@@ -1,0 +1,82 @@
+"""The robot's own controllers, written once over an engine adapter.
+
+The real iiwa runs joint-position and Cartesian-impedance control inside its cabinet
+and a client streams setpoints; this mirrors that. The control law runs at physics rate
+inside :class:`insertion_envs.env.Env`; the harness only sends setpoints.
+
+An adapter supplies, for the current state: the TCP (peg tip) pose and its 6 x n
+Jacobian (linear rows first, world frame), the joint-space mass matrix and the bias
+forces (gravity and Coriolis, including the peg's load).
+"""
+
+import numpy as np
+
+from .errors import ConfigError
+from .transforms import pose_to_pos_mat, rotation_log
+
+JOINT_POSITION = "joint_position"
+CARTESIAN_IMPEDANCE = "cartesian_impedance"
+MODES = (JOINT_POSITION, CARTESIAN_IMPEDANCE)
+
+
+class Controller:
+    def __init__(self, adapter, torque_limits, null_stiffness, null_damping_ratio, joint_stiffness):
+        self.adapter = adapter
+        self.torque_limits = np.asarray(torque_limits, dtype=float)
+        self.null_stiffness = float(null_stiffness)
+        self.null_damping_ratio = float(null_damping_ratio)
+        self.joint_stiffness = np.asarray(joint_stiffness, dtype=float)
+        self.null_posture = None
+        self.mode = None
+
+    def set_command(self, mode, target, stiffness, damping_ratio):
+        if mode not in MODES:
+            raise ConfigError(f"command.mode: {mode!r} is not one of {', '.join(MODES)}")
+        self.mode = mode
+        self.damping_ratio = float(damping_ratio)
+        if mode == JOINT_POSITION:
+            self.q_target = np.asarray(target, dtype=float)
+            if self.q_target.shape != (self.adapter.dof,):
+                raise ConfigError(f"command.target: joint_position needs {self.adapter.dof} angles")
+        else:
+            self.p_target, self.r_target = pose_to_pos_mat(target)
+            self.stiffness = np.asarray(stiffness, dtype=float)
+            if self.stiffness.shape != (6,) or np.any(self.stiffness < 0):
+                raise ConfigError("command.stiffness: six non-negative values (N/m x3, N m/rad x3)")
+
+    def torque(self):
+        a = self.adapter
+        q, qd = a.q(), a.qd()
+        m = a.mass_matrix()
+        bias = a.bias_forces()
+        if self.mode == JOINT_POSITION:
+            kd = 2.0 * self.damping_ratio * np.sqrt(self.joint_stiffness * np.diag(m))
+            tau = self.joint_stiffness * (self.q_target - q) - kd * qd + bias
+        else:
+            tau = self._impedance(q, qd, m, bias)
+        return np.clip(tau, -self.torque_limits, self.torque_limits)
+
+    def _impedance(self, q, qd, m, bias):
+        p, r = self.adapter.tcp_pose()
+        jac = self.adapter.tcp_jacobian()
+        # Errors and velocities in the tool frame, where the stiffness is specified (as
+        # on the iiwa's Cartesian impedance controller).
+        rot6 = np.zeros((6, 6))
+        rot6[:3, :3] = r
+        rot6[3:, 3:] = r
+        err_world = np.concatenate([self.p_target - p, rotation_log(self.r_target @ r.T)])
+        err_tool = rot6.T @ err_world
+        jac_tool = rot6.T @ jac
+        vel_tool = jac_tool @ qd
+        m_inv_jt = np.linalg.solve(m, jac_tool.T)
+        task_inertia = np.linalg.inv(jac_tool @ m_inv_jt)
+        damping = 2.0 * self.damping_ratio * np.sqrt(self.stiffness * np.maximum(np.diag(task_inertia), 0.0))
+        wrench_tool = self.stiffness * err_tool - damping * vel_tool
+        tau = jac_tool.T @ wrench_tool + bias
+        if self.null_posture is not None:
+            kn = self.null_stiffness
+            dn = 2.0 * self.null_damping_ratio * np.sqrt(kn * np.diag(m))
+            tau0 = kn * (self.null_posture - q) - dn * qd
+            # Dynamically consistent null space: tau0 minus what it would do to the TCP.
+            tau = tau + tau0 - jac_tool.T @ (task_inertia @ (m_inv_jt.T @ tau0))
+        return tau

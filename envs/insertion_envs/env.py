@@ -1,0 +1,130 @@
+"""The env is the robot: setpoints in, measured state out, control law at physics rate.
+
+The harness calls :meth:`Env.step` at control rate (every few milliseconds of sim
+time), never per physics step. Everything engine-specific sits behind an adapter
+(``mujoco_adapter``, later ``pybullet_adapter``); the control law, IK, sensor noise,
+contact flag and the stability checks here are shared by every engine.
+"""
+
+import numpy as np
+
+from . import robot
+from .controller import Controller
+from .errors import ConfigError, SimulatorUnstable
+from .transforms import pos_mat_to_pose, pose_to_pos_mat, rotation_log
+
+
+def require(config, path):
+    """``config[a][b]...`` for ``path = "a.b"``, or a ConfigError naming the field."""
+    node = config
+    for key in path.split("."):
+        if not isinstance(node, dict) or key not in node:
+            raise ConfigError(f"scene config: missing field {path!r}")
+        node = node[key]
+    return node
+
+
+class Env:
+    def __init__(self, adapter, config):
+        self.adapter = adapter
+        self.config = config
+        sensor = require(config, "sensor")
+        self.force_noise = float(require(sensor, "force_noise_std"))
+        self.torque_noise = float(require(sensor, "torque_noise_std"))
+        self.contact_threshold = float(require(sensor, "contact_threshold"))
+        self.max_penetration = float(require(config, "physics.max_penetration"))
+        ctrl = require(config, "controller")
+        self.controller = Controller(
+            adapter,
+            torque_limits=robot.TORQUE_LIMITS,
+            null_stiffness=require(ctrl, "null_stiffness"),
+            null_damping_ratio=require(ctrl, "null_damping_ratio"),
+            joint_stiffness=require(ctrl, "joint_stiffness"),
+        )
+        self.rng = np.random.default_rng(0)
+        self.physics_steps = 0
+
+    def reset(self, seed, hole_pose, peg_pose):
+        """Places the hole block at ``hole_pose`` and the robot so that the peg tip is at
+        ``peg_pose`` (both base frame), at rest; holds that pose under impedance."""
+        self.rng = np.random.default_rng(seed)
+        self.adapter.set_hole_pose(*pose_to_pos_mat(hole_pose))
+        q = self.inverse_kinematics(peg_pose)
+        self.adapter.reset_state(q)
+        self.controller.null_posture = q.copy()
+        self.controller.set_command(
+            "cartesian_impedance", peg_pose, [1000.0] * 3 + [100.0] * 3, 1.0
+        )
+        self.physics_steps = 0
+        return self._state(penetration=0.0)
+
+    def inverse_kinematics(self, peg_pose, iterations=200, tol=1e-9):
+        """Damped least squares from the home posture; raises if the pose is unreachable."""
+        p_goal, r_goal = pose_to_pos_mat(peg_pose)
+        a = self.adapter
+        q = robot.HOME_Q.copy()
+        for _ in range(iterations):
+            a.set_kinematic_state(q)
+            p, r = a.tcp_pose()
+            err = np.concatenate([p_goal - p, rotation_log(r_goal @ r.T)])
+            if err @ err < tol * tol:
+                return q
+            jac = a.tcp_jacobian()
+            lam = 1e-4
+            dq = jac.T @ np.linalg.solve(jac @ jac.T + lam * np.eye(6), err)
+            q = np.clip(q + dq, robot.JOINT_LIMITS[:, 0], robot.JOINT_LIMITS[:, 1])
+        raise ConfigError(
+            f"peg start pose {list(np.round(peg_pose, 4))} is out of the iiwa's reach "
+            f"(IK residual {np.linalg.norm(err):.2e}); move the hole closer (scene.hole_position_m)"
+        )
+
+    def step(self, mode, target, stiffness, damping_ratio, duration):
+        """Runs the controller for ``duration`` seconds of sim time; returns the state."""
+        self.controller.set_command(mode, target, stiffness, damping_ratio)
+        steps = max(1, int(round(duration / self.adapter.dt)))
+        a = self.adapter
+        penetration = 0.0
+        for _ in range(steps):
+            a.prepare()
+            a.apply_torque_and_step(self.controller.torque())
+            penetration = max(penetration, a.penetration())
+        self.physics_steps += steps
+        self._check(penetration)
+        return self._state(penetration)
+
+    def _check(self, penetration):
+        a = self.adapter
+        q, qd = a.q(), a.qd()
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
+            raise SimulatorUnstable(f"state became NaN/inf at t={a.time():.4f} s")
+        if penetration > self.max_penetration:
+            raise SimulatorUnstable(
+                f"penetration {penetration * 1e3:.3f} mm exceeds physics.max_penetration "
+                f"{self.max_penetration * 1e3:.3f} mm at t={a.time():.4f} s"
+            )
+        warnings = a.warnings()
+        if warnings:
+            raise SimulatorUnstable(f"engine warning at t={a.time():.4f} s: {'; '.join(warnings)}")
+
+    def _state(self, penetration):
+        a = self.adapter
+        a.prepare()
+        wrench = a.contact_wrench()
+        noisy = wrench.copy()
+        if self.force_noise > 0:
+            noisy[:3] += self.rng.normal(0.0, self.force_noise, 3)
+        if self.torque_noise > 0:
+            noisy[3:] += self.rng.normal(0.0, self.torque_noise, 3)
+        return {
+            "time": a.time(),
+            "q": [float(v) for v in a.q()],
+            "flange_pose": pos_mat_to_pose(*a.flange_pose()),
+            "peg_pose": pos_mat_to_pose(*a.tcp_pose()),
+            "wrench": [float(v) for v in noisy],
+            "contact": bool(np.linalg.norm(noisy[:3]) > self.contact_threshold),
+            "penetration": float(penetration),
+            "physics_steps": self.physics_steps,
+        }
+
+    def close(self):
+        self.adapter.close()

@@ -1,0 +1,194 @@
+"""MuJoCo adapter: the iiwa URDF compiled by MuJoCo, the peg on link 7, the hole block.
+
+Physics choices for sub-millimetre clearance (values come from the scenario's
+``physics`` section; defaults and reasons are in docs/physics.md):
+- robot links do not collide (contype 0): only peg against hole block, which also removes
+  the URDF's permanent base / link 1 contact;
+- contact solref time constant at 2 x timestep: the default 0.02 s lets a 30 N press sink
+  about 0.2 mm into a wall, more than the cross's clearance;
+- Newton solver, elliptic friction cone, impratio 10 (stiff friction, no creep in sticking
+  contacts), multi-point convex collision (flat faces rest on several contacts);
+- implicitfast integration (stable joint damping), zero contact margin so contact
+  begins exactly at touch.
+"""
+
+import mujoco
+import numpy as np
+
+from . import robot
+from .env import require
+from .errors import ConfigError
+
+_CONES = {"elliptic": mujoco.mjtCone.mjCONE_ELLIPTIC, "pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL}
+_SOLVERS = {"newton": mujoco.mjtSolver.mjSOL_NEWTON, "cg": mujoco.mjtSolver.mjSOL_CG, "pgs": mujoco.mjtSolver.mjSOL_PGS}
+
+
+def _choice(table, value, field):
+    if value not in table:
+        raise ConfigError(f"{field}: {value!r} is not one of {', '.join(table)}")
+    return table[value]
+
+
+class MujocoAdapter:
+    def __init__(self, config):
+        phys = require(config, "physics")
+        self.dt = float(require(phys, "timestep"))
+        spec = mujoco.MjSpec.from_file(robot.urdf_path())
+        spec.compiler.fusestatic = False
+        opt = spec.option
+        opt.timestep = self.dt
+        opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+        opt.cone = _choice(_CONES, require(phys, "cone"), "physics.cone")
+        opt.solver = _choice(_SOLVERS, require(phys, "solver"), "physics.solver")
+        opt.impratio = float(require(phys, "impratio"))
+        opt.iterations = int(require(phys, "iterations"))
+        opt.tolerance = float(require(phys, "tolerance"))
+        opt.noslip_iterations = int(require(phys, "noslip_iterations"))
+        if not require(phys, "multiccd"):  # on by default since MuJoCo 4
+            opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_MULTICCD)
+        for geom in spec.geoms:
+            geom.contype = 0
+            geom.conaffinity = 0
+        rob = require(config, "robot")
+        for joint in spec.joints:
+            joint.damping = [float(require(rob, "joint_damping")), 0.0, 0.0]  # linear term
+            joint.armature = float(require(rob, "armature"))
+
+        solref = [float(require(phys, "solref_timeconst")), float(require(phys, "solref_dampratio"))]
+        solimp = [float(v) for v in require(phys, "solimp")]
+        friction = [float(v) for v in require(phys, "friction")]
+        contact = dict(solref=solref, solimp=solimp, friction=friction, margin=float(require(phys, "margin")))
+
+        link7 = spec.body(robot.FLANGE_LINK)
+        peg_p, peg_r = robot.flange_to_peg(float(require(config, "peg_length_m")))
+        peg_quat = [0.0, 1.0, 0.0, 0.0]  # matches robot.flange_to_peg's half turn about x
+        density = float(require(config, "peg_density"))
+        for k, verts in enumerate(require(config, "peg_pieces")):
+            spec.add_mesh(name=f"peg_{k}", uservert=np.asarray(verts, dtype=float).ravel().tolist())
+            link7.add_geom(
+                name=f"peg_{k}", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=f"peg_{k}",
+                pos=peg_p.tolist(), quat=peg_quat, contype=1, conaffinity=0, density=density,
+                rgba=[0.8, 0.6, 0.2, 1.0], **contact,
+            )
+        link7.add_site(name="tcp", pos=peg_p.tolist(), quat=peg_quat)
+        link7.add_site(name="flange", pos=[0.0, 0.0, robot.FLANGE_OFFSET_M])
+        hole = spec.worldbody.add_body(name="hole", mocap=True)
+        for k, verts in enumerate(require(config, "hole_pieces")):
+            spec.add_mesh(name=f"hole_{k}", uservert=np.asarray(verts, dtype=float).ravel().tolist())
+            hole.add_geom(
+                name=f"hole_{k}", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=f"hole_{k}",
+                contype=0, conaffinity=1, rgba=[0.5, 0.5, 0.55, 1.0], **contact,
+            )
+        try:
+            self.model = spec.compile()
+        except Exception as exc:
+            raise ConfigError(f"MuJoCo could not compile the scene: {exc}") from exc
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self.dof = m.nv
+        self.qadr = np.array([m.joint(n).qposadr[0] for n in robot.JOINT_NAMES])
+        self.tcp = m.site("tcp").id
+        self.flange = m.site("flange").id
+        self.hole_mocap = m.body("hole").mocapid[0]
+        self.peg_geoms = {m.geom(f"peg_{k}").id for k in range(len(config["peg_pieces"]))}
+        self._jacp = np.zeros((3, m.nv))
+        self._jacr = np.zeros((3, m.nv))
+        self._mass = np.zeros((m.nv, m.nv))
+        self._force = np.zeros(6)
+
+    # --- state -----------------------------------------------------------------
+    def q(self):
+        return self.data.qpos[self.qadr].copy()
+
+    def qd(self):
+        return self.data.qvel.copy()
+
+    def time(self):
+        return float(self.data.time)
+
+    def reset_state(self, q):
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.mocap_pos[self.hole_mocap] = self._hole[0]
+        self.data.mocap_quat[self.hole_mocap] = self._hole[1]
+        self.data.qpos[self.qadr] = q
+        mujoco.mj_forward(self.model, self.data)
+        self.warnings()
+
+    def set_kinematic_state(self, q):
+        self.data.qpos[self.qadr] = q
+        mujoco.mj_kinematics(self.model, self.data)
+        mujoco.mj_comPos(self.model, self.data)
+
+    def set_hole_pose(self, p, r):
+        quat = np.zeros(4)
+        mujoco.mju_mat2Quat(quat, np.ascontiguousarray(r).ravel())
+        self._hole = (p, quat)
+        self.data.mocap_pos[self.hole_mocap] = p
+        self.data.mocap_quat[self.hole_mocap] = quat
+
+    # --- kinematics and dynamics at the current state ---------------------------
+    def prepare(self):
+        # Position- and velocity-dependent quantities (kinematics, mass matrix, bias).
+        mujoco.mj_step1(self.model, self.data)
+
+    def tcp_pose(self):
+        return self.data.site_xpos[self.tcp].copy(), self.data.site_xmat[self.tcp].reshape(3, 3).copy()
+
+    def flange_pose(self):
+        return self.data.site_xpos[self.flange].copy(), self.data.site_xmat[self.flange].reshape(3, 3).copy()
+
+    def tcp_jacobian(self):
+        mujoco.mj_jacSite(self.model, self.data, self._jacp, self._jacr, self.tcp)
+        return np.vstack([self._jacp, self._jacr])
+
+    def mass_matrix(self):
+        mujoco.mj_fullM(self.model, self.data, self._mass)
+        return self._mass.copy()
+
+    def bias_forces(self):
+        return self.data.qfrc_bias.copy()
+
+    def apply_torque_and_step(self, tau):
+        self.data.qfrc_applied[:] = tau
+        mujoco.mj_step2(self.model, self.data)
+
+    # --- contact ----------------------------------------------------------------
+    def penetration(self):
+        n = self.data.ncon
+        if n == 0:
+            return 0.0
+        return max(0.0, -float(np.min(self.data.contact.dist[:n])))
+
+    def contact_wrench(self):
+        """Force and torque that the hole exerts on the peg: world frame, torque about the
+        flange origin."""
+        d = self.data
+        origin = d.site_xpos[self.flange]
+        wrench = np.zeros(6)
+        for i in range(d.ncon):
+            c = d.contact[i]
+            if c.geom1 in self.peg_geoms:
+                sign = -1.0  # the force in the contact frame acts on geom2
+            elif c.geom2 in self.peg_geoms:
+                sign = 1.0
+            else:
+                continue
+            mujoco.mj_contactForce(self.model, d, i, self._force)
+            f = sign * (c.frame.reshape(3, 3).T @ self._force[:3])
+            wrench[:3] += f
+            wrench[3:] += np.cross(c.pos - origin, f)
+        return wrench
+
+    def warnings(self):
+        """Names of the MuJoCo warnings raised since the last call (then cleared)."""
+        counts = self.data.warning.number
+        if not counts.any():
+            return []
+        found = []
+        for i in np.flatnonzero(counts):
+            found.append(f"{mujoco.mjtWarning(int(i)).name} (x{counts[i]})")
+            self.data.warning[int(i)].number = 0
+        return found
+
+    def close(self):
+        pass
