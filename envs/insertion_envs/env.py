@@ -56,7 +56,8 @@ class Env:
             "cartesian_impedance", peg_pose, [1000.0] * 3 + [100.0] * 3, 1.0
         )
         self.physics_steps = 0
-        return self._state(penetration=0.0)
+        self.adapter.prepare()
+        return self._state(0.0, self.adapter.contact_wrench())
 
     def inverse_kinematics(self, peg_pose, iterations=200, tol=1e-9):
         """Damped least squares from the home posture; raises if the pose is unreachable."""
@@ -84,13 +85,19 @@ class Env:
         steps = max(1, int(round(duration / self.adapter.dt)))
         a = self.adapter
         penetration = 0.0
+        # The sensor reports the mean contact wrench over the control period, as a
+        # force-torque sensor with an anti-aliasing filter at the client rate would;
+        # single-step impact impulses would otherwise read as jams.
+        wrench_sum = np.zeros(6)
         for _ in range(steps):
             a.prepare()
             a.apply_torque_and_step(self.controller.torque())
-            penetration = max(penetration, a.penetration())
+            if a.in_contact():
+                penetration = max(penetration, a.penetration())
+                wrench_sum += a.contact_wrench()
         self.physics_steps += steps
         self._check(penetration)
-        return self._state(penetration)
+        return self._state(penetration, wrench_sum / steps)
 
     def _check(self, penetration):
         a = self.adapter
@@ -106,10 +113,9 @@ class Env:
         if warnings:
             raise SimulatorUnstable(f"engine warning at t={a.time():.4f} s: {'; '.join(warnings)}")
 
-    def _state(self, penetration):
+    def _state(self, penetration, wrench):
         a = self.adapter
-        a.prepare()
-        wrench = a.contact_wrench()
+        a.prepare()  # poses at the state reached, not at the start of the last step
         noisy = wrench.copy()
         if self.force_noise > 0:
             noisy[:3] += self.rng.normal(0.0, self.force_noise, 3)

@@ -153,6 +153,9 @@ class MujocoAdapter:
         mujoco.mj_step2(self.model, self.data)
 
     # --- contact ----------------------------------------------------------------
+    def in_contact(self):
+        return self.data.ncon > 0
+
     def penetration(self):
         n = self.data.ncon
         if n == 0:

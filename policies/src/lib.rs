@@ -1,1 +1,9 @@
+//! Simulator-agnostic insertion logic: part geometry, the robot interface, motion
+//! primitives and policies. Nothing here knows Python or any simulator.
+
+pub mod direct;
 pub mod part;
+pub mod pose;
+pub mod primitives;
+pub mod robot;
+pub mod session;

@@ -1,1 +1,7 @@
+//! Reports from trial results: the record every trial writes, and the tables built
+//! from them.
 
+pub mod record;
+pub mod summary;
+
+pub use record::{Outcome, TrialRecord};

@@ -1,0 +1,69 @@
+//! Command-line definitions (clap). One subcommand per module in `commands/`.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "harness",
+    version,
+    about = "Seeded peg-in-hole insertion trials with a simulated KUKA LBR iiwa 14",
+    after_help = "Exit codes: 0 done (whatever the trials' outcomes), 1 runtime failure, \
+                  2 bad input (scenario or arguments), 3 Python environment problem."
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run a scenario's trials and print the success table.
+    Run(RunArgs),
+    /// Inspect a scenario's part geometry.
+    Part {
+        #[command(subcommand)]
+        command: PartCommand,
+    },
+}
+
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// The scenario file (YAML).
+    pub scenario: PathBuf,
+    /// Number of trials (overrides `trials`).
+    #[arg(long)]
+    pub trials: Option<u32>,
+    /// Run seed (overrides `seed`).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Physics engine (overrides `backend`): mujoco.
+    #[arg(long)]
+    pub backend: Option<String>,
+    /// Parent directory of the run directory (overrides `out`).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum PartCommand {
+    /// Print the part's pieces, extents, clearance and volumes.
+    Show(PartShowArgs),
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum MeshFormat {
+    Obj,
+    Stl,
+}
+
+#[derive(Debug, Args)]
+pub struct PartShowArgs {
+    pub scenario: PathBuf,
+    /// Write peg and hole pieces as mesh files into this directory.
+    #[arg(long)]
+    pub export: Option<PathBuf>,
+    #[arg(long, value_enum, default_value = "obj")]
+    pub format: MeshFormat,
+}

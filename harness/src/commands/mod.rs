@@ -1,0 +1,48 @@
+//! One module per subcommand, each with `run(ctx, args)`. Results go to stdout,
+//! diagnostics to stderr.
+
+pub mod part;
+pub mod run;
+
+use std::path::PathBuf;
+
+/// What every command may need to know about its surroundings.
+#[derive(Debug)]
+pub struct Ctx {
+    /// The project checkout (holds `envs/`).
+    pub root: PathBuf,
+}
+
+/// A failed command, by the exit code it maps to.
+#[derive(Debug, thiserror::Error)]
+pub enum Failure {
+    /// Exit 2: the scenario or the arguments are wrong.
+    #[error("{0:#}")]
+    Input(anyhow::Error),
+    /// Exit 3: the Python environment is missing or broken.
+    #[error("{0:#}")]
+    Environment(anyhow::Error),
+    /// Exit 1: anything else.
+    #[error("{0:#}")]
+    Runtime(anyhow::Error),
+}
+
+impl Failure {
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            Self::Runtime(_) => 1,
+            Self::Input(_) => 2,
+            Self::Environment(_) => 3,
+        }
+    }
+}
+
+/// Loads a scenario and builds its part: both failures are bad input.
+pub fn load(
+    path: &std::path::Path,
+) -> Result<(crate::scenario::Scenario, policies::part::Part), Failure> {
+    let scenario = crate::scenario::Scenario::load(path).map_err(|e| Failure::Input(e.into()))?;
+    let part = policies::part::Part::build(&scenario.part)
+        .map_err(|e| Failure::Input(anyhow::anyhow!("{}: {e}", path.display())))?;
+    Ok((scenario, part))
+}

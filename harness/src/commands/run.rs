@@ -1,0 +1,107 @@
+//! `harness run SCENARIO [--trials N] [--seed S] [--backend NAME] [--out DIR]`
+
+use std::time::{Instant, SystemTime, UNIX_EPOCH};
+
+use anyhow::Context as _;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use serde_json::json;
+
+use super::{Ctx, Failure, load};
+use crate::cli::RunArgs;
+use crate::python::{bootstrap, env::PyEnv};
+use crate::rundir::{RunDir, TrialTiming, utc_stamp};
+use crate::scenario::Backend;
+use crate::scene::scene_config;
+use crate::trial::{run_trial, trial_spec};
+
+pub fn run(ctx: &Ctx, args: &RunArgs) -> Result<(), Failure> {
+    let (mut scenario, part) = load(&args.scenario)?;
+    if let Some(n) = args.trials {
+        scenario.trials = n;
+    }
+    if let Some(seed) = args.seed {
+        scenario.seed = seed;
+    }
+    if let Some(name) = &args.backend {
+        scenario.backend = Backend::parse(name).ok_or_else(|| {
+            let valid: Vec<_> = Backend::ALL.iter().map(|b| b.name()).collect();
+            Failure::Input(anyhow::anyhow!(
+                "--backend {name}: unknown backend; valid: {}",
+                valid.join(", ")
+            ))
+        })?;
+    }
+    if let Some(out) = &args.out {
+        scenario.out = out.clone();
+    }
+
+    let python = bootstrap::prepare(&ctx.root).map_err(|e| Failure::Environment(e.into()))?;
+    let config = scene_config(&scenario, &part).to_string();
+    let mut env = PyEnv::new(&config).map_err(|e| Failure::Runtime(e.into()))?;
+    let versions = PyEnv::versions().map_err(|e| Failure::Runtime(e.into()))?;
+
+    let now = SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0);
+    let dir = scenario.out.join(format!(
+        "{}-{}-{}",
+        scenario.name,
+        scenario.backend.name(),
+        utc_stamp(now)
+    ));
+    let effective = serde_saphyr::to_string(&scenario)
+        .context("serialising the scenario")
+        .map_err(Failure::Runtime)?;
+    let info = json!({
+        "scenario_file": args.scenario,
+        "seed": scenario.seed,
+        "trials": scenario.trials,
+        "backend": scenario.backend.name(),
+        "harness_version": env!("CARGO_PKG_VERSION"),
+        "python": python,
+        "packages": versions.into_iter().collect::<std::collections::BTreeMap<_, _>>(),
+    });
+    let mut run_dir = RunDir::create(dir, &effective, &info).map_err(Failure::Runtime)?;
+    // The exact scene the engine got: rebuild it in Python with make_env(json.load(f)).
+    std::fs::write(run_dir.path.join("scene.json"), &config)
+        .context("writing scene.json")
+        .map_err(Failure::Runtime)?;
+    eprintln!("harness: run directory {}", run_dir.path.display());
+
+    let total = u64::from(scenario.trials) * scenario.policies.len() as u64;
+    let progress = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
+    progress.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} trials  {elapsed} (eta {eta})  {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let mut records = Vec::with_capacity(total as usize);
+    for index in 0..scenario.trials {
+        let spec = trial_spec(&scenario, index);
+        for &policy in &scenario.policies {
+            let started = Instant::now();
+            let record = run_trial(&mut env, &scenario, &part, &spec, policy);
+            let timing = TrialTiming {
+                trial: index,
+                policy: policy.name(),
+                wall_time_s: started.elapsed().as_secs_f64(),
+                sim_time_s: record.sim_time_s,
+            };
+            run_dir.append(&record, &timing).map_err(Failure::Runtime)?;
+            progress.set_message(format!(
+                "trial {index} {}: {}",
+                policy.name(),
+                record.outcome.name()
+            ));
+            progress.inc(1);
+            records.push(record);
+        }
+    }
+    progress.finish_and_clear();
+    print!("{}", reports::summary::table(&records));
+    eprintln!(
+        "harness: results in {}/results.jsonl",
+        run_dir.path.display()
+    );
+    Ok(())
+}

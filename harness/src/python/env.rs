@@ -1,0 +1,131 @@
+//! One simulated robot cell: an `insertion_envs.Env` behind the `Robot` trait.
+
+use nalgebra::Isometry3;
+use policies::pose::{from_wxyz, to_wxyz};
+use policies::robot::{Command, ControlMode, Robot, RobotError, RobotState};
+use pyo3::prelude::*;
+
+use super::describe;
+
+#[derive(Debug, thiserror::Error)]
+pub enum EnvError {
+    #[error("the scene could not be built: {0}")]
+    Build(String),
+}
+
+#[derive(Debug)]
+pub struct PyEnv {
+    env: Py<PyAny>,
+    unstable: Py<PyAny>,
+}
+
+impl PyEnv {
+    /// Builds the scene from its config (JSON text; see `scene::scene_config`).
+    pub fn new(scene_config_json: &str) -> Result<Self, EnvError> {
+        Python::attach(|py| {
+            let build = || -> PyResult<(Py<PyAny>, Py<PyAny>)> {
+                let config = py
+                    .import("json")?
+                    .call_method1("loads", (scene_config_json,))?;
+                let module = py.import("insertion_envs")?;
+                let env = module.call_method1("make_env", (config,))?;
+                Ok((env.unbind(), module.getattr("SimulatorUnstable")?.unbind()))
+            };
+            build()
+                .map(|(env, unstable)| Self { env, unstable })
+                .map_err(|e| EnvError::Build(describe(py, &e)))
+        })
+    }
+
+    /// Places the hole block and the robot (peg tip at `peg_start`, at rest).
+    pub fn reset(
+        &mut self,
+        seed: u64,
+        hole: &Isometry3<f64>,
+        peg_start: &Isometry3<f64>,
+    ) -> Result<RobotState, RobotError> {
+        Python::attach(|py| {
+            let result = self.env.bind(py).call_method1(
+                "reset",
+                (seed, to_wxyz(hole).to_vec(), to_wxyz(peg_start).to_vec()),
+            );
+            self.state_from(py, result)
+        })
+    }
+
+    /// Engine and package versions, for the run's metadata.
+    pub fn versions() -> Result<Vec<(String, String)>, EnvError> {
+        Python::attach(|py| {
+            let get = || -> PyResult<Vec<(String, String)>> {
+                py.import("insertion_envs")?
+                    .call_method0("versions")?
+                    .call_method0("items")?
+                    .try_iter()?
+                    .map(|item| item?.extract::<(String, String)>())
+                    .collect()
+            };
+            get().map_err(|e| EnvError::Build(describe(py, &e)))
+        })
+    }
+
+    fn state_from(
+        &self,
+        py: Python<'_>,
+        result: PyResult<Bound<'_, PyAny>>,
+    ) -> Result<RobotState, RobotError> {
+        let map_err = |e: PyErr| {
+            if e.is_instance(py, self.unstable.bind(py)) {
+                RobotError::Unstable(e.value(py).to_string())
+            } else {
+                RobotError::Backend(describe(py, &e))
+            }
+        };
+        let state = result.map_err(map_err)?;
+        let read = || -> PyResult<RobotState> {
+            let pose = |key: &str| -> PyResult<Isometry3<f64>> {
+                Ok(from_wxyz(&state.get_item(key)?.extract::<[f64; 7]>()?))
+            };
+            Ok(RobotState {
+                time_s: state.get_item("time")?.extract()?,
+                q: state.get_item("q")?.extract()?,
+                flange: pose("flange_pose")?,
+                peg: pose("peg_pose")?,
+                wrench: state.get_item("wrench")?.extract()?,
+                contact: state.get_item("contact")?.extract()?,
+                penetration_m: state.get_item("penetration")?.extract()?,
+            })
+        };
+        read().map_err(|e| RobotError::Backend(describe(py, &e)))
+    }
+}
+
+impl Robot for PyEnv {
+    fn command(&mut self, command: &Command) -> Result<RobotState, RobotError> {
+        Python::attach(|py| {
+            let env = self.env.bind(py);
+            let result = match &command.mode {
+                ControlMode::CartesianImpedance { target, stiffness } => env.call_method1(
+                    "step",
+                    (
+                        "cartesian_impedance",
+                        to_wxyz(target).to_vec(),
+                        stiffness.to_vec(),
+                        command.damping_ratio,
+                        command.duration_s,
+                    ),
+                ),
+                ControlMode::JointPosition { q } => env.call_method1(
+                    "step",
+                    (
+                        "joint_position",
+                        q.to_vec(),
+                        Vec::<f64>::new(),
+                        command.damping_ratio,
+                        command.duration_s,
+                    ),
+                ),
+            };
+            self.state_from(py, result)
+        })
+    }
+}

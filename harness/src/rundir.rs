@@ -1,0 +1,106 @@
+//! A run directory: the scenario as run, the run's metadata, and one JSON line per
+//! trial, flushed as each trial ends so an interrupted run keeps everything so far.
+
+use std::fs::{File, OpenOptions};
+use std::io::{BufWriter, Write};
+use std::path::PathBuf;
+
+use anyhow::Context as _;
+use reports::TrialRecord;
+use serde::Serialize;
+
+#[derive(Debug)]
+pub struct RunDir {
+    pub path: PathBuf,
+    results: BufWriter<File>,
+    timing: BufWriter<File>,
+}
+
+/// Wall-clock facts about a trial: not reproducible, so kept out of results.jsonl.
+#[derive(Debug, Serialize)]
+pub struct TrialTiming<'a> {
+    pub trial: u32,
+    pub policy: &'a str,
+    pub wall_time_s: f64,
+    pub sim_time_s: f64,
+}
+
+impl RunDir {
+    pub fn create(
+        path: PathBuf,
+        scenario_text: &str,
+        run_info: &serde_json::Value,
+    ) -> anyhow::Result<Self> {
+        std::fs::create_dir_all(&path).with_context(|| format!("creating {}", path.display()))?;
+        std::fs::write(path.join("scenario.yaml"), scenario_text)
+            .with_context(|| format!("writing {}/scenario.yaml", path.display()))?;
+        let info = serde_json::to_string_pretty(run_info)?;
+        std::fs::write(path.join("run.json"), info + "\n")
+            .with_context(|| format!("writing {}/run.json", path.display()))?;
+        let open = |name: &str| -> anyhow::Result<BufWriter<File>> {
+            let file = OpenOptions::new()
+                .create(true)
+                .append(true)
+                .open(path.join(name))
+                .with_context(|| format!("opening {}/{name}", path.display()))?;
+            Ok(BufWriter::new(file))
+        };
+        Ok(Self {
+            results: open("results.jsonl")?,
+            timing: open("timing.jsonl")?,
+            path,
+        })
+    }
+
+    pub fn append(&mut self, record: &TrialRecord, timing: &TrialTiming<'_>) -> anyhow::Result<()> {
+        for (writer, line, name) in [
+            (
+                &mut self.results,
+                serde_json::to_string(record)?,
+                "results.jsonl",
+            ),
+            (
+                &mut self.timing,
+                serde_json::to_string(timing)?,
+                "timing.jsonl",
+            ),
+        ] {
+            writeln!(writer, "{line}")
+                .and_then(|()| writer.flush())
+                .with_context(|| format!("writing {}/{name}", self.path.display()))?;
+        }
+        Ok(())
+    }
+}
+
+/// `YYYYMMDDTHHMMSSZ` for a time since the Unix epoch (UTC, proleptic Gregorian).
+pub fn utc_stamp(secs: u64) -> String {
+    let days = (secs / 86_400) as i64;
+    let rem = secs % 86_400;
+    // Howard Hinnant's civil-from-days.
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!(
+        "{year:04}{month:02}{day:02}T{:02}{:02}{:02}Z",
+        rem / 3600,
+        (rem % 3600) / 60,
+        rem % 60
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn utc_stamp_matches_known_dates() {
+        assert_eq!(super::utc_stamp(0), "19700101T000000Z");
+        assert_eq!(super::utc_stamp(951_782_400), "20000229T000000Z");
+        assert_eq!(super::utc_stamp(1_797_170_400), "20261211T140000Z");
+    }
+}

@@ -1,0 +1,201 @@
+//! Seeded trials: the per-trial seed and hole-pose draw, one policy run, and its outcome.
+
+use nalgebra::{Isometry3, Translation3};
+use policies::direct;
+use policies::part::Part;
+use policies::pose::PoseVec;
+use policies::robot::{Robot, RobotError};
+use policies::session::{Limits, Session, Stop};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use reports::{Outcome, TrialRecord};
+
+use crate::scenario::{PolicyKind, Scenario};
+
+/// One trial's identity: everything random about it follows from `seed`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrialSpec {
+    pub index: u32,
+    pub seed: u64,
+    /// True hole pose relative to the nominal (believed) one.
+    pub hole_error: PoseVec,
+}
+
+fn splitmix64(mut x: u64) -> u64 {
+    x = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    x ^ (x >> 31)
+}
+
+/// Trial `index` of a run seeded `run_seed`: independent of how many trials run.
+pub fn trial_spec(scenario: &Scenario, index: u32) -> TrialSpec {
+    let seed = splitmix64(scenario.seed ^ splitmix64(u64::from(index)));
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let (xy, rot) = (scenario.hole.error_xy_mm, scenario.hole.error_rotation_deg);
+    let mut uniform = |half: f64| {
+        if half > 0.0 {
+            rng.random_range(-half..=half)
+        } else {
+            0.0
+        }
+    };
+    let hole_error = PoseVec([
+        uniform(xy),
+        uniform(xy),
+        0.0,
+        uniform(rot),
+        uniform(rot),
+        uniform(rot),
+    ]);
+    TrialSpec {
+        index,
+        seed,
+        hole_error,
+    }
+}
+
+pub fn nominal_hole(scenario: &Scenario) -> Isometry3<f64> {
+    let [x, y, z] = scenario.hole.position_m;
+    Isometry3::from_parts(
+        Translation3::new(x, y, z),
+        nalgebra::UnitQuaternion::identity(),
+    )
+}
+
+/// What a trial needs from its simulator beyond the `Robot` trait.
+pub trait TrialCell: Robot {
+    fn reset(
+        &mut self,
+        seed: u64,
+        hole: &Isometry3<f64>,
+        peg_start: &Isometry3<f64>,
+    ) -> Result<policies::robot::RobotState, RobotError>;
+}
+
+impl TrialCell for crate::python::env::PyEnv {
+    fn reset(
+        &mut self,
+        seed: u64,
+        hole: &Isometry3<f64>,
+        peg_start: &Isometry3<f64>,
+    ) -> Result<policies::robot::RobotState, RobotError> {
+        crate::python::env::PyEnv::reset(self, seed, hole, peg_start)
+    }
+}
+
+pub fn run_trial(
+    cell: &mut dyn TrialCell,
+    scenario: &Scenario,
+    part: &Part,
+    spec: &TrialSpec,
+    policy: PolicyKind,
+) -> TrialRecord {
+    let nominal = nominal_hole(scenario);
+    let true_hole = nominal * spec.hole_error.to_isometry();
+    let estimate = nominal;
+    let mut record = TrialRecord {
+        scenario: scenario.name.clone(),
+        part: part.spec.kind.name().into(),
+        clearance_mm: part.spec.clearance_mm,
+        backend: scenario.backend.name().into(),
+        policy: policy.name().into(),
+        trial: spec.index,
+        seed: spec.seed,
+        outcome: Outcome::Error,
+        reason: String::new(),
+        hole_error: spec.hole_error.0,
+        estimate_error: PoseVec::from_isometry(&(true_hole.inverse() * estimate)).0,
+        depth_mm: 0.0,
+        peak_force_n: 0.0,
+        max_penetration_mm: 0.0,
+        sim_time_s: 0.0,
+    };
+    let start = scenario.direct.start_pose(&estimate);
+    let initial = match cell.reset(spec.seed, &true_hole, &start) {
+        Ok(state) => state,
+        Err(e) => {
+            (record.outcome, record.reason) = robot_failure(&e);
+            return record;
+        }
+    };
+    let limits = Limits {
+        jam_force_n: scenario.success.jam_force_n,
+        time_limit_s: scenario.success.time_limit_s,
+        jam_filter_s: scenario.success.jam_filter_s,
+    };
+    let mut session = Session::new(
+        cell,
+        limits,
+        scenario.control.period_s,
+        scenario.control.damping_ratio,
+        initial,
+    );
+    let result = match policy {
+        PolicyKind::Direct => direct::run(&mut session, &estimate, &scenario.direct),
+    };
+    let depth_mm = -(true_hole.inverse() * session.state.peg).translation.z * 1e3;
+    let full_mm = part.spec.depth_mm - scenario.success.depth_tolerance_mm;
+    record.depth_mm = depth_mm;
+    record.peak_force_n = session.peak_force_n;
+    record.max_penetration_mm = session.peak_penetration_m * 1e3;
+    record.sim_time_s = session.time_s();
+    (record.outcome, record.reason) = match result {
+        Ok(direct::Finish::Pushed { .. }) if depth_mm >= full_mm => (
+            Outcome::Inserted,
+            format!("reached {depth_mm:.2} mm of {:.2} mm", part.spec.depth_mm),
+        ),
+        Ok(direct::Finish::Pushed { .. }) => (
+            Outcome::Jammed,
+            format!(
+                "peg stopped advancing at {depth_mm:.2} mm of {:.2} mm",
+                part.spec.depth_mm
+            ),
+        ),
+        Ok(direct::Finish::SearchFailed) => (
+            Outcome::Timeout,
+            "search found no partial insertion within its budget".into(),
+        ),
+        Err(stop @ Stop::ForceLimit { .. }) => (Outcome::Jammed, stop.to_string()),
+        Err(stop @ Stop::TimeLimit { .. }) => (Outcome::Timeout, stop.to_string()),
+        Err(Stop::Robot(e)) => robot_failure(&e),
+    };
+    record
+}
+
+fn robot_failure(error: &RobotError) -> (Outcome, String) {
+    match error {
+        RobotError::Unstable(msg) => (Outcome::SimFault, msg.clone()),
+        RobotError::Backend(msg) => (Outcome::Error, msg.clone()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+
+    fn scenario(seed: u64) -> Scenario {
+        let text = format!("name: t\nseed: {seed}\npart: {{kind: gear, clearance_mm: 0.3}}\n");
+        Scenario::parse(&text, Path::new("t.yaml")).unwrap()
+    }
+
+    #[test]
+    fn draws_are_seeded_bounded_and_independent_of_trial_count() {
+        let s = scenario(7);
+        let a: Vec<_> = (0..50).map(|i| trial_spec(&s, i)).collect();
+        let b: Vec<_> = (0..50).map(|i| trial_spec(&s, i)).collect();
+        assert_eq!(a, b);
+        let other = trial_spec(&scenario(8), 0);
+        assert_ne!(a[0].hole_error, other.hole_error);
+        for t in &a {
+            let e = t.hole_error.0;
+            assert!(e[0].abs() <= 5.0 && e[1].abs() <= 5.0 && e[2] == 0.0);
+            assert!(e[3..].iter().all(|v| v.abs() <= 5.0));
+        }
+        // Spread: the draws cover the range rather than clustering.
+        let max_x = a.iter().map(|t| t.hole_error.0[0]).fold(f64::MIN, f64::max);
+        let min_x = a.iter().map(|t| t.hole_error.0[0]).fold(f64::MAX, f64::min);
+        assert!(max_x > 3.0 && min_x < -3.0, "{min_x} .. {max_x}");
+    }
+}

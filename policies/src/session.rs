@@ -1,0 +1,111 @@
+//! A trial's supervised link to the robot: every command passes the jam-force and time
+//! limits, and the peaks a trial is judged by are tracked in one place.
+
+use nalgebra::Isometry3;
+
+use crate::robot::{Command, ControlMode, Robot, RobotError, RobotState};
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Limits {
+    /// Sensed contact force above which the trial counts as jammed, N.
+    pub jam_force_n: f64,
+    /// Sim time allowed for the whole trial, s.
+    pub time_limit_s: f64,
+    /// Time constant of the low-pass filter the jam check applies to the sensed force,
+    /// s: a jam is a sustained force, not an impact transient.
+    pub jam_filter_s: f64,
+}
+
+/// Why a policy stopped before it finished.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum Stop {
+    #[error("contact force {force_n:.1} N exceeded the jam limit at t = {time_s:.2} s")]
+    ForceLimit { force_n: f64, time_s: f64 },
+    #[error("time limit reached at t = {time_s:.2} s")]
+    TimeLimit { time_s: f64 },
+    #[error(transparent)]
+    Robot(#[from] RobotError),
+}
+
+pub struct Session<'r> {
+    robot: &'r mut dyn Robot,
+    limits: Limits,
+    /// Sim time per setpoint: the client's control period, s.
+    pub control_period_s: f64,
+    pub damping_ratio: f64,
+    pub state: RobotState,
+    /// The last commanded peg target, base frame.
+    pub target: Isometry3<f64>,
+    /// Peak of the low-pass filtered force norm, N.
+    pub peak_force_n: f64,
+    pub peak_penetration_m: f64,
+    filtered_force_n: f64,
+}
+
+impl std::fmt::Debug for Session<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Session")
+            .field("limits", &self.limits)
+            .field("time_s", &self.state.time_s)
+            .finish_non_exhaustive()
+    }
+}
+
+impl<'r> Session<'r> {
+    pub fn new(
+        robot: &'r mut dyn Robot,
+        limits: Limits,
+        control_period_s: f64,
+        damping_ratio: f64,
+        initial: RobotState,
+    ) -> Self {
+        Self {
+            robot,
+            limits,
+            control_period_s,
+            damping_ratio,
+            target: initial.peg,
+            peak_force_n: 0.0,
+            peak_penetration_m: initial.penetration_m,
+            filtered_force_n: initial.force_norm(),
+            state: initial,
+        }
+    }
+
+    /// Tracks `target` under Cartesian impedance for one control period.
+    pub fn impedance(
+        &mut self,
+        target: Isometry3<f64>,
+        stiffness: [f64; 6],
+    ) -> Result<&RobotState, Stop> {
+        self.target = target;
+        let command = Command {
+            mode: ControlMode::CartesianImpedance { target, stiffness },
+            damping_ratio: self.damping_ratio,
+            duration_s: self.control_period_s,
+        };
+        let state = self.robot.command(&command)?;
+        let dt = self.control_period_s;
+        let alpha = dt / (self.limits.jam_filter_s.max(0.0) + dt);
+        self.filtered_force_n += alpha * (state.force_norm() - self.filtered_force_n);
+        self.peak_force_n = self.peak_force_n.max(self.filtered_force_n);
+        self.peak_penetration_m = self.peak_penetration_m.max(state.penetration_m);
+        self.state = state;
+        if self.filtered_force_n > self.limits.jam_force_n {
+            return Err(Stop::ForceLimit {
+                force_n: self.filtered_force_n,
+                time_s: self.state.time_s,
+            });
+        }
+        if self.state.time_s > self.limits.time_limit_s {
+            return Err(Stop::TimeLimit {
+                time_s: self.state.time_s,
+            });
+        }
+        Ok(&self.state)
+    }
+
+    pub fn time_s(&self) -> f64 {
+        self.state.time_s
+    }
+}

@@ -1,0 +1,19 @@
+# The paper's cross (0.1 mm clearance per side): direct-insertion baseline trials.
+# Every setting not given here takes the default documented in docs/scenario.md.
+name: cross
+seed: 1
+trials: 30
+backend: mujoco
+part:
+  kind: cross
+  clearance_mm: 0.1
+  depth_mm: 15
+hole:
+  position_m: [0.55, 0.0, 0.10]
+  error_xy_mm: 5.0
+  error_rotation_deg: 5.0
+success:
+  depth_tolerance_mm: 0.5
+  time_limit_s: 60
+  jam_force_n: 60
+policies: [direct]
