@@ -28,18 +28,16 @@ class Env:
     def __init__(self, adapter, config):
         self.adapter = adapter
         self.config = config
-        sensor = require(config, "sensor")
-        self.force_noise = float(require(sensor, "force_noise_std"))
-        self.torque_noise = float(require(sensor, "torque_noise_std"))
-        self.contact_threshold = float(require(sensor, "contact_threshold"))
+        self.force_noise = float(require(config, "sensor.force_noise_std"))
+        self.torque_noise = float(require(config, "sensor.torque_noise_std"))
+        self.contact_threshold = float(require(config, "sensor.contact_threshold"))
         self.max_penetration = float(require(config, "physics.max_penetration"))
-        ctrl = require(config, "controller")
         self.controller = Controller(
             adapter,
             torque_limits=robot.TORQUE_LIMITS,
-            null_stiffness=require(ctrl, "null_stiffness"),
-            null_damping_ratio=require(ctrl, "null_damping_ratio"),
-            joint_stiffness=require(ctrl, "joint_stiffness"),
+            null_stiffness=require(config, "controller.null_stiffness"),
+            null_damping_ratio=require(config, "controller.null_damping_ratio"),
+            joint_stiffness=require(config, "controller.joint_stiffness"),
         )
         self.rng = np.random.default_rng(0)
         self.physics_steps = 0

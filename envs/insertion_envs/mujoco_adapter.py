@@ -31,33 +31,31 @@ def _choice(table, value, field):
 
 class MujocoAdapter:
     def __init__(self, config):
-        phys = require(config, "physics")
-        self.dt = float(require(phys, "timestep"))
+        self.dt = float(require(config, "physics.timestep"))
         spec = mujoco.MjSpec.from_file(robot.urdf_path())
         spec.compiler.fusestatic = False
         opt = spec.option
         opt.timestep = self.dt
         opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
-        opt.cone = _choice(_CONES, require(phys, "cone"), "physics.cone")
-        opt.solver = _choice(_SOLVERS, require(phys, "solver"), "physics.solver")
-        opt.impratio = float(require(phys, "impratio"))
-        opt.iterations = int(require(phys, "iterations"))
-        opt.tolerance = float(require(phys, "tolerance"))
-        opt.noslip_iterations = int(require(phys, "noslip_iterations"))
-        if not require(phys, "multiccd"):  # on by default since MuJoCo 4
+        opt.cone = _choice(_CONES, require(config, "physics.cone"), "physics.cone")
+        opt.solver = _choice(_SOLVERS, require(config, "physics.solver"), "physics.solver")
+        opt.impratio = float(require(config, "physics.impratio"))
+        opt.iterations = int(require(config, "physics.iterations"))
+        opt.tolerance = float(require(config, "physics.tolerance"))
+        opt.noslip_iterations = int(require(config, "physics.noslip_iterations"))
+        if not require(config, "physics.multiccd"):  # on by default since MuJoCo 4
             opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_MULTICCD)
         for geom in spec.geoms:
             geom.contype = 0
             geom.conaffinity = 0
-        rob = require(config, "robot")
         for joint in spec.joints:
-            joint.damping = [float(require(rob, "joint_damping")), 0.0, 0.0]  # linear term
-            joint.armature = float(require(rob, "armature"))
+            joint.damping = [float(require(config, "robot.joint_damping")), 0.0, 0.0]  # linear term
+            joint.armature = float(require(config, "robot.armature"))
 
-        solref = [float(require(phys, "solref_timeconst")), float(require(phys, "solref_dampratio"))]
-        solimp = [float(v) for v in require(phys, "solimp")]
-        friction = [float(v) for v in require(phys, "friction")]
-        contact = dict(solref=solref, solimp=solimp, friction=friction, margin=float(require(phys, "margin")))
+        solref = [float(require(config, "physics.solref_timeconst")), float(require(config, "physics.solref_dampratio"))]
+        solimp = [float(v) for v in require(config, "physics.solimp")]
+        friction = [float(v) for v in require(config, "physics.friction")]
+        contact = dict(solref=solref, solimp=solimp, friction=friction, margin=float(require(config, "physics.margin")))
 
         link7 = spec.body(robot.FLANGE_LINK)
         peg_p, peg_r = robot.flange_to_peg(float(require(config, "peg_length_m")))

@@ -2,11 +2,8 @@
 
 mod cli;
 mod commands;
-mod python;
-mod rundir;
-mod scenario;
-mod scene;
-mod trial;
+
+use harness::python;
 
 use std::process::ExitCode;
 

@@ -101,6 +101,6 @@ mod tests {
     fn utc_stamp_matches_known_dates() {
         assert_eq!(super::utc_stamp(0), "19700101T000000Z");
         assert_eq!(super::utc_stamp(951_782_400), "20000229T000000Z");
-        assert_eq!(super::utc_stamp(1_797_170_400), "20261211T140000Z");
+        assert_eq!(super::utc_stamp(1_797_170_400), "20261213T140000Z");
     }
 }

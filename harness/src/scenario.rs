@@ -366,14 +366,17 @@ fn parse_error(error: &serde_saphyr::Error, path: &Path) -> ScenarioError {
         .location()
         .map(|l| (l.line(), l.column()))
         .unwrap_or((0, 0));
-    let message = match error {
+    let message = match error.without_snippet() {
         serde_saphyr::Error::SerdeUnknownField {
             field, expected, ..
         } => unknown_key_message("key", field, expected),
         serde_saphyr::Error::SerdeUnknownVariant {
             variant, expected, ..
         } => unknown_key_message("value", variant, expected),
-        other => first_line(&other.to_string()),
+        other => {
+            let text = first_line(&other.to_string());
+            parse_unknown_field(&text).unwrap_or(text)
+        }
     };
     ScenarioError::Parse {
         path: path.to_owned(),
@@ -381,6 +384,14 @@ fn parse_error(error: &serde_saphyr::Error, path: &Path) -> ScenarioError {
         column,
         message,
     }
+}
+
+/// Some errors reach us already rendered ("unknown field `x`, expected one of `a`, `b`").
+fn parse_unknown_field(text: &str) -> Option<String> {
+    let rest = &text[text.find("unknown field `")? + "unknown field `".len()..];
+    let (found, rest) = rest.split_once('`')?;
+    let expected: Vec<&str> = rest.split('`').skip(1).step_by(2).collect();
+    Some(unknown_key_message("key", found, &expected))
 }
 
 fn first_line(text: &str) -> String {

@@ -77,8 +77,9 @@ pub struct SearchParams {
     pub max_radius_mm: f64,
     /// Force pressing the peg onto the surface while searching.
     pub press_force_n: f64,
-    /// Oscillation amplitude of alpha, beta and gamma while searching.
-    pub tilt_amplitude_deg: f64,
+    /// Oscillation amplitudes of alpha, beta and gamma while searching; gamma's should
+    /// exceed the yaw uncertainty, so the sweep passes through the true yaw.
+    pub tilt_amplitude_deg: [f64; 3],
     /// Frequencies of the alpha, beta, gamma oscillations.
     pub tilt_frequency_hz: [f64; 3],
     /// The search succeeds once the tip is this far below the mouth (task frame).
@@ -93,7 +94,7 @@ impl Default for SearchParams {
             speed_mm_s: 15.0,
             max_radius_mm: 8.0,
             press_force_n: 5.0,
-            tilt_amplitude_deg: 2.0,
+            tilt_amplitude_deg: [2.0, 2.0, 6.5],
             tilt_frequency_hz: [0.9, 1.3, 0.7],
             engage_depth_mm: 1.0,
             max_time_s: 20.0,
@@ -113,7 +114,7 @@ pub fn spiral_search(
     let press_z = surface_z - params.press_force_n / stiffness[2].max(1e-9);
     let pitch = params.pitch_mm * 1e-3;
     let speed = params.speed_mm_s * 1e-3;
-    let amp = params.tilt_amplitude_deg.to_radians();
+    let amp = params.tilt_amplitude_deg.map(f64::to_radians);
     let f = params.tilt_frequency_hz;
     let t0 = session.time_s();
     let mut theta: f64 = 0.0;
@@ -130,9 +131,9 @@ pub fn spiral_search(
         theta += speed * session.control_period_s / radius.max(pitch / 2.0);
         let rel = local_translation(radius * theta.cos(), radius * theta.sin(), press_z)
             * local_rotation(
-                amp * (TAU * f[0] * t).sin(),
-                amp * (TAU * f[1] * t).sin(),
-                amp * (TAU * f[2] * t).sin(),
+                amp[0] * (TAU * f[0] * t).sin(),
+                amp[1] * (TAU * f[1] * t).sin(),
+                amp[2] * (TAU * f[2] * t).sin(),
             );
         session.impedance(frame * rel, stiffness)?;
         if measured_rel(session, frame).translation.z < -params.engage_depth_mm * 1e-3 {

@@ -40,8 +40,8 @@ impl Failure {
 /// Loads a scenario and builds its part: both failures are bad input.
 pub fn load(
     path: &std::path::Path,
-) -> Result<(crate::scenario::Scenario, policies::part::Part), Failure> {
-    let scenario = crate::scenario::Scenario::load(path).map_err(|e| Failure::Input(e.into()))?;
+) -> Result<(harness::scenario::Scenario, policies::part::Part), Failure> {
+    let scenario = harness::scenario::Scenario::load(path).map_err(|e| Failure::Input(e.into()))?;
     let part = policies::part::Part::build(&scenario.part)
         .map_err(|e| Failure::Input(anyhow::anyhow!("{}: {e}", path.display())))?;
     Ok((scenario, part))

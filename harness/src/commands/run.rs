@@ -8,11 +8,11 @@ use serde_json::json;
 
 use super::{Ctx, Failure, load};
 use crate::cli::RunArgs;
-use crate::python::{bootstrap, env::PyEnv};
-use crate::rundir::{RunDir, TrialTiming, utc_stamp};
-use crate::scenario::Backend;
-use crate::scene::scene_config;
-use crate::trial::{run_trial, trial_spec};
+use harness::python::{bootstrap, env::PyEnv};
+use harness::rundir::{RunDir, TrialTiming, utc_stamp};
+use harness::scenario::Backend;
+use harness::scene::scene_config;
+use harness::trial::{run_trial, trial_spec};
 
 pub fn run(ctx: &Ctx, args: &RunArgs) -> Result<(), Failure> {
     let (mut scenario, part) = load(&args.scenario)?;

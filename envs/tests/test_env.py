@@ -1,0 +1,119 @@
+"""The env protocol, tested on a square peg in a square hole for every backend."""
+
+import copy
+
+import numpy as np
+import pytest
+
+from insertion_envs import BACKENDS, ConfigError, SimulatorUnstable, make_env
+from scenes import HOLE, above_hole, square_scene
+
+SOFT = [1000.0, 1000.0, 1000.0, 30.0, 30.0, 30.0]
+
+
+def push_down(env, start_dz, dx=0.0, depth=0.015, speed=0.01, lead=0.005, period=0.004):
+    """Moves the target down the hole axis at ``speed``, at most ``lead`` ahead of the tip."""
+    state = env.reset(1, HOLE, above_hole(start_dz, dx))
+    z = start_dz
+    peak_pen = 0.0
+    for _ in range(int(2.5 / period)):
+        tip = state["peg_pose"][2] - HOLE[2]
+        z = max(z - speed * period, tip - lead, -depth - lead)
+        state = env.step("cartesian_impedance", above_hole(z, dx), SOFT, 1.0, period)
+        peak_pen = max(peak_pen, state["penetration"])
+    return state, peak_pen
+
+
+@pytest.fixture(params=BACKENDS)
+def backend(request):
+    return request.param
+
+
+def test_scene_holds_still_without_warnings(backend):
+    env = make_env(square_scene(backend))
+    start = env.reset(0, HOLE, above_hole(0.005))
+    state = env.step("cartesian_impedance", above_hole(0.005), SOFT, 1.0, 0.5)
+    assert np.linalg.norm(np.subtract(state["peg_pose"][:3], start["peg_pose"][:3])) < 1e-4
+    assert not state["contact"]
+    assert state["physics_steps"] == 500
+
+
+def test_aligned_peg_enters_to_the_floor(backend):
+    env = make_env(square_scene(backend, clearance=0.1e-3))
+    state, peak_pen = push_down(env, 0.003)
+    depth = HOLE[2] - state["peg_pose"][2]
+    assert depth > 0.0149, depth
+    assert peak_pen < 0.2 * 0.1e-3, peak_pen
+
+
+def test_peg_offset_beyond_clearance_stays_out(backend):
+    env = make_env(square_scene(backend, clearance=0.1e-3))
+    state, peak_pen = push_down(env, 0.003, dx=0.3e-3)
+    depth = HOLE[2] - state["peg_pose"][2]
+    assert depth < 5e-5, depth
+    assert state["contact"]
+
+
+def test_known_push_reads_back_as_the_sensed_force(backend):
+    # A 10 N push (1000 N/m x 10 mm) onto the floor of the hole reads |F| = 10 N +- 10 %.
+    config = square_scene(backend)
+    env = make_env(config)
+    env.reset(0, HOLE, above_hole(-0.014))
+    for _ in range(100):
+        state = env.step("cartesian_impedance", above_hole(-0.025), SOFT, 1.0, 0.01)
+    force = np.array(state["wrench"][:3])
+    assert abs(np.linalg.norm(force) - 10.0) < 1.0, force
+    assert force[2] > 9.0, "the floor pushes the peg up"
+
+
+def test_same_seed_same_trajectory_with_noise(backend):
+    config = square_scene(backend)
+    config["sensor"]["force_noise_std"] = 0.5
+    runs = []
+    for _ in range(2):
+        env = make_env(config)
+        env.reset(42, HOLE, above_hole(0.002))
+        runs.append([env.step("cartesian_impedance", above_hole(-0.005), SOFT, 1.0, 0.004) for _ in range(200)])
+    assert runs[0] == runs[1]
+    env = make_env(config)
+    env.reset(43, HOLE, above_hole(0.002))
+    other = [env.step("cartesian_impedance", above_hole(-0.005), SOFT, 1.0, 0.004) for _ in range(200)]
+    assert other != runs[0], "another seed draws other sensor noise"
+
+
+def test_runaway_penetration_is_reported_as_unstable(backend):
+    config = square_scene(backend)
+    config["physics"]["max_penetration"] = 1e-9
+    env = make_env(config)
+    env.reset(0, HOLE, above_hole(-0.014))
+    with pytest.raises(SimulatorUnstable, match="penetration"):
+        for _ in range(100):
+            env.step("cartesian_impedance", above_hole(-0.03), SOFT, 1.0, 0.01)
+
+
+def test_missing_and_bad_settings_name_their_field(backend):
+    config = square_scene(backend)
+    del config["physics"]["impratio"]
+    with pytest.raises(ConfigError, match="physics.impratio"):
+        make_env(config)
+    config = square_scene(backend)
+    config["physics"]["cone"] = "conical"
+    with pytest.raises(ConfigError, match="physics.cone"):
+        make_env(config)
+    env = make_env(square_scene(backend))
+    env.reset(0, HOLE, above_hole(0.005))
+    with pytest.raises(ConfigError, match="command.mode"):
+        env.step("torque", above_hole(0.005), SOFT, 1.0, 0.01)
+
+
+def test_unknown_backend_is_rejected():
+    config = copy.deepcopy(square_scene())
+    config["backend"] = "gazebo"
+    with pytest.raises(ConfigError, match="backend"):
+        make_env(config)
+
+
+def test_unreachable_start_pose_is_a_config_error(backend):
+    env = make_env(square_scene(backend))
+    with pytest.raises(ConfigError, match="reach"):
+        env.reset(0, HOLE, [2.0, 0.0, 0.1, 1.0, 0.0, 0.0, 0.0])

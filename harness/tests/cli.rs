@@ -1,0 +1,181 @@
+//! End to end through the built binary: exit codes, stdout/stderr, run directories.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn harness(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_harness"))
+        .args(args)
+        .current_dir(root())
+        .env_remove("HARNESS_PYTHON")
+        .env_remove("VIRTUAL_ENV")
+        .output()
+        .unwrap()
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+/// The single run directory a run wrote under `out`.
+fn run_dir(out: &Path) -> PathBuf {
+    let dirs: Vec<_> = std::fs::read_dir(out)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(dirs.len(), 1, "{dirs:?}");
+    dirs[0].clone()
+}
+
+#[test]
+fn smoke_run_is_reproducible_from_scenario_and_seed() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut results = Vec::new();
+    for k in 0..2 {
+        let out = tmp.path().join(format!("out{k}"));
+        let o = harness(&[
+            "run",
+            "scenarios/smoke.yaml",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "stderr: {}", text(&o.stderr));
+        let stdout = text(&o.stdout);
+        assert!(
+            stdout.contains("gear") && stdout.contains("mujoco") && stdout.contains("direct"),
+            "{stdout}"
+        );
+        let dir = run_dir(&out);
+        for file in ["scenario.yaml", "run.json", "scene.json", "timing.jsonl"] {
+            assert!(dir.join(file).is_file(), "{file} missing");
+        }
+        let jsonl = std::fs::read_to_string(dir.join("results.jsonl")).unwrap();
+        let records: Vec<reports::TrialRecord> = jsonl
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect();
+        assert_eq!(records.len(), 2);
+        assert!(
+            records
+                .iter()
+                .all(|r| r.part == "gear" && r.policy == "direct")
+        );
+        results.push(jsonl);
+    }
+    assert_eq!(
+        results[0], results[1],
+        "same scenario and seed, different results"
+    );
+}
+
+#[test]
+fn misspelt_key_is_rejected_with_file_line_and_suggestion() {
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("typo.yaml");
+    std::fs::write(
+        &path,
+        "name: t\npart:\n  kind: gear\n  clearance_mm: 0.3\nsucess:\n  time_limit_s: 5\n",
+    )
+    .unwrap();
+    let o = harness(&["run", path.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let stderr = text(&o.stderr);
+    assert!(
+        stderr.contains(&format!("{}:5:", path.display())),
+        "{stderr}"
+    );
+    assert!(stderr.contains("did you mean `success`"), "{stderr}");
+}
+
+#[test]
+fn bad_part_is_rejected_naming_the_field() {
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("bad.yaml");
+    std::fs::write(
+        &path,
+        "name: t\npart:\n  kind: polygon\n  clearance_mm: 0.1\n  polygon: [[0, 0], [10, 10], [10, 0], [0, 5]]\n",
+    )
+    .unwrap();
+    let o = harness(&["part", "show", path.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        text(&o.stderr).contains("part.polygon: the polygon is not simple"),
+        "{}",
+        text(&o.stderr)
+    );
+}
+
+#[test]
+fn part_show_summarises_and_exports_meshes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let o = harness(&[
+        "part",
+        "show",
+        "scenarios/cross.yaml",
+        "--export",
+        tmp.path().to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let stdout = text(&o.stdout);
+    assert!(stdout.contains("clearance:   0.1 mm"), "{stdout}");
+    assert!(stdout.contains("convex prisms"), "{stdout}");
+    let peg = std::fs::read_to_string(tmp.path().join("cross_peg.obj")).unwrap();
+    let hole = std::fs::read_to_string(tmp.path().join("cross_hole.obj")).unwrap();
+    assert!(peg.lines().filter(|l| l.starts_with("o ")).count() >= 3);
+    assert!(hole.lines().any(|l| l.starts_with("f ")));
+    let o = harness(&[
+        "part",
+        "show",
+        "scenarios/gear.yaml",
+        "--export",
+        tmp.path().to_str().unwrap(),
+        "--format",
+        "stl",
+    ]);
+    assert!(o.status.success());
+    assert!(
+        std::fs::read_to_string(tmp.path().join("gear_hole.stl"))
+            .unwrap()
+            .starts_with("solid hole")
+    );
+}
+
+#[test]
+fn python_without_the_engines_is_an_environment_error_with_a_fix() {
+    let tmp = tempfile::tempdir().unwrap();
+    let venv = tmp.path().join("bare");
+    let made = Command::new("python3")
+        .args(["-m", "venv"])
+        .arg(&venv)
+        .status()
+        .unwrap();
+    assert!(made.success());
+    let o = Command::new(env!("CARGO_BIN_EXE_harness"))
+        .args([
+            "run",
+            "scenarios/smoke.yaml",
+            "--out",
+            tmp.path().join("out").to_str().unwrap(),
+        ])
+        .current_dir(root())
+        .env("HARNESS_PYTHON", venv.join("bin/python"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(3), "{}", text(&o.stderr));
+    let stderr = text(&o.stderr);
+    assert!(stderr.contains("Python packages missing"), "{stderr}");
+    assert!(stderr.contains("pip install -r"), "{stderr}");
+}
+
+#[test]
+fn unknown_backend_flag_is_bad_input() {
+    let o = harness(&["run", "scenarios/smoke.yaml", "--backend", "gazebo"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o.stderr).contains("--backend gazebo"));
+}

@@ -1,0 +1,125 @@
+//! Physics claims, measured in every backend: scenes step cleanly, an aligned peg enters
+//! fully, a peg offset beyond the clearance does not, and penetration stays far below
+//! the clearance.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
+
+use harness::scenario::Backend;
+use harness::trial::nominal_hole;
+use nalgebra::Isometry3;
+use policies::primitives::{PushParams, push_along_axis};
+use policies::robot::Robot;
+use policies::session::{Limits, Session};
+
+const STIFFNESS: [f64; 6] = [1000.0, 1000.0, 1000.0, 30.0, 30.0, 30.0];
+
+struct Pushed {
+    depth_mm: f64,
+    peak_penetration_mm: f64,
+}
+
+/// Starts the tip 3 mm above the mouth, displaced by `offset_m` in the hole's x-y
+/// plane, and pushes straight down the hole axis.
+fn straight_push(part: &str, clearance: f64, backend: Backend, offset: [f64; 2]) -> Pushed {
+    let scenario = common::scenario(part, clearance, backend);
+    let (mut env, _) = common::cell(&scenario);
+    let hole = nominal_hole(&scenario);
+    let axis = hole * Isometry3::translation(offset[0], offset[1], 0.0);
+    let start = axis * Isometry3::translation(0.0, 0.0, 3e-3);
+    let initial = env.reset(1, &hole, &start).unwrap();
+    let limits = Limits {
+        jam_force_n: 200.0,
+        time_limit_s: 10.0,
+        jam_filter_s: 0.02,
+    };
+    let robot: &mut dyn Robot = &mut env;
+    let mut session = Session::new(robot, limits, 0.004, 1.0, initial);
+    let params = PushParams {
+        speed_mm_s: 10.0,
+        max_lead_mm: 5.0,
+        stall_progress_mm: 0.02,
+        stall_time_s: 0.5,
+        max_time_s: 4.0,
+    };
+    push_along_axis(&mut session, &axis, &params, STIFFNESS).unwrap();
+    Pushed {
+        depth_mm: -(hole.inverse() * session.state.peg).translation.z * 1e3,
+        peak_penetration_mm: session.peak_penetration_m * 1e3,
+    }
+}
+
+#[test]
+fn every_scene_compiles_and_steps_without_warning() {
+    for backend in Backend::ALL {
+        for (part, clearance) in common::PARTS {
+            let scenario = common::scenario(part, clearance, backend);
+            let (mut env, _) = common::cell(&scenario);
+            let hole = nominal_hole(&scenario);
+            let start = hole * Isometry3::translation(0.0, 0.0, 5e-3);
+            let initial = env.reset(0, &hole, &start).unwrap();
+            let hold = policies::robot::Command {
+                mode: policies::robot::ControlMode::CartesianImpedance {
+                    target: start,
+                    stiffness: STIFFNESS,
+                },
+                damping_ratio: 1.0,
+                duration_s: 0.5,
+            };
+            // Any engine warning or instability surfaces here as an error.
+            let state = env.command(&hold).unwrap();
+            let drift = (state.peg.translation.vector - initial.peg.translation.vector).norm();
+            assert!(
+                drift < 1e-4,
+                "{part}/{}: peg drifted {drift} m at rest",
+                backend.name()
+            );
+        }
+    }
+}
+
+#[test]
+fn aligned_peg_inserts_fully_with_penetration_far_below_clearance() {
+    for backend in Backend::ALL {
+        for (part, clearance) in common::PARTS {
+            let pushed = straight_push(part, clearance, backend, [0.0, 0.0]);
+            eprintln!(
+                "{part}/{}: depth {:.3} mm, peak penetration {:.4} mm ({:.1} % of clearance)",
+                backend.name(),
+                pushed.depth_mm,
+                pushed.peak_penetration_mm,
+                100.0 * pushed.peak_penetration_mm / clearance
+            );
+            assert!(
+                pushed.depth_mm > 9.8,
+                "{part}: stopped at {} mm of 10",
+                pushed.depth_mm
+            );
+            assert!(
+                pushed.peak_penetration_mm < 0.2 * clearance,
+                "{part}: penetration {} mm",
+                pushed.peak_penetration_mm
+            );
+        }
+    }
+}
+
+#[test]
+fn peg_offset_beyond_the_clearance_does_not_enter() {
+    for backend in Backend::ALL {
+        for (part, clearance) in common::PARTS {
+            let offset = (clearance + 0.2) * 1e-3;
+            for direction in [[offset, 0.0], [0.0, -offset]] {
+                let pushed = straight_push(part, clearance, backend, direction);
+                assert!(
+                    pushed.depth_mm < 0.05,
+                    "{part}/{}: offset {direction:?} m entered to {} mm",
+                    backend.name(),
+                    pushed.depth_mm
+                );
+                assert!(pushed.peak_penetration_mm < 0.2 * clearance);
+            }
+        }
+    }
+}
