@@ -480,6 +480,35 @@ mod tests {
     }
 
     #[test]
+    fn documented_defaults_are_the_real_defaults() {
+        let doc = include_str!("../../docs/scenario.md");
+        let yaml = doc
+            .split("```yaml\n")
+            .nth(1)
+            .and_then(|rest| rest.split("```").next())
+            .unwrap();
+        let documented = parse(yaml).unwrap();
+        let mut defaults = parse("name: gear\npart: {kind: gear, clearance_mm: 0.3}\n").unwrap();
+        // The doc lists every part section; only the one for the kind would be used.
+        defaults.part.cross = documented.part.cross.clone();
+        defaults.part.gear = documented.part.gear.clone();
+        defaults.part.extrusion = documented.part.extrusion.clone();
+        assert_eq!(documented, defaults);
+        assert_eq!(
+            documented.part.gear,
+            Some(policies::part::GearSpec::default())
+        );
+        assert_eq!(
+            documented.part.cross,
+            Some(policies::part::CrossSpec::default())
+        );
+        assert_eq!(
+            documented.part.extrusion,
+            Some(policies::part::ExtrusionSpec::default())
+        );
+    }
+
+    #[test]
     fn edit_distance_counts_single_edits() {
         assert_eq!(edit_distance("kitten", "sitting"), 3);
         assert_eq!(edit_distance("", "abc"), 3);
