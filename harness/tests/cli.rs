@@ -179,3 +179,56 @@ fn unknown_backend_flag_is_bad_input() {
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o.stderr).contains("--backend gazebo"));
 }
+
+/// Runs two short gear trials with `extra` YAML appended; returns their records.
+fn run_variant(extra: &str) -> (Output, Vec<reports::TrialRecord>) {
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("variant.yaml");
+    let base = "name: variant\nseed: 3\npart: {kind: gear, clearance_mm: 0.3, depth_mm: 8}\n\
+                success: {time_limit_s: 10}\n";
+    std::fs::write(&path, format!("{base}{extra}")).unwrap();
+    let out = tmp.path().join("out");
+    let o = harness(&[
+        "run",
+        path.to_str().unwrap(),
+        "--trials",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let jsonl = std::fs::read_to_string(run_dir(&out).join("results.jsonl")).unwrap();
+    let records = jsonl
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    (o, records)
+}
+
+#[test]
+fn unstable_simulation_is_recorded_as_sim_fault_and_the_run_goes_on() {
+    // Any penetration at all counts as runaway here.
+    let (o, records) = run_variant("physics:\n  max_penetration_mm: 0.0000001\n");
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert_eq!(records.len(), 2, "both trials recorded");
+    for r in &records {
+        assert_eq!(r.outcome, reports::Outcome::SimFault, "{}", r.reason);
+        assert!(r.reason.contains("penetration"), "{}", r.reason);
+    }
+}
+
+#[test]
+fn python_exception_is_recorded_as_error_with_its_traceback() {
+    // A hole beyond the iiwa's reach: the env's IK raises at reset.
+    let (o, records) = run_variant("hole:\n  position_m: [2.0, 0.0, 0.1]\n");
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert_eq!(records.len(), 2);
+    for r in &records {
+        assert_eq!(r.outcome, reports::Outcome::Error);
+        assert!(r.reason.contains("out of the iiwa's reach"), "{}", r.reason);
+        assert!(
+            r.reason.contains("Traceback") || r.reason.contains("File \""),
+            "{}",
+            r.reason
+        );
+    }
+}
