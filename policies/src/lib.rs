@@ -2,8 +2,11 @@
 //! primitives and policies. Nothing here knows Python or any simulator.
 
 pub mod direct;
+pub mod manifold;
 pub mod part;
 pub mod pose;
 pub mod primitives;
+pub mod projection;
 pub mod robot;
 pub mod session;
+pub mod store;

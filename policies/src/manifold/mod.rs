@@ -1,0 +1,125 @@
+//! The contact manifold M: hole-frame peg poses `[x, y, z, alpha, beta, gamma]` (mm,
+//! deg) at which peg and hole touch.
+//!
+//! Two samplers build it, behind [`Sampler`]:
+//! - [`geometric::GeometricSampler`] (parry3d on the part's exact convex pieces): poses on
+//!   the boundary between free and colliding, found by bisection. Fast and exact; the
+//!   default.
+//! - [`contact::ContactSampler`] (the paper's): drives a robot with a spiral in x, y and
+//!   oscillation in alpha, beta, gamma under low-stiffness impedance and keeps the
+//!   poses whose sensed force exceeds a threshold. Slow (it is a simulation), and it
+//!   carries the engine's compliance and sensing into M, as the paper's real-robot
+//!   manifold does.
+//!
+//! [`store`] saves a manifold as safetensors with its metadata, cached under a hash of
+//! everything that made it.
+
+pub mod contact;
+pub mod geometric;
+pub mod store;
+
+use serde::{Deserialize, Serialize};
+
+/// A pose vector in mm and degrees.
+pub type Pose6 = [f64; 6];
+
+/// The region of pose space the online phase visits, in the hole frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Region {
+    /// |x|, |y| bound, mm.
+    pub xy_mm: f64,
+    /// |alpha|, |beta|, |gamma| bound, deg.
+    pub rotation_deg: f64,
+    /// Tip depths from `-max_depth_mm` (inside) up to `min_depth_mm` (mm, negative is
+    /// below the mouth: the default spans mouth to the observation depth).
+    pub max_depth_mm: f64,
+    pub min_depth_mm: f64,
+}
+
+impl Default for Region {
+    fn default() -> Self {
+        Self {
+            xy_mm: 5.0,
+            rotation_deg: 5.0,
+            max_depth_mm: 5.0,
+            min_depth_mm: 0.0,
+        }
+    }
+}
+
+/// Which sampler, how many poses, where, and the seed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ManifoldSpec {
+    pub sampler: SamplerKind,
+    pub count: usize,
+    pub region: Region,
+    pub seed: u64,
+}
+
+impl Default for ManifoldSpec {
+    fn default() -> Self {
+        Self {
+            sampler: SamplerKind::Geometric,
+            count: 50_000,
+            region: Region::default(),
+            seed: 0,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SamplerKind {
+    Geometric,
+    Contact,
+}
+
+impl SamplerKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Geometric => "geometric",
+            Self::Contact => "contact",
+        }
+    }
+}
+
+/// A sampled manifold with what made it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Manifold {
+    pub poses: Vec<Pose6>,
+    pub meta: ManifoldMeta,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ManifoldMeta {
+    pub part: String,
+    /// Hash of the part spec (see [`store::fingerprint`]).
+    pub part_hash: String,
+    pub clearance_mm: f64,
+    pub sampler: String,
+    pub seed: u64,
+    pub count: usize,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ManifoldError {
+    #[error("manifold storage: {0}")]
+    Store(String),
+    #[error("manifold sampling: {0}")]
+    Sampling(String),
+    #[error(transparent)]
+    Part(#[from] crate::part::PartError),
+    #[error(transparent)]
+    Robot(#[from] crate::session::Stop),
+}
+
+/// Something that produces contact poses. `progress` is told how many poses are done.
+pub trait Sampler {
+    fn sample(
+        &mut self,
+        spec: &ManifoldSpec,
+        progress: &mut dyn FnMut(usize),
+    ) -> Result<Vec<Pose6>, ManifoldError>;
+}

@@ -1,0 +1,191 @@
+//! The contact manifold and its projections: geometric samples touch, the kd-tree is
+//! exact, a small MLP learns the projection, files round-trip.
+
+use policies::manifold::geometric::GeometricSampler;
+use policies::manifold::{Manifold, ManifoldMeta, ManifoldSpec, Pose6, Region, Sampler, store};
+use policies::part::{Part, PartKind, PartSpec};
+use policies::projection::kdtree::KdProjection;
+use policies::projection::mlp::{MlpConfig, MlpProjection, offset_pose};
+use policies::projection::{MetricScale, Projection};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+fn sample(kind: PartKind, clearance: f64, count: usize, seed: u64) -> Vec<Pose6> {
+    let part = Part::build(&PartSpec::builtin(kind, clearance)).unwrap();
+    let mut sampler = GeometricSampler::new(&part).unwrap();
+    let spec = ManifoldSpec {
+        count,
+        seed,
+        region: Region::default(),
+        ..ManifoldSpec::default()
+    };
+    sampler.sample(&spec, &mut |_| {}).unwrap()
+}
+
+#[test]
+fn geometric_samples_touch_without_penetrating() {
+    for (kind, clearance) in [
+        (PartKind::Cross, 0.1),
+        (PartKind::Gear, 0.3),
+        (PartKind::Extrusion, 1.0),
+    ] {
+        let part = Part::build(&PartSpec::builtin(kind, clearance)).unwrap();
+        let sampler = GeometricSampler::new(&part).unwrap();
+        let poses = sample(kind, clearance, 200, 5);
+        assert_eq!(poses.len(), 200);
+        for p in &poses {
+            assert!(!sampler.collides(p), "{kind:?}: sample penetrates: {p:?}");
+            let d = sampler.distance(p);
+            assert!(d < 1e-3, "{kind:?}: sample {d} mm from contact: {p:?}");
+            assert!(
+                p[2] <= 1e-9 && p[2] >= -5.0,
+                "outside the region's depths: {p:?}"
+            );
+        }
+        // Contacts spread over the region, not a single wall.
+        let spread = |k: usize| {
+            poses.iter().map(|p| p[k]).fold(f64::MIN, f64::max)
+                - poses.iter().map(|p| p[k]).fold(f64::MAX, f64::min)
+        };
+        assert!(
+            spread(0) > 0.1 && spread(5) > 0.5,
+            "{kind:?}: x spread {}, gamma spread {}",
+            spread(0),
+            spread(5)
+        );
+    }
+}
+
+#[test]
+fn same_seed_same_manifold() {
+    assert_eq!(
+        sample(PartKind::Gear, 0.3, 50, 9),
+        sample(PartKind::Gear, 0.3, 50, 9)
+    );
+    assert_ne!(
+        sample(PartKind::Gear, 0.3, 50, 9),
+        sample(PartKind::Gear, 0.3, 50, 10)
+    );
+}
+
+#[test]
+fn kd_tree_equals_brute_force() {
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let poses: Vec<Pose6> = (0..2000)
+        .map(|_| std::array::from_fn(|_| rng.random_range(-5.0..5.0)))
+        .collect();
+    for scale in [
+        MetricScale::default(),
+        MetricScale([1.0, 1.0, 2.0, 0.5, 0.5, 3.0]),
+    ] {
+        let kd = KdProjection::new(poses.clone(), scale).unwrap();
+        for _ in 0..300 {
+            let q: Pose6 = std::array::from_fn(|_| rng.random_range(-6.0..6.0));
+            let brute = poses
+                .iter()
+                .min_by(|a, b| scale.distance(a, &q).total_cmp(&scale.distance(b, &q)))
+                .unwrap();
+            assert_eq!(kd.nearest(&q), *brute);
+        }
+    }
+}
+
+fn mae(a: &[Pose6], b: &[Pose6]) -> (f64, f64) {
+    let n = a.len() as f64;
+    let t = a
+        .iter()
+        .zip(b)
+        .map(|(p, q)| (0..3).map(|k| (p[k] - q[k]).abs()).sum::<f64>() / 3.0)
+        .sum::<f64>()
+        / n;
+    let r = a
+        .iter()
+        .zip(b)
+        .map(|(p, q)| (3..6).map(|k| (p[k] - q[k]).abs()).sum::<f64>() / 3.0)
+        .sum::<f64>()
+        / n;
+    (t, r)
+}
+
+#[test]
+fn small_mlp_learns_the_projection_and_round_trips() {
+    let poses = sample(PartKind::Gear, 0.3, 3000, 1);
+    let scale = MetricScale::default();
+    let kd = KdProjection::new(poses, scale).unwrap();
+    let config = MlpConfig {
+        hidden_layers: 3,
+        width: 64,
+        batch_size: 256,
+        epochs: 40,
+        learning_rate: 3e-3,
+        ..MlpConfig::default()
+    };
+    let (mlp, report) = MlpProjection::train(config.clone(), &kd, &scale, &mut |_, _| {}).unwrap();
+    assert!(report.final_loss.is_finite());
+
+    // Held-out inputs: manifold poses with fresh offsets.
+    let mut rng = ChaCha8Rng::seed_from_u64(77);
+    let queries: Vec<Pose6> = kd
+        .poses()
+        .iter()
+        .step_by(5)
+        .map(|p| offset_pose(&mut rng, p, 1.0, 1.0))
+        .collect();
+    let exact = kd.project(&queries).unwrap();
+    let learned = mlp.project(&queries).unwrap();
+    let (identity_t, identity_r) = mae(&queries, &exact);
+    let (t, r) = mae(&learned, &exact);
+    eprintln!("identity MAE {identity_t:.4} mm {identity_r:.4} deg; MLP MAE {t:.4} mm {r:.4} deg");
+    // Stated bound for this small (3000-pose) manifold: at most 0.2 mm / 0.2 deg from
+    // the exact nearest neighbour, and clearly better than not projecting at all.
+    assert!(t < 0.2 && r < 0.2, "MLP MAE {t} mm, {r} deg");
+    assert!(
+        t < 0.6 * identity_t && r < 0.8 * identity_r,
+        "identity {identity_t} mm {identity_r} deg"
+    );
+
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("mlp.safetensors");
+    mlp.save(&path, &Default::default()).unwrap();
+    let (loaded, _) = MlpProjection::load(&path).unwrap();
+    assert_eq!(loaded.config(), &config);
+    assert_eq!(
+        loaded.project(&queries).unwrap(),
+        learned,
+        "reloaded weights differ"
+    );
+
+    // Seeded initialisation and shuffling: the same config trains the same network.
+    let (again, _) = MlpProjection::train(config, &kd, &scale, &mut |_, _| {}).unwrap();
+    assert_eq!(
+        again.project(&queries[..20]).unwrap(),
+        learned[..20].to_vec()
+    );
+}
+
+#[test]
+fn manifold_file_round_trips_with_metadata() {
+    let poses = sample(PartKind::Cross, 0.1, 100, 2);
+    let spec = PartSpec::builtin(PartKind::Cross, 0.1);
+    let manifold = Manifold {
+        meta: ManifoldMeta {
+            part: "cross".into(),
+            part_hash: store::fingerprint(&spec),
+            clearance_mm: 0.1,
+            sampler: "geometric".into(),
+            seed: u64::MAX - 3,
+            count: poses.len(),
+        },
+        poses,
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let path = store::cache_path(dir.path(), &spec, &ManifoldSpec::default());
+    store::save(&path, &manifold).unwrap();
+    assert_eq!(store::load(&path).unwrap(), manifold);
+    // Another spec, another cache entry.
+    let other = ManifoldSpec {
+        seed: 1,
+        ..ManifoldSpec::default()
+    };
+    assert_ne!(store::cache_path(dir.path(), &spec, &other), path);
+}
