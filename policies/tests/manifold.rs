@@ -155,12 +155,17 @@ fn small_mlp_learns_the_projection_and_round_trips() {
         "reloaded weights differ"
     );
 
-    // Seeded initialisation and shuffling: the same config trains the same network.
+    // Seeded initialisation and shuffling: the same config trains the same network, up
+    // to the summation order of candle's multi-threaded reductions (not bit-exact).
     let (again, _) = MlpProjection::train(config, &kd, &scale, &mut |_, _| {}).unwrap();
-    assert_eq!(
-        again.project(&queries[..20]).unwrap(),
-        learned[..20].to_vec()
-    );
+    let diff = again
+        .project(&queries[..20])
+        .unwrap()
+        .iter()
+        .zip(&learned[..20])
+        .flat_map(|(a, b)| (0..6).map(move |k| (a[k] - b[k]).abs()))
+        .fold(0.0, f64::max);
+    assert!(diff < 1e-4, "retrained network differs by {diff}");
 }
 
 #[test]
