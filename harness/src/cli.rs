@@ -26,6 +26,41 @@ pub enum Command {
         #[command(subcommand)]
         command: PartCommand,
     },
+    /// The offline phase: contact manifold and projection MLP.
+    Manifold {
+        #[command(subcommand)]
+        command: ManifoldCommand,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+pub enum ManifoldCommand {
+    /// Sample the contact manifold (or reuse the cached one).
+    Build(ManifoldArgs),
+    /// Train the projection MLP on kd-tree targets (or reuse the cached one).
+    Train(ManifoldArgs),
+    /// Compare the MLP with the exact kd-tree: error and time per 100 poses.
+    Eval(ManifoldArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct ManifoldArgs {
+    pub scenario: PathBuf,
+    /// Number of manifold poses (overrides `manifold.count`).
+    #[arg(long)]
+    pub count: Option<usize>,
+    /// MLP width (overrides `projection.mlp.width`).
+    #[arg(long)]
+    pub width: Option<usize>,
+    /// MLP hidden layers (overrides `projection.mlp.hidden_layers`).
+    #[arg(long)]
+    pub layers: Option<usize>,
+    /// MLP training epochs (overrides `projection.mlp.epochs`).
+    #[arg(long)]
+    pub epochs: Option<usize>,
+    /// Held-out queries for `eval`.
+    #[arg(long, default_value_t = 2000)]
+    pub queries: usize,
 }
 
 #[derive(Debug, Args)]

@@ -11,14 +11,17 @@ use clap::Parser;
 
 fn main() -> ExitCode {
     let cli = cli::Cli::parse();
-    let ctx = commands::Ctx {
-        root: python::bootstrap::project_root(),
-    };
+    let root = python::bootstrap::project_root();
+    let cache_dir = std::env::var_os("HARNESS_CACHE")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| root.join(".cache"));
+    let ctx = commands::Ctx { root, cache_dir };
     let result = match &cli.command {
         cli::Command::Run(args) => commands::run::run(&ctx, args),
         cli::Command::Part {
             command: cli::PartCommand::Show(args),
         } => commands::part::show(&ctx, args),
+        cli::Command::Manifold { command } => commands::manifold::run(&ctx, command),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -5,7 +5,10 @@
 use std::path::{Path, PathBuf};
 
 use policies::direct::DirectParams;
+use policies::manifold::ManifoldSpec;
 use policies::part::PartSpec;
+use policies::projection::MetricScale;
+use policies::projection::mlp::MlpConfig;
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, thiserror::Error)]
@@ -89,6 +92,10 @@ pub struct Scenario {
     #[serde(default)]
     pub direct: DirectParams,
     #[serde(default)]
+    pub manifold: ManifoldSpec,
+    #[serde(default)]
+    pub projection: ProjectionSpec,
+    #[serde(default)]
     pub control: ControlSpec,
     #[serde(default)]
     pub physics: PhysicsSpec,
@@ -111,6 +118,33 @@ fn default_out() -> PathBuf {
 }
 fn default_policies() -> Vec<PolicyKind> {
     vec![PolicyKind::Direct]
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ProjectionKind {
+    Kdtree,
+    Mlp,
+}
+
+/// The projection onto the manifold used online.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ProjectionSpec {
+    pub kind: ProjectionKind,
+    /// Per-dimension metric weights on [x, y, z, alpha, beta, gamma] (1 mm = 1 deg).
+    pub scale: MetricScale,
+    pub mlp: MlpConfig,
+}
+
+impl Default for ProjectionSpec {
+    fn default() -> Self {
+        Self {
+            kind: ProjectionKind::Mlp,
+            scale: MetricScale::default(),
+            mlp: MlpConfig::default(),
+        }
+    }
 }
 
 /// Where the hole is and how wrong the robot's prior belief about it is.

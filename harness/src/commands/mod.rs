@@ -1,6 +1,7 @@
 //! One module per subcommand, each with `run(ctx, args)`. Results go to stdout,
 //! diagnostics to stderr.
 
+pub mod manifold;
 pub mod part;
 pub mod run;
 
@@ -11,6 +12,9 @@ use std::path::PathBuf;
 pub struct Ctx {
     /// The project checkout (holds `envs/`).
     pub root: PathBuf,
+    /// Where manifolds and trained weights are cached (`HARNESS_CACHE`, else
+    /// `<root>/.cache`).
+    pub cache_dir: PathBuf,
 }
 
 /// A failed command, by the exit code it maps to.

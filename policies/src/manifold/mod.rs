@@ -56,6 +56,8 @@ pub struct ManifoldSpec {
     pub count: usize,
     pub region: Region,
     pub seed: u64,
+    /// Settings of the paper's (simulated) sampler, used when `sampler: contact`.
+    pub contact: contact::ContactSamplerParams,
 }
 
 impl Default for ManifoldSpec {
@@ -65,6 +67,7 @@ impl Default for ManifoldSpec {
             count: 50_000,
             region: Region::default(),
             seed: 0,
+            contact: contact::ContactSamplerParams::default(),
         }
     }
 }
