@@ -7,6 +7,8 @@ pub mod part;
 pub mod pose;
 pub mod primitives;
 pub mod projection;
+pub mod registration;
 pub mod robot;
+pub mod se3;
 pub mod session;
 pub mod store;

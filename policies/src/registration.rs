@@ -1,0 +1,122 @@
+//! Contact-manifold registration (the paper's Algorithm 1).
+//!
+//! Observations are peg poses in the base frame, `A_T_p_i`, taken in contact. With the
+//! hole estimate `A_T_h`, `q_i = A_T_h^-1 A_T_p_i` are the observations in the estimated
+//! hole frame. Each iteration projects them onto the manifold, `m_i = F(q_i)`, turns each
+//! pair into a misalignment, takes the SE(3) mean `U` of the misalignments, and updates
+//! `A_T_h <- A_T_h U` and `q_i <- U^-1 q_i`.
+//!
+//! If the true hole is `H` and the estimate `H E`, then `q_i = E^-1 p_i` with `p_i` on the
+//! manifold, and the update that recovers `H` is `U = E^-1 = q_i p_i^-1`. So the
+//! frame-consistent misalignment is `q_i m_i^-1` ([`Composition::Consistent`]). The
+//! paper writes `q_i^-1 m_i` ([`Composition::Paper`]); for contact poses near the
+//! identity that is about `E`, the inverse of the correction, and applied as written it
+//! moves the estimate away (the tests show it). Both are implemented so a run can report
+//! which is more accurate.
+
+use nalgebra::Isometry3;
+use serde::{Deserialize, Serialize};
+
+use crate::manifold::Pose6;
+use crate::pose::PoseVec;
+use crate::projection::{Projection, ProjectionError};
+use crate::se3;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Composition {
+    /// `Delta_i = q_i^-1 m_i`, as the paper writes it.
+    Paper,
+    /// `Delta_i = q_i m_i^-1`, the hole-frame correction.
+    Consistent,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RegistrationParams {
+    pub iterations: usize,
+    pub composition: Composition,
+    /// Stop when the update is smaller than this (mm and deg, summed norms).
+    pub convergence_mm_deg: f64,
+}
+
+impl Default for RegistrationParams {
+    fn default() -> Self {
+        Self {
+            iterations: 50,
+            composition: Composition::Consistent,
+            convergence_mm_deg: 1e-4,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Registration {
+    pub estimate: Isometry3<f64>,
+    pub iterations: usize,
+    /// The estimate after each iteration (base frame), for logs.
+    pub history: Vec<Isometry3<f64>>,
+    /// Mean distance of the final observations to their projections (1 mm = 1 deg).
+    pub residual: f64,
+}
+
+fn to_pose6(iso: &Isometry3<f64>) -> Pose6 {
+    PoseVec::from_isometry(iso).0
+}
+
+pub fn register(
+    observations: &[Isometry3<f64>],
+    initial_estimate: &Isometry3<f64>,
+    projection: &dyn Projection,
+    params: &RegistrationParams,
+) -> Result<Registration, ProjectionError> {
+    let mut estimate = *initial_estimate;
+    let mut q: Vec<Isometry3<f64>> = observations
+        .iter()
+        .map(|a| estimate.inverse() * a)
+        .collect();
+    let mut history = Vec::with_capacity(params.iterations);
+    let mut residual = f64::NAN;
+    let mut iterations = 0;
+    for _ in 0..params.iterations {
+        iterations += 1;
+        let vecs: Vec<Pose6> = q.iter().map(to_pose6).collect();
+        let projected = projection.project(&vecs)?;
+        let m: Vec<Isometry3<f64>> = projected
+            .iter()
+            .map(|p| PoseVec(*p).to_isometry())
+            .collect();
+        residual = vecs
+            .iter()
+            .zip(&projected)
+            .map(|(a, b)| (0..6).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>().sqrt())
+            .sum::<f64>()
+            / vecs.len().max(1) as f64;
+        let deltas: Vec<Isometry3<f64>> = q
+            .iter()
+            .zip(&m)
+            .map(|(qi, mi)| match params.composition {
+                Composition::Paper => qi.inverse() * mi,
+                Composition::Consistent => qi * mi.inverse(),
+            })
+            .collect();
+        let update = se3::mean(&deltas, 1e-12, 20);
+        estimate *= update;
+        for qi in &mut q {
+            *qi = update.inverse() * *qi;
+        }
+        history.push(estimate);
+        let step = to_pose6(&update);
+        let size = step[..3].iter().map(|v| v * v).sum::<f64>().sqrt()
+            + step[3..].iter().map(|v| v * v).sum::<f64>().sqrt();
+        if size < params.convergence_mm_deg {
+            break;
+        }
+    }
+    Ok(Registration {
+        estimate,
+        iterations,
+        history,
+        residual,
+    })
+}

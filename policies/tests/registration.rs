@@ -1,0 +1,110 @@
+//! Algorithm 1 on synthetic data: observations drawn from a known manifold, moved by a
+//! known hole error, registered back.
+
+use nalgebra::Isometry3;
+use policies::manifold::geometric::GeometricSampler;
+use policies::manifold::{ManifoldSpec, Pose6, Sampler};
+use policies::part::{Part, PartKind, PartSpec};
+use policies::pose::PoseVec;
+use policies::projection::MetricScale;
+use policies::projection::kdtree::KdProjection;
+use policies::registration::{Composition, RegistrationParams, register};
+
+fn gear_manifold(count: usize) -> Vec<Pose6> {
+    let part = Part::build(&PartSpec::builtin(PartKind::Gear, 0.3)).unwrap();
+    let spec = ManifoldSpec {
+        count,
+        seed: 4,
+        ..ManifoldSpec::default()
+    };
+    GeometricSampler::new(&part)
+        .unwrap()
+        .sample(&spec, &mut |_| {})
+        .unwrap()
+}
+
+/// (translation error mm, rotation error deg) of `estimate` against `truth`.
+fn error(estimate: &Isometry3<f64>, truth: &Isometry3<f64>) -> (f64, f64) {
+    let e = truth.inverse() * estimate;
+    (
+        e.translation.vector.norm() * 1e3,
+        e.rotation.angle().to_degrees(),
+    )
+}
+
+struct Case {
+    truth: Isometry3<f64>,
+    initial: Isometry3<f64>,
+    observations: Vec<Isometry3<f64>>,
+}
+
+fn case(manifold: &[Pose6], hole_error: PoseVec) -> Case {
+    let truth = Isometry3::translation(0.55, 0.02, 0.10)
+        * PoseVec([0.0, 0.0, 0.0, 1.0, -2.0, 3.0]).to_isometry();
+    // Contact poses on the manifold, seen from the base frame through the true hole.
+    let observations = manifold
+        .iter()
+        .step_by(manifold.len() / 100)
+        .take(100)
+        .map(|p| truth * PoseVec(*p).to_isometry())
+        .collect();
+    Case {
+        truth,
+        initial: truth * hole_error.to_isometry(),
+        observations,
+    }
+}
+
+#[test]
+fn consistent_composition_recovers_the_hole_and_the_paper_form_does_not() {
+    let manifold = gear_manifold(20_000);
+    let kd = KdProjection::new(manifold.clone(), MetricScale::default()).unwrap();
+    for hole_error in [
+        PoseVec([0.6, -0.4, 0.0, 0.5, -0.3, 0.8]),
+        PoseVec([-0.3, 0.5, 0.0, -0.6, 0.4, -0.5]),
+    ] {
+        let c = case(&manifold, hole_error);
+        let initial = error(&c.initial, &c.truth);
+        let consistent = RegistrationParams {
+            composition: Composition::Consistent,
+            ..RegistrationParams::default()
+        };
+        let r = register(&c.observations, &c.initial, &kd, &consistent).unwrap();
+        let (t, rot) = error(&r.estimate, &c.truth);
+        eprintln!(
+            "{hole_error:?}: initial {initial:?}, consistent -> {t:.4} mm {rot:.4} deg in {} iterations",
+            r.iterations
+        );
+        assert!(t < 0.05 && rot < 0.05, "consistent: {t} mm, {rot} deg");
+        assert_eq!(r.history.len(), r.iterations);
+
+        let paper = RegistrationParams {
+            composition: Composition::Paper,
+            ..RegistrationParams::default()
+        };
+        let r = register(&c.observations, &c.initial, &kd, &paper).unwrap();
+        let (t, rot) = error(&r.estimate, &c.truth);
+        eprintln!("  paper's q^-1 m -> {t:.4} mm {rot:.4} deg");
+        assert!(
+            t > initial.0 || rot > initial.1,
+            "the paper's form as written should move away"
+        );
+    }
+}
+
+#[test]
+fn zero_error_stays_put() {
+    let manifold = gear_manifold(5_000);
+    let kd = KdProjection::new(manifold.clone(), MetricScale::default()).unwrap();
+    let c = case(&manifold, PoseVec([0.0; 6]));
+    let r = register(
+        &c.observations,
+        &c.initial,
+        &kd,
+        &RegistrationParams::default(),
+    )
+    .unwrap();
+    let (t, rot) = error(&r.estimate, &c.truth);
+    assert!(t < 1e-9 && rot < 1e-9, "{t} {rot}");
+    assert_eq!(r.iterations, 1, "converged at once");
+}
