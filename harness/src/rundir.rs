@@ -23,6 +23,8 @@ pub struct TrialTiming<'a> {
     pub policy: &'a str,
     pub wall_time_s: f64,
     pub sim_time_s: f64,
+    /// Wall time of the registration (manifold policy).
+    pub registration_time_s: Option<f64>,
 }
 
 impl RunDir {

@@ -9,6 +9,7 @@ use policies::manifold::ManifoldSpec;
 use policies::part::PartSpec;
 use policies::projection::MetricScale;
 use policies::projection::mlp::MlpConfig;
+use policies::registered::ManifoldPolicyParams;
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, thiserror::Error)]
@@ -58,12 +59,15 @@ impl Backend {
 pub enum PolicyKind {
     /// The paper's direct-insertion baseline.
     Direct,
+    /// The paper's method: observations registered to the contact manifold.
+    Manifold,
 }
 
 impl PolicyKind {
     pub fn name(self) -> &'static str {
         match self {
             Self::Direct => "direct",
+            Self::Manifold => "manifold",
         }
     }
 }
@@ -91,6 +95,9 @@ pub struct Scenario {
     pub policies: Vec<PolicyKind>,
     #[serde(default)]
     pub direct: DirectParams,
+    /// The manifold policy (its search is `direct.search`, shared with the baseline).
+    #[serde(default)]
+    pub manifold_policy: ManifoldPolicyParams,
     #[serde(default)]
     pub manifold: ManifoldSpec,
     #[serde(default)]

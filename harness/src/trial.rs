@@ -4,6 +4,8 @@ use nalgebra::{Isometry3, Translation3};
 use policies::direct;
 use policies::part::Part;
 use policies::pose::PoseVec;
+use policies::projection::Projection;
+use policies::registered::{self, Belief};
 use policies::robot::{Robot, RobotError};
 use policies::session::{Limits, Session, Stop};
 use rand::{Rng, SeedableRng};
@@ -84,13 +86,23 @@ impl TrialCell for crate::python::env::PyEnv {
     }
 }
 
+/// A trial's record and the wall time its registration took (not reproducible, so
+/// reported apart from the record).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrialResult {
+    pub record: TrialRecord,
+    pub registration_time_s: Option<f64>,
+}
+
+/// Runs one policy on one trial. `projection` is required by the manifold policy.
 pub fn run_trial(
     cell: &mut dyn TrialCell,
     scenario: &Scenario,
     part: &Part,
     spec: &TrialSpec,
     policy: PolicyKind,
-) -> TrialRecord {
+    projection: Option<&dyn Projection>,
+) -> TrialResult {
     let nominal = nominal_hole(scenario);
     let true_hole = nominal * spec.hole_error.to_isometry();
     let estimate = nominal;
@@ -110,13 +122,18 @@ pub fn run_trial(
         peak_force_n: 0.0,
         max_penetration_mm: 0.0,
         sim_time_s: 0.0,
+        observations: 0,
+        registration_iterations: 0,
     };
     let start = scenario.direct.start_pose(&estimate);
     let initial = match cell.reset(spec.seed, &true_hole, &start) {
         Ok(state) => state,
         Err(e) => {
             (record.outcome, record.reason) = robot_failure(&e);
-            return record;
+            return TrialResult {
+                record,
+                registration_time_s: None,
+            };
         }
     };
     let limits = Limits {
@@ -131,9 +148,31 @@ pub fn run_trial(
         scenario.control.damping_ratio,
         initial,
     );
-    let result = match policy {
-        PolicyKind::Direct => direct::run(&mut session, &estimate, &scenario.direct),
+    let mut belief = Belief::default();
+    let result = match (policy, projection) {
+        (PolicyKind::Direct, _) => direct::run(&mut session, &estimate, &scenario.direct),
+        (PolicyKind::Manifold, Some(projection)) => registered::run(
+            &mut session,
+            &estimate,
+            &scenario.direct,
+            &scenario.manifold_policy,
+            projection,
+            &mut belief,
+        ),
+        (PolicyKind::Manifold, None) => {
+            record.reason = "the manifold policy needs a projection (internal error)".into();
+            return TrialResult {
+                record,
+                registration_time_s: None,
+            };
+        }
     };
+    if let Some(registered) = &belief.registration {
+        record.estimate_error =
+            PoseVec::from_isometry(&(true_hole.inverse() * registered.estimate)).0;
+        record.registration_iterations = registered.iterations;
+    }
+    record.observations = belief.observations;
     let depth_mm = -(true_hole.inverse() * session.state.peg).translation.z * 1e3;
     let full_mm = part.spec.depth_mm - scenario.success.depth_tolerance_mm;
     record.depth_mm = depth_mm;
@@ -160,7 +199,13 @@ pub fn run_trial(
         Err(stop @ Stop::TimeLimit { .. }) => (Outcome::Timeout, stop.to_string()),
         Err(Stop::Robot(e)) => robot_failure(&e),
     };
-    record
+    TrialResult {
+        registration_time_s: belief
+            .registration
+            .as_ref()
+            .map(|_| belief.registration_time_s),
+        record,
+    }
 }
 
 fn robot_failure(error: &RobotError) -> (Outcome, String) {

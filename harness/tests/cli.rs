@@ -232,3 +232,126 @@ fn python_exception_is_recorded_as_error_with_its_traceback() {
         );
     }
 }
+
+fn write_scenario(dir: &Path, text: &str) -> PathBuf {
+    let path = dir.join("scenario.yaml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn harness_with_cache(args: &[&str], cache: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_harness"))
+        .args(args)
+        .current_dir(root())
+        .env("HARNESS_CACHE", cache)
+        .env_remove("HARNESS_PYTHON")
+        .env_remove("VIRTUAL_ENV")
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn manifold_build_caches_and_eval_reports_errors_and_times() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cache = tmp.path().join("cache");
+    let scenario = write_scenario(
+        tmp.path(),
+        "name: m\npart: {kind: cross, clearance_mm: 0.1}\nmanifold: {count: 600}\n\
+         projection: {mlp: {width: 32, hidden_layers: 2, epochs: 3, batch_size: 128}}\n",
+    );
+    let s = scenario.to_str().unwrap();
+    let first = harness_with_cache(&["manifold", "build", s], &cache);
+    assert!(first.status.success(), "{}", text(&first.stderr));
+    assert!(
+        text(&first.stdout).contains("600 poses (geometric sampler, seed 0), built"),
+        "{}",
+        text(&first.stdout)
+    );
+    let again = harness_with_cache(&["manifold", "build", s], &cache);
+    assert!(
+        text(&again.stdout).contains("reused from the cache"),
+        "{}",
+        text(&again.stdout)
+    );
+    let eval = harness_with_cache(&["manifold", "eval", s, "--queries", "200"], &cache);
+    assert!(eval.status.success(), "{}", text(&eval.stderr));
+    let out = text(&eval.stdout);
+    assert!(out.contains("2 x 32") && out.contains("trained"), "{out}");
+    assert!(
+        out.contains("held-out queries: 200") && out.contains("time per 100 poses: kd-tree"),
+        "{out}"
+    );
+    let files: Vec<String> = std::fs::read_dir(&cache)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(
+        files
+            .iter()
+            .any(|f| f.starts_with("manifold-cross-") && f.ends_with(".safetensors")),
+        "{files:?}"
+    );
+    assert!(
+        files.iter().any(|f| f.starts_with("mlp-cross-")),
+        "{files:?}"
+    );
+}
+
+#[test]
+fn manifold_policy_runs_paired_with_the_baseline_and_prints_table_one() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cache = tmp.path().join("cache");
+    let scenario = write_scenario(
+        tmp.path(),
+        "name: paired\nseed: 3\ntrials: 2\npart: {kind: gear, clearance_mm: 0.3, depth_mm: 8}\n\
+         hole: {error_xy_mm: 1.0, error_rotation_deg: 0.5}\npolicies: [direct, manifold]\n\
+         manifold: {count: 3000}\nprojection: {kind: kdtree}\nsuccess: {time_limit_s: 40}\n",
+    );
+    let out = tmp.path().join("out");
+    let o = harness_with_cache(
+        &[
+            "run",
+            scenario.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        &cache,
+    );
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let stdout = text(&o.stdout);
+    assert!(
+        stdout.contains("Table I") && stdout.contains("Success, manifold [%]"),
+        "{stdout}"
+    );
+    let dir = run_dir(&out);
+    let jsonl = std::fs::read_to_string(dir.join("results.jsonl")).unwrap();
+    let records: Vec<reports::TrialRecord> = jsonl
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(records.len(), 4);
+    let manifold: Vec<_> = records.iter().filter(|r| r.policy == "manifold").collect();
+    assert_eq!(manifold.len(), 2);
+    // Same draws for both policies: a paired comparison.
+    for m in &manifold {
+        let d = records
+            .iter()
+            .find(|r| r.policy == "direct" && r.trial == m.trial)
+            .unwrap();
+        assert_eq!(d.hole_error, m.hole_error);
+        if m.observations > 0 {
+            assert!(m.registration_iterations >= 1);
+            assert_ne!(
+                m.estimate_error, d.estimate_error,
+                "registration changed the estimate"
+            );
+        }
+    }
+    let timing = std::fs::read_to_string(dir.join("timing.jsonl")).unwrap();
+    assert!(
+        timing
+            .lines()
+            .any(|l| l.contains("\"registration_time_s\":") && !l.contains("null"))
+            || manifold.iter().all(|m| m.observations == 0)
+    );
+}

@@ -7,6 +7,7 @@ pub mod part;
 pub mod pose;
 pub mod primitives;
 pub mod projection;
+pub mod registered;
 pub mod registration;
 pub mod robot;
 pub mod se3;

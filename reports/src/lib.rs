@@ -3,5 +3,6 @@
 
 pub mod record;
 pub mod summary;
+pub mod table_one;
 
 pub use record::{Outcome, TrialRecord};

@@ -61,4 +61,10 @@ pub struct TrialRecord {
     pub peak_force_n: f64,
     pub max_penetration_mm: f64,
     pub sim_time_s: f64,
+    /// Contact observations registered (manifold policy; 0 otherwise).
+    #[serde(default)]
+    pub observations: usize,
+    /// Registration iterations run (manifold policy; 0 otherwise).
+    #[serde(default)]
+    pub registration_iterations: usize,
 }

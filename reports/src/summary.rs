@@ -93,6 +93,8 @@ mod tests {
             peak_force_n: 0.0,
             max_penetration_mm: pen,
             sim_time_s: 1.0,
+            observations: 0,
+            registration_iterations: 0,
         }
     }
 

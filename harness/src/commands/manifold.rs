@@ -1,5 +1,7 @@
 //! `harness manifold build|train|eval SCENARIO`
 
+use std::io::Write;
+
 use harness::offline::{self, BuiltManifold, ErrorStats};
 use harness::python::bootstrap;
 use harness::scenario::Scenario;
@@ -15,12 +17,12 @@ pub fn run(ctx: &Ctx, command: &ManifoldCommand) -> Result<(), Failure> {
     match command {
         ManifoldCommand::Build(args) => {
             let (scenario, part) = prepare(ctx, args)?;
-            build(ctx, &scenario, &part)?;
+            build(ctx, &scenario, &part, &mut std::io::stdout())?;
             Ok(())
         }
         ManifoldCommand::Train(args) => {
             let (scenario, part) = prepare(ctx, args)?;
-            train(ctx, &scenario, &part)?;
+            train(ctx, &scenario, &part, &mut std::io::stdout())?;
             Ok(())
         }
         ManifoldCommand::Eval(args) => eval(ctx, args),
@@ -58,7 +60,13 @@ fn bar(len: u64, template: &str) -> ProgressBar {
     bar
 }
 
-fn build(ctx: &Ctx, scenario: &Scenario, part: &Part) -> Result<BuiltManifold, Failure> {
+/// Builds or reuses the manifold; its one-line summary goes to `out`.
+pub fn build(
+    ctx: &Ctx,
+    scenario: &Scenario,
+    part: &Part,
+    out: &mut dyn Write,
+) -> Result<BuiltManifold, Failure> {
     let progress = bar(
         scenario.manifold.count as u64,
         "{bar:40} {pos}/{len} contact poses  {elapsed} (eta {eta})",
@@ -68,7 +76,8 @@ fn build(ctx: &Ctx, scenario: &Scenario, part: &Part) -> Result<BuiltManifold, F
     })
     .map_err(|e| Failure::Runtime(e.into()))?;
     progress.finish_and_clear();
-    println!(
+    let _ = writeln!(
+        out,
         "manifold: {} poses ({} sampler, seed {}), {} in {:.1} s: {}",
         built.manifold.poses.len(),
         built.manifold.meta.sampler,
@@ -84,12 +93,14 @@ fn build(ctx: &Ctx, scenario: &Scenario, part: &Part) -> Result<BuiltManifold, F
     Ok(built)
 }
 
-fn train(
+/// Builds or reuses the manifold and the MLP; summaries go to `out`.
+pub fn train(
     ctx: &Ctx,
     scenario: &Scenario,
     part: &Part,
+    out: &mut dyn Write,
 ) -> Result<(KdProjection, offline::TrainedMlp), Failure> {
-    let built = build(ctx, scenario, part)?;
+    let built = build(ctx, scenario, part, out)?;
     let kd = KdProjection::new(built.manifold.poses, scenario.projection.scale)
         .map_err(|e| Failure::Runtime(e.into()))?;
     let cfg = &scenario.projection.mlp;
@@ -109,7 +120,8 @@ fn train(
     )
     .map_err(|e| Failure::Runtime(e.into()))?;
     progress.finish_and_clear();
-    println!(
+    let _ = writeln!(
+        out,
         "mlp: {} x {} {:?}, {} parameters, {} in {:.1} s{}: {}",
         cfg.hidden_layers,
         cfg.width,
@@ -133,7 +145,7 @@ fn train(
 
 fn eval(ctx: &Ctx, args: &ManifoldArgs) -> Result<(), Failure> {
     let (scenario, part) = prepare(ctx, args)?;
-    let (kd, trained) = train(ctx, &scenario, &part)?;
+    let (kd, trained) = train(ctx, &scenario, &part, &mut std::io::stdout())?;
     let e = offline::evaluate(&scenario, &kd, &trained.mlp, args.queries)
         .map_err(|e| Failure::Runtime(e.into()))?;
     let row = |name: &str, s: &ErrorStats| {

@@ -11,8 +11,13 @@ use crate::cli::RunArgs;
 use harness::python::{bootstrap, env::PyEnv};
 use harness::rundir::{RunDir, TrialTiming, utc_stamp};
 use harness::scenario::Backend;
+use harness::scenario::{PolicyKind, ProjectionKind, Scenario};
 use harness::scene::scene_config;
+use harness::trial::TrialResult;
 use harness::trial::{run_trial, trial_spec};
+use policies::part::Part;
+use policies::projection::Projection;
+use policies::projection::kdtree::KdProjection;
 
 pub fn run(ctx: &Ctx, args: &RunArgs) -> Result<(), Failure> {
     let (mut scenario, part) = load(&args.scenario)?;
@@ -36,6 +41,11 @@ pub fn run(ctx: &Ctx, args: &RunArgs) -> Result<(), Failure> {
     }
 
     let python = bootstrap::prepare(&ctx.root).map_err(|e| Failure::Environment(e.into()))?;
+    let projection = if scenario.policies.contains(&PolicyKind::Manifold) {
+        Some(projection(ctx, &scenario, &part)?)
+    } else {
+        None
+    };
     let config = scene_config(&scenario, &part).to_string();
     let mut env = PyEnv::new(&config).map_err(|e| Failure::Runtime(e.into()))?;
     let versions = PyEnv::versions().map_err(|e| Failure::Runtime(e.into()))?;
@@ -76,18 +86,36 @@ pub fn run(ctx: &Ctx, args: &RunArgs) -> Result<(), Failure> {
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     let mut records = Vec::with_capacity(total as usize);
+    let mut registration_s: std::collections::BTreeMap<String, Vec<f64>> = Default::default();
     for index in 0..scenario.trials {
         let spec = trial_spec(&scenario, index);
         for &policy in &scenario.policies {
             let started = Instant::now();
-            let record = run_trial(&mut env, &scenario, &part, &spec, policy);
+            let TrialResult {
+                record,
+                registration_time_s,
+            } = run_trial(
+                &mut env,
+                &scenario,
+                &part,
+                &spec,
+                policy,
+                projection.as_deref(),
+            );
             let timing = TrialTiming {
                 trial: index,
                 policy: policy.name(),
                 wall_time_s: started.elapsed().as_secs_f64(),
                 sim_time_s: record.sim_time_s,
+                registration_time_s,
             };
             run_dir.append(&record, &timing).map_err(Failure::Runtime)?;
+            if let Some(t) = registration_time_s {
+                registration_s
+                    .entry(record.part.clone())
+                    .or_default()
+                    .push(t);
+            }
             progress.set_message(format!(
                 "trial {index} {}: {}",
                 policy.name(),
@@ -99,9 +127,28 @@ pub fn run(ctx: &Ctx, args: &RunArgs) -> Result<(), Failure> {
     }
     progress.finish_and_clear();
     print!("{}", reports::summary::table(&records));
+    print!("{}", reports::table_one::table(&records, &registration_s));
     eprintln!(
         "harness: results in {}/results.jsonl",
         run_dir.path.display()
     );
     Ok(())
+}
+
+/// The manifold policy's projection, built or taken from the cache (summaries on stderr:
+/// stdout is for the results table).
+fn projection(ctx: &Ctx, scenario: &Scenario, part: &Part) -> Result<Box<dyn Projection>, Failure> {
+    let mut log = std::io::stderr();
+    Ok(match scenario.projection.kind {
+        ProjectionKind::Kdtree => {
+            let built = super::manifold::build(ctx, scenario, part, &mut log)?;
+            Box::new(
+                KdProjection::new(built.manifold.poses, scenario.projection.scale)
+                    .map_err(|e| Failure::Runtime(e.into()))?,
+            )
+        }
+        ProjectionKind::Mlp => {
+            Box::new(super::manifold::train(ctx, scenario, part, &mut log)?.1.mlp)
+        }
+    })
 }

@@ -1,0 +1,231 @@
+//! A table shaped like the paper's Table I: per part, the manifold policy's pose-estimate
+//! errors and both policies' success rates on the same (paired) trials.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+
+use crate::record::{Outcome, TrialRecord};
+
+fn mean_std(values: &[f64]) -> (f64, f64) {
+    if values.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let n = values.len() as f64;
+    let mean = values.iter().sum::<f64>() / n;
+    (
+        mean,
+        (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n).sqrt(),
+    )
+}
+
+/// The `q`-quantile (nearest rank) of `values`.
+pub fn quantile(values: &[f64], q: f64) -> f64 {
+    if values.is_empty() {
+        return f64::NAN;
+    }
+    let mut sorted = values.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let rank = ((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len());
+    sorted[rank - 1]
+}
+
+/// One column of the table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PartColumn {
+    pub clearance_mm: f64,
+    pub paired_trials: usize,
+    /// |x|, |y| errors of the registered estimate, mm.
+    pub translation_mae_mm: f64,
+    pub translation_std_mm: f64,
+    /// |alpha|, |beta|, |gamma| errors, deg.
+    pub rotation_mae_deg: f64,
+    pub rotation_std_deg: f64,
+    pub registered: usize,
+    pub success_direct: f64,
+    pub success_manifold: f64,
+}
+
+/// Columns by (part, backend); only trials run by both policies count.
+pub fn columns(records: &[TrialRecord]) -> BTreeMap<(String, String), PartColumn> {
+    let mut by_trial: BTreeMap<
+        (String, String, u32),
+        (Option<&TrialRecord>, Option<&TrialRecord>),
+    > = BTreeMap::new();
+    for r in records {
+        let slot = by_trial
+            .entry((r.part.clone(), r.backend.clone(), r.trial))
+            .or_default();
+        match r.policy.as_str() {
+            "direct" => slot.0 = Some(r),
+            "manifold" => slot.1 = Some(r),
+            _ => {}
+        }
+    }
+    let mut grouped: BTreeMap<(String, String), Vec<(&TrialRecord, &TrialRecord)>> =
+        BTreeMap::new();
+    for ((part, backend, _), pair) in by_trial {
+        if let (Some(d), Some(m)) = pair {
+            grouped.entry((part, backend)).or_default().push((d, m));
+        }
+    }
+    grouped
+        .into_iter()
+        .map(|(key, pairs)| {
+            let registered: Vec<&TrialRecord> = pairs
+                .iter()
+                .map(|(_, m)| *m)
+                .filter(|m| m.registration_iterations > 0)
+                .collect();
+            let trans: Vec<f64> = registered
+                .iter()
+                .flat_map(|m| [m.estimate_error[0].abs(), m.estimate_error[1].abs()])
+                .collect();
+            let rot: Vec<f64> = registered
+                .iter()
+                .flat_map(|m| m.estimate_error[3..].iter().map(|v| v.abs()))
+                .collect();
+            let (tm, ts) = mean_std(&trans);
+            let (rm, rs) = mean_std(&rot);
+            let rate = |manifold: bool| {
+                pairs
+                    .iter()
+                    .filter(|(d, m)| if manifold { m } else { d }.outcome == Outcome::Inserted)
+                    .count() as f64
+                    / pairs.len() as f64
+            };
+            let column = PartColumn {
+                clearance_mm: pairs[0].0.clearance_mm,
+                paired_trials: pairs.len(),
+                translation_mae_mm: tm,
+                translation_std_mm: ts,
+                rotation_mae_deg: rm,
+                rotation_std_deg: rs,
+                registered: registered.len(),
+                success_direct: rate(false),
+                success_manifold: rate(true),
+            };
+            (key, column)
+        })
+        .collect()
+}
+
+/// The table as text, with registration time (ms) per part when `registration_s` has it.
+pub fn table(records: &[TrialRecord], registration_s: &BTreeMap<String, Vec<f64>>) -> String {
+    let cols = columns(records);
+    if cols.is_empty() {
+        return String::new();
+    }
+    let mut out = String::new();
+    let _ = write!(out, "{:<34}", "Table I");
+    for (part, backend) in cols.keys() {
+        let _ = write!(out, " {:>18}", format!("{part}/{backend}"));
+    }
+    out.push('\n');
+    let rows: [(&str, fn(&PartColumn) -> String); 9] = [
+        ("Clearance [mm]", |c| format!("{:.1}", c.clearance_mm)),
+        ("Paired trials", |c| c.paired_trials.to_string()),
+        ("Registered", |c| c.registered.to_string()),
+        ("Translation MAE (x, y) [mm]", |c| {
+            format!("{:.3}", c.translation_mae_mm)
+        }),
+        ("Translation std [mm]", |c| {
+            format!("{:.3}", c.translation_std_mm)
+        }),
+        ("Rotation MAE [deg]", |c| {
+            format!("{:.3}", c.rotation_mae_deg)
+        }),
+        ("Rotation std [deg]", |c| {
+            format!("{:.3}", c.rotation_std_deg)
+        }),
+        ("Success, direct insertion [%]", |c| {
+            format!("{:.1}", 100.0 * c.success_direct)
+        }),
+        ("Success, manifold [%]", |c| {
+            format!("{:.1}", 100.0 * c.success_manifold)
+        }),
+    ];
+    for (name, cell) in rows {
+        let _ = write!(out, "{name:<34}");
+        for c in cols.values() {
+            let _ = write!(out, " {:>18}", cell(c));
+        }
+        out.push('\n');
+    }
+    let _ = write!(out, "{:<34}", "Registration [ms] mean / p95");
+    for (part, _) in cols.keys() {
+        let times = registration_s.get(part).map(Vec::as_slice).unwrap_or(&[]);
+        let (mean, _) = mean_std(times);
+        let _ = write!(
+            out,
+            " {:>18}",
+            format!("{:.1} / {:.1}", 1e3 * mean, 1e3 * quantile(times, 0.95))
+        );
+    }
+    out.push('\n');
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn record(
+        trial: u32,
+        policy: &str,
+        outcome: Outcome,
+        err: [f64; 6],
+        iterations: usize,
+    ) -> TrialRecord {
+        TrialRecord {
+            scenario: "s".into(),
+            part: "gear".into(),
+            clearance_mm: 0.3,
+            backend: "mujoco".into(),
+            policy: policy.into(),
+            trial,
+            seed: 0,
+            outcome,
+            reason: String::new(),
+            hole_error: [0.0; 6],
+            estimate_error: err,
+            depth_mm: 0.0,
+            peak_force_n: 0.0,
+            max_penetration_mm: 0.0,
+            sim_time_s: 0.0,
+            observations: 100,
+            registration_iterations: iterations,
+        }
+    }
+
+    #[test]
+    fn pairs_trials_and_averages_absolute_errors() {
+        let records = vec![
+            record(0, "direct", Outcome::Jammed, [5.0; 6], 0),
+            record(
+                0,
+                "manifold",
+                Outcome::Inserted,
+                [0.1, -0.3, 9.0, 1.0, -2.0, 0.0],
+                10,
+            ),
+            record(1, "direct", Outcome::Inserted, [5.0; 6], 0),
+            record(
+                1,
+                "manifold",
+                Outcome::Inserted,
+                [-0.2, 0.2, 9.0, 0.0, 0.0, 3.0],
+                12,
+            ),
+            // Unpaired: ignored.
+            record(2, "direct", Outcome::Inserted, [5.0; 6], 0),
+        ];
+        let cols = columns(&records);
+        let c = &cols[&("gear".to_owned(), "mujoco".to_owned())];
+        assert_eq!(c.paired_trials, 2);
+        assert!((c.translation_mae_mm - 0.2).abs() < 1e-12, "z is excluded");
+        assert!((c.rotation_mae_deg - 1.0).abs() < 1e-12);
+        assert!((c.success_direct - 0.5).abs() < 1e-12 && (c.success_manifold - 1.0).abs() < 1e-12);
+        assert_eq!(quantile(&[3.0, 1.0, 2.0, 4.0], 0.95), 4.0);
+        assert_eq!(quantile(&[3.0, 1.0, 2.0, 4.0], 0.5), 2.0);
+    }
+}
