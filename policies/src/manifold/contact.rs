@@ -1,7 +1,8 @@
 //! The paper's sampler: probe the hole with the robot and keep the poses in contact.
 //!
 //! The hole is at a known pose. The peg is inserted to a series of depths from the
-//! region's shallow end to its deep end; at each depth a spiral in x, y and oscillation
+//! region's shallow end to its deep end; at each depth (held in z, so the peg does not
+//! sink to the floor) a spiral in x, y and oscillation
 //! in alpha, beta, gamma under low-stiffness impedance push it against the walls, with
 //! amplitudes that shrink with depth (the constrained space is smaller deeper in, and
 //! smaller motions protect the parts) and random perturbations of the setpoint (against
@@ -24,8 +25,6 @@ use crate::session::Session;
 #[serde(deny_unknown_fields, default)]
 pub struct ContactSamplerParams {
     pub stiffness: [f64; 6],
-    /// Force pressing the peg down while probing.
-    pub press_force_n: f64,
     /// Sensed force above which a pose counts as contact.
     pub force_threshold_n: f64,
     /// Spiral radius at the shallow and at the deep end of the region, mm.
@@ -45,7 +44,6 @@ impl Default for ContactSamplerParams {
     fn default() -> Self {
         Self {
             stiffness: [300.0, 300.0, 500.0, 10.0, 10.0, 10.0],
-            press_force_n: 3.0,
             force_threshold_n: 2.0,
             xy_amplitude_mm: [1.5, 0.6],
             rotation_amplitude_deg: [4.0, 1.5],
@@ -83,60 +81,69 @@ impl Sampler for ContactSampler<'_, '_> {
         let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
         let (shallow, deep) = (spec.region.min_depth_mm, spec.region.max_depth_mm.max(0.0));
         let levels = p.levels.max(1);
-        let per_level = spec.count.div_ceil(levels);
         let mut poses = Vec::with_capacity(spec.count);
-        for level in 0..levels {
-            let s = if levels == 1 {
-                1.0
-            } else {
-                level as f64 / (levels - 1) as f64
-            };
-            let depth_mm = shallow.abs().max(0.3) + s * (deep - shallow.abs().max(0.3));
-            let amp_xy =
-                (p.xy_amplitude_mm[0] + s * (p.xy_amplitude_mm[1] - p.xy_amplitude_mm[0])) * 1e-3;
-            let amp_rot = (p.rotation_amplitude_deg[0]
-                + s * (p.rotation_amplitude_deg[1] - p.rotation_amplitude_deg[0]))
-                .to_radians();
-            // Insert straight to this depth, aligned with the (known) hole.
-            let aligned = local_translation(0.0, 0.0, -depth_mm * 1e-3);
-            primitives::move_to(self.session, &self.hole, &aligned, 0.01, 0.2, p.stiffness)?;
-            let start = poses.len();
-            let t0 = self.session.time_s();
-            let max_steps = 40 * per_level;
-            let mut steps = 0;
-            while poses.len() - start < per_level && steps < max_steps {
-                let t = self.session.time_s() - t0;
-                steps += 1;
-                let phase = TAU * t / p.spiral_period_s;
-                // Radius breathes between 0 and the amplitude: both centre and walls.
-                let radius = amp_xy * (0.5 - 0.5 * (phase / 7.0).cos());
-                let f = p.rotation_frequency_hz;
-                let noise = |rng: &mut ChaCha8Rng, std: f64| rng.random_range(-std..=std);
-                let press = p.press_force_n / p.stiffness[2].max(1e-9);
-                let rel = local_translation(
-                    radius * phase.cos() + noise(&mut rng, p.perturbation_mm * 1e-3),
-                    radius * phase.sin() + noise(&mut rng, p.perturbation_mm * 1e-3),
-                    -depth_mm * 1e-3 - press,
-                ) * local_rotation(
-                    amp_rot * (TAU * f[0] * t).sin()
-                        + noise(&mut rng, p.perturbation_deg.to_radians()),
-                    amp_rot * (TAU * f[1] * t).sin()
-                        + noise(&mut rng, p.perturbation_deg.to_radians()),
-                    amp_rot * (TAU * f[2] * t).sin()
-                        + noise(&mut rng, p.perturbation_deg.to_radians()),
-                );
-                let state = self.session.impedance(self.hole * rel, p.stiffness)?;
-                if state.force_norm() > p.force_threshold_n {
-                    let h_t_p = self.hole.inverse() * state.peg;
-                    poses.push(PoseVec::from_isometry(&h_t_p).0);
-                    if poses.len() % 500 == 0 {
-                        progress(poses.len());
+        // Rounds over the levels until the count is reached (a level that finds few
+        // contacts is made up by the others), at most four.
+        for _round in 0..4 {
+            if poses.len() >= spec.count {
+                break;
+            }
+            for level in 0..levels {
+                let s = if levels == 1 {
+                    1.0
+                } else {
+                    level as f64 / (levels - 1) as f64
+                };
+                let depth_mm = shallow.abs().max(0.3) + s * (deep - shallow.abs().max(0.3));
+                let amp_xy = (p.xy_amplitude_mm[0]
+                    + s * (p.xy_amplitude_mm[1] - p.xy_amplitude_mm[0]))
+                    * 1e-3;
+                let amp_rot = (p.rotation_amplitude_deg[0]
+                    + s * (p.rotation_amplitude_deg[1] - p.rotation_amplitude_deg[0]))
+                    .to_radians();
+                // Insert straight to this depth, aligned with the (known) hole.
+                let aligned = local_translation(0.0, 0.0, -depth_mm * 1e-3);
+                primitives::move_to(self.session, &self.hole, &aligned, 0.01, 0.2, p.stiffness)?;
+                // Each level takes an equal share of what is still missing, so a level that
+                // found fewer contacts is made up by the later ones.
+                let share = (spec.count - poses.len()).div_ceil(levels - level);
+                let start = poses.len();
+                let t0 = self.session.time_s();
+                let max_steps = 40 * share;
+                let mut steps = 0;
+                while poses.len() - start < share && steps < max_steps {
+                    let t = self.session.time_s() - t0;
+                    steps += 1;
+                    let phase = TAU * t / p.spiral_period_s;
+                    // Radius breathes between 0 and the amplitude: both centre and walls.
+                    let radius = amp_xy * (0.5 - 0.5 * (phase / 7.0).cos());
+                    let f = p.rotation_frequency_hz;
+                    let noise = |rng: &mut ChaCha8Rng, std: f64| rng.random_range(-std..=std);
+                    let rel = local_translation(
+                        radius * phase.cos() + noise(&mut rng, p.perturbation_mm * 1e-3),
+                        radius * phase.sin() + noise(&mut rng, p.perturbation_mm * 1e-3),
+                        -depth_mm * 1e-3,
+                    ) * local_rotation(
+                        amp_rot * (TAU * f[0] * t).sin()
+                            + noise(&mut rng, p.perturbation_deg.to_radians()),
+                        amp_rot * (TAU * f[1] * t).sin()
+                            + noise(&mut rng, p.perturbation_deg.to_radians()),
+                        amp_rot * (TAU * f[2] * t).sin()
+                            + noise(&mut rng, p.perturbation_deg.to_radians()),
+                    );
+                    let state = self.session.impedance(self.hole * rel, p.stiffness)?;
+                    if state.force_norm() > p.force_threshold_n {
+                        let h_t_p = self.hole.inverse() * state.peg;
+                        poses.push(PoseVec::from_isometry(&h_t_p).0);
+                        if poses.len() % 500 == 0 {
+                            progress(poses.len());
+                        }
                     }
                 }
+                // Back out to the shallow depth before the next level.
+                let up = local_translation(0.0, 0.0, -shallow.abs().max(0.3) * 1e-3);
+                primitives::move_to(self.session, &self.hole, &up, 0.01, 0.1, p.stiffness)?;
             }
-            // Back out to the shallow depth before the next level.
-            let up = local_translation(0.0, 0.0, -shallow.abs().max(0.3) * 1e-3);
-            primitives::move_to(self.session, &self.hole, &up, 0.01, 0.1, p.stiffness)?;
         }
         poses.truncate(spec.count);
         progress(poses.len());
