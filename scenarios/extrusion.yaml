@@ -1,4 +1,4 @@
-# The paper's extrusion (1.0 mm clearance per side): direct-insertion baseline trials.
+# The paper's extrusion (1.0 mm clearance per side): direct insertion against manifold registration, paired trials.
 # Every setting not given here takes the default documented in docs/scenario.md.
 name: extrusion
 seed: 1
@@ -16,4 +16,4 @@ success:
   depth_tolerance_mm: 0.5
   time_limit_s: 60
   jam_force_n: 60
-policies: [direct]
+policies: [direct, manifold]
