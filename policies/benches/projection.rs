@@ -2,6 +2,8 @@
 //! paper's 4096. Cost does not depend on the weights' values, so the MLPs are freshly
 //! initialised rather than trained. Run: `cargo bench -p policies --bench projection`.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use criterion::{Criterion, criterion_group, criterion_main};
 use policies::manifold::geometric::GeometricSampler;
 use policies::manifold::{ManifoldSpec, Pose6, Sampler};

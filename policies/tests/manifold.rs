@@ -1,6 +1,8 @@
 //! The contact manifold and its projections: geometric samples touch, the kd-tree is
 //! exact, a small MLP learns the projection, files round-trip.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use policies::manifold::geometric::GeometricSampler;
 use policies::manifold::{Manifold, ManifoldMeta, ManifoldSpec, Pose6, Region, Sampler, store};
 use policies::part::{Part, PartKind, PartSpec};

@@ -1,5 +1,7 @@
 //! Exactness of the part geometry: decomposition, clearance and tilt limits (parry3d).
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use parry3d_f64::math::{Pose, Rot3, Vector};
 use parry3d_f64::query;

@@ -1,6 +1,8 @@
 //! Algorithm 1 on synthetic data: observations drawn from a known manifold, moved by a
 //! known hole error, registered back.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use nalgebra::Isometry3;
 use policies::manifold::geometric::GeometricSampler;
 use policies::manifold::{ManifoldSpec, Pose6, Sampler};

@@ -41,7 +41,7 @@ pub fn show(_ctx: &Ctx, args: &PartShowArgs) -> Result<(), Failure> {
         volume(&peg)
     );
     println!(
-        "hole block:  {} convex prisms, {} x {} mm, volume {:.1} mm^3",
+        "hole block:  {} convex prisms, {:.3} x {:.3} mm, volume {:.1} mm^3",
         hole.len(),
         part.block_mm[0],
         part.block_mm[1],
