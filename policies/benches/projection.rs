@@ -1,6 +1,7 @@
 //! Projection of 100 poses: exact kd-tree against the MLP at the default width and at the
 //! paper's 4096. Cost does not depend on the weights' values, so the MLPs are freshly
-//! initialised rather than trained. Run: `cargo bench -p policies --bench projection`.
+//! initialised rather than trained. Also Algorithm 1 at 100 observations x 50 iterations
+//! with each projection. Run: `cargo bench -p policies --bench projection`.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -8,9 +9,11 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use policies::manifold::geometric::GeometricSampler;
 use policies::manifold::{ManifoldSpec, Pose6, Sampler};
 use policies::part::{Part, PartKind, PartSpec};
+use policies::pose::PoseVec;
 use policies::projection::kdtree::KdProjection;
 use policies::projection::mlp::{MlpConfig, MlpProjection, offset_pose};
 use policies::projection::{MetricScale, Projection};
+use policies::registration::{RegistrationParams, register};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -46,6 +49,30 @@ fn projection(c: &mut Criterion) {
             b.iter(|| mlp.project(&queries).expect("mlp"))
         });
     }
+    group.finish();
+
+    // Algorithm 1 with 100 observations and exactly 50 iterations (no early stop).
+    let truth = nalgebra::Isometry3::translation(0.55, 0.0, 0.1);
+    let observations: Vec<_> = kd
+        .poses()
+        .iter()
+        .step_by(97)
+        .take(100)
+        .map(|p| truth * PoseVec(*p).to_isometry())
+        .collect();
+    let initial = truth * PoseVec([0.5, -0.3, 0.0, 0.5, 0.3, -0.4]).to_isometry();
+    let params = RegistrationParams {
+        convergence_mm_deg: 0.0,
+        ..RegistrationParams::default()
+    };
+    let mut group = c.benchmark_group("register_100_obs_50_iterations");
+    group.bench_function("kdtree_10k", |b| {
+        b.iter(|| register(&observations, &initial, &kd, &params).expect("kd"))
+    });
+    let mlp = MlpProjection::new(MlpConfig::default(), [0.0; 6], [1.0; 6]).expect("mlp");
+    group.bench_function(format!("mlp_4x{}", MlpConfig::default().width), |b| {
+        b.iter(|| register(&observations, &initial, &mlp, &params).expect("mlp"))
+    });
     group.finish();
 }
 
