@@ -68,3 +68,29 @@ pub struct TrialRecord {
     #[serde(default)]
     pub registration_iterations: usize,
 }
+
+#[cfg(test)]
+impl TrialRecord {
+    /// A gear record with zero errors, for tests.
+    pub(crate) fn for_test(trial: u32, policy: &str, outcome: Outcome) -> Self {
+        Self {
+            scenario: "s".into(),
+            part: "gear".into(),
+            clearance_mm: 0.3,
+            backend: "mujoco".into(),
+            policy: policy.into(),
+            trial,
+            seed: 0,
+            outcome,
+            reason: String::new(),
+            hole_error: [0.0; 6],
+            estimate_error: [0.0; 6],
+            depth_mm: 0.0,
+            peak_force_n: 0.0,
+            max_penetration_mm: 0.0,
+            sim_time_s: 0.0,
+            observations: 0,
+            registration_iterations: 0,
+        }
+    }
+}

@@ -78,23 +78,9 @@ mod tests {
 
     fn record(policy: &str, outcome: Outcome, pen: f64) -> TrialRecord {
         TrialRecord {
-            scenario: "s".into(),
-            part: "gear".into(),
-            clearance_mm: 0.3,
-            backend: "mujoco".into(),
-            policy: policy.into(),
-            trial: 0,
-            seed: 1,
-            outcome,
-            reason: String::new(),
-            hole_error: [0.0; 6],
-            estimate_error: [0.0; 6],
             depth_mm: 10.0,
-            peak_force_n: 0.0,
             max_penetration_mm: pen,
-            sim_time_s: 1.0,
-            observations: 0,
-            registration_iterations: 0,
+            ..TrialRecord::for_test(0, policy, outcome)
         }
     }
 
