@@ -177,23 +177,10 @@ mod tests {
         iterations: usize,
     ) -> TrialRecord {
         TrialRecord {
-            scenario: "s".into(),
-            part: "gear".into(),
-            clearance_mm: 0.3,
-            backend: "mujoco".into(),
-            policy: policy.into(),
-            trial,
-            seed: 0,
-            outcome,
-            reason: String::new(),
-            hole_error: [0.0; 6],
             estimate_error: err,
-            depth_mm: 0.0,
-            peak_force_n: 0.0,
-            max_penetration_mm: 0.0,
-            sim_time_s: 0.0,
             observations: 100,
             registration_iterations: iterations,
+            ..TrialRecord::for_test(trial, policy, outcome)
         }
     }
 
