@@ -1,7 +1,7 @@
 //! Pose vectors `[x, y, z, alpha, beta, gamma]` in mm and degrees (DESIGN.md), with
 //! `R = Rz(gamma) Ry(beta) Rx(alpha)`, and their conversion to metre isometries.
 
-use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use serde::{Deserialize, Serialize};
 
 /// A pose as the paper writes it: mm and degrees.
@@ -59,19 +59,10 @@ pub fn local_rotation(alpha: f64, beta: f64, gamma: f64) -> Isometry3<f64> {
     )
 }
 
-/// Rotation angle between two orientations, radians.
-pub fn angle_between(a: &Isometry3<f64>, b: &Isometry3<f64>) -> f64 {
-    a.rotation.angle_to(&b.rotation)
-}
-
-/// The unit z axis of a pose in its parent frame.
-pub fn z_axis(iso: &Isometry3<f64>) -> Vector3<f64> {
-    iso.rotation * Vector3::z()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::Vector3;
 
     #[test]
     fn pose_vector_round_trips_and_follows_zyx_convention() {
