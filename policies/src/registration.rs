@@ -38,6 +38,10 @@ pub struct RegistrationParams {
     pub composition: Composition,
     /// Stop when the update is smaller than this (mm and deg, summed norms).
     pub convergence_mm_deg: f64,
+    /// Keep the estimate's base-frame height at the initial one: the hole's z is known
+    /// (as in the paper), and the manifold is nearly invariant to sliding along the hole
+    /// axis, so a free z drifts and drags the tilt estimate with it.
+    pub known_z: bool,
 }
 
 impl Default for RegistrationParams {
@@ -46,6 +50,7 @@ impl Default for RegistrationParams {
             iterations: 50,
             composition: Composition::Consistent,
             convergence_mm_deg: 1e-4,
+            known_z: true,
         }
     }
 }
@@ -102,8 +107,12 @@ pub fn register(
             .collect();
         let update = se3::mean(&deltas, 1e-12, 20);
         estimate *= update;
-        for qi in &mut q {
-            *qi = update.inverse() * *qi;
+        if params.known_z {
+            estimate.translation.vector.z = initial_estimate.translation.vector.z;
+        }
+        // q_i <- U^-1 q_i, recomputed from the estimate (the same when z is free).
+        for (qi, a) in q.iter_mut().zip(observations) {
+            *qi = estimate.inverse() * a;
         }
         history.push(estimate);
         let step = to_pose6(&update);
