@@ -25,7 +25,10 @@ pub struct CollectParams {
     /// How far below the partial insertion the first stage pushes, mm.
     pub target_depth_mm: f64,
     pub press_force_n: f64,
-    /// Spiral radius (mm) and oscillation amplitude (deg), stage 1 then stage 2.
+    /// Spiral radius (mm) and oscillation amplitude (deg), stage 1 then stage 2. The
+    /// rotation amplitude must exceed the tilt freedom at the observation depth (about
+    /// clearance / depth) plus the estimate's error, or the peg touches the walls in tilt
+    /// on one side only and tilt stays unobserved.
     pub xy_amplitude_mm: [f64; 2],
     pub rotation_amplitude_deg: [f64; 2],
     pub rotation_frequency_hz: [f64; 3],
@@ -40,10 +43,10 @@ impl Default for CollectParams {
         Self {
             t_obs_s: 8.0,
             first_stage_fraction: 0.5,
-            target_depth_mm: 2.0,
+            target_depth_mm: 3.0,
             press_force_n: 5.0,
             xy_amplitude_mm: [1.0, 0.4],
-            rotation_amplitude_deg: [3.0, 1.2],
+            rotation_amplitude_deg: [6.0, 4.0],
             rotation_frequency_hz: [0.9, 1.3, 0.6],
             spiral_period_s: 1.1,
             observations: 100,

@@ -41,8 +41,10 @@ impl Default for Region {
     fn default() -> Self {
         Self {
             xy_mm: 5.0,
-            rotation_deg: 5.0,
-            max_depth_mm: 5.0,
+            // Wider than the +-5 deg hole error: observation collection oscillates the
+            // peg beyond the estimate, so contacts reach further.
+            rotation_deg: 8.0,
+            max_depth_mm: 6.0,
             min_depth_mm: 0.0,
         }
     }
