@@ -39,7 +39,9 @@ fn contact_sampler_keeps_poses_that_touch_the_walls() {
         );
         let depths: Vec<f64> = built.manifold.poses.iter().map(|p| p[2]).collect();
         assert!(
-            depths.iter().all(|z| *z < 0.5 && *z > -6.0),
+            depths
+                .iter()
+                .all(|z| *z < 0.5 && *z > -(scenario.manifold.region.max_depth_mm + 1.0)),
             "depths {depths:?}"
         );
         let again = offline::manifold(&scenario, &part, cache.path(), &mut |_| {}).unwrap();

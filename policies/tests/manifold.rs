@@ -39,8 +39,9 @@ fn geometric_samples_touch_without_penetrating() {
             assert!(!sampler.collides(p), "{kind:?}: sample penetrates: {p:?}");
             let d = sampler.distance(p);
             assert!(d < 1e-3, "{kind:?}: sample {d} mm from contact: {p:?}");
+            let region = Region::default();
             assert!(
-                p[2] <= 1e-9 && p[2] >= -5.0,
+                p[2] <= 1e-9 && p[2] >= -region.max_depth_mm - 1e-9,
                 "outside the region's depths: {p:?}"
             );
         }
