@@ -9,14 +9,19 @@ fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
-fn harness(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_harness"))
+/// The built binary, run from the checkout, with the caller's Python overrides removed.
+fn harness_command(args: &[&str]) -> Command {
+    let mut command = Command::new(env!("CARGO_BIN_EXE_harness"));
+    command
         .args(args)
         .current_dir(root())
         .env_remove("HARNESS_PYTHON")
-        .env_remove("VIRTUAL_ENV")
-        .output()
-        .unwrap()
+        .env_remove("VIRTUAL_ENV");
+    command
+}
+
+fn harness(args: &[&str]) -> Output {
+    harness_command(args).output().unwrap()
 }
 
 fn text(bytes: &[u8]) -> String {
@@ -156,17 +161,16 @@ fn python_without_the_engines_is_an_environment_error_with_a_fix() {
         .status()
         .unwrap();
     assert!(made.success());
-    let o = Command::new(env!("CARGO_BIN_EXE_harness"))
-        .args([
-            "run",
-            "scenarios/smoke.yaml",
-            "--out",
-            tmp.path().join("out").to_str().unwrap(),
-        ])
-        .current_dir(root())
-        .env("HARNESS_PYTHON", venv.join("bin/python"))
-        .output()
-        .unwrap();
+    let out = tmp.path().join("out");
+    let o = harness_command(&[
+        "run",
+        "scenarios/smoke.yaml",
+        "--out",
+        out.to_str().unwrap(),
+    ])
+    .env("HARNESS_PYTHON", venv.join("bin/python"))
+    .output()
+    .unwrap();
     assert_eq!(o.status.code(), Some(3), "{}", text(&o.stderr));
     let stderr = text(&o.stderr);
     assert!(stderr.contains("Python packages missing"), "{stderr}");
@@ -240,12 +244,8 @@ fn write_scenario(dir: &Path, text: &str) -> PathBuf {
 }
 
 fn harness_with_cache(args: &[&str], cache: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_harness"))
-        .args(args)
-        .current_dir(root())
+    harness_command(args)
         .env("HARNESS_CACHE", cache)
-        .env_remove("HARNESS_PYTHON")
-        .env_remove("VIRTUAL_ENV")
         .output()
         .unwrap()
 }
