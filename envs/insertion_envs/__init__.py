@@ -7,7 +7,7 @@ from a scene config (a dict the harness fills from the scenario file).
 from .env import Env, require
 from .errors import ConfigError, SimulatorUnstable
 
-BACKENDS = ("mujoco",)
+BACKENDS = ("mujoco", "pybullet")
 
 
 def make_env(config):
@@ -16,6 +16,10 @@ def make_env(config):
         from .mujoco_adapter import MujocoAdapter
 
         return Env(MujocoAdapter(config), config)
+    if backend == "pybullet":
+        from .pybullet_adapter import PybulletAdapter
+
+        return Env(PybulletAdapter(config), config)
     raise ConfigError(f"backend: {backend!r} is not one of {', '.join(BACKENDS)}")
 
 
@@ -23,8 +27,9 @@ def versions():
     """Engine versions, recorded with every run."""
     import mujoco
     import numpy
+    import pybullet
 
-    return {"mujoco": mujoco.__version__, "numpy": numpy.__version__}
+    return {"mujoco": mujoco.__version__, "pybullet": str(pybullet.getAPIVersion()), "numpy": numpy.__version__}
 
 
 __all__ = ["ConfigError", "Env", "SimulatorUnstable", "make_env", "versions", "BACKENDS"]

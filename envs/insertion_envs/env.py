@@ -57,10 +57,11 @@ class Env:
         self.adapter.prepare()
         return self._state(0.0, self.adapter.contact_wrench())
 
-    def inverse_kinematics(self, peg_pose, iterations=200, tol=1e-9):
+    def inverse_kinematics(self, peg_pose, iterations=200):
         """Damped least squares from the home posture; raises if the pose is unreachable."""
         p_goal, r_goal = pose_to_pos_mat(peg_pose)
         a = self.adapter
+        tol = a.ik_tolerance  # the engine's own precision sets how close IK can get
         q = robot.HOME_Q.copy()
         for _ in range(iterations):
             a.set_kinematic_state(q)

@@ -30,6 +30,8 @@ def _choice(table, value, field):
 
 
 class MujocoAdapter:
+    ik_tolerance = 1e-9
+
     def __init__(self, config):
         self.dt = float(require(config, "physics.timestep"))
         spec = mujoco.MjSpec.from_file(robot.urdf_path())

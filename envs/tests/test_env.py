@@ -91,14 +91,22 @@ def test_runaway_penetration_is_reported_as_unstable(backend):
             env.step("cartesian_impedance", above_hole(-0.03), SOFT, 1.0, 0.01)
 
 
+# A setting each engine reads, and a value each rejects.
+ENGINE_FIELDS = {
+    "mujoco": (("physics", "impratio"), ("physics", "cone", "conical")),
+    "pybullet": (("pybullet", "erp"), ("pybullet", "collision_margin", 0.02)),
+}
+
+
 def test_missing_and_bad_settings_name_their_field(backend):
+    (section, key), (bad_section, bad_key, bad_value) = ENGINE_FIELDS[backend]
     config = square_scene(backend)
-    del config["physics"]["impratio"]
-    with pytest.raises(ConfigError, match="physics.impratio"):
+    del config[section][key]
+    with pytest.raises(ConfigError, match=f"{section}.{key}"):
         make_env(config)
     config = square_scene(backend)
-    config["physics"]["cone"] = "conical"
-    with pytest.raises(ConfigError, match="physics.cone"):
+    config[bad_section][bad_key] = bad_value
+    with pytest.raises(ConfigError, match=f"{bad_section}.{bad_key}"):
         make_env(config)
     env = make_env(square_scene(backend))
     env.reset(0, HOLE, above_hole(0.005))
