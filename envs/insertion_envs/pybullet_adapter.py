@@ -63,32 +63,58 @@ def _prism(vertices):
     return _convex_polygon(v[:, :2]), float(v[:, 2].min()), float(v[:, 2].max())
 
 
-def _erode(outline, z0, z1, margin):
-    """Moves every face of a convex prism inwards by ``margin`` (Bullet adds it back)."""
+def _clip(polygon, normal, offset):
+    """The part of a convex polygon where ``normal . x <= offset`` (Sutherland-Hodgman)."""
+    out = []
+    n = len(polygon)
+    for i in range(n):
+        a, b = polygon[i], polygon[(i + 1) % n]
+        da, db = normal @ a - offset, normal @ b - offset
+        if da <= 0:
+            out.append(a)
+        if da * db < 0:
+            out.append(a + (b - a) * (da / (da - db)))
+    return np.array(out)
+
+
+def _erode(outline, z0, z1, margin, name="a part piece"):
+    """Moves every face of a convex prism inwards by ``margin`` (Bullet adds it back).
+
+    The intersection of the shifted half-planes, so edges shorter than the margin
+    allows simply vanish."""
     if margin <= 0.0:
         return outline, z0, z1
+    eroded = outline
     n = len(outline)
-    normals, offsets = [], []
     for i in range(n):
         a, b = outline[i], outline[(i + 1) % n]
         edge = b - a
         normal = np.array([edge[1], -edge[0]]) / np.linalg.norm(edge)  # outward for CCW
-        normals.append(normal)
-        offsets.append(normal @ a - margin)
-    corners = []
-    for i in range(n):
-        prev = (i - 1) % n
-        m = np.array([normals[prev], normals[i]])
-        corners.append(np.linalg.solve(m, [offsets[prev], offsets[i]]))
-    corners = np.array(corners)
-    if z1 - z0 <= 2 * margin or np.any(
-        [_cross2(corners[(i + 1) % n] - corners[i], corners[(i + 2) % n] - corners[(i + 1) % n]) <= 0 for i in range(n)]
-    ):
+        eroded = _clip(eroded, normal, normal @ a - margin)
+        if len(eroded) < 3:
+            break
+    if z1 - z0 <= 2 * margin:
         raise ConfigError(
-            f"pybullet.collision_margin: {margin * 1e3:.3f} mm is too large for a part piece "
-            "this thin; use a smaller margin"
+            f"pybullet.collision_margin: {margin * 1e3:.3f} mm is more than half the height of "
+            f"{name} ({(z1 - z0) * 1e3:.3f} mm); use a smaller margin"
         )
-    return corners, z0 + margin, z1 - margin
+    if len(eroded) < 3:
+        return None  # a sliver narrower than two margins: its neighbours' margins cover it
+    return _convex_polygon(eroded), z0 + margin, z1 - margin
+
+
+def _chunks(items, size=16):
+    return [items[k:k + size] for k in range(0, len(items), size)]
+
+
+def _erode_all(prisms, margin, name):
+    """Every piece shrunk by the margin; slivers that vanish are left out (the
+    decomposition makes a few at offset corners, a hundredth of a millimetre wide)."""
+    eroded = [_erode(*piece, margin, f"{name} piece {k}") for k, piece in enumerate(prisms)]
+    kept = [piece for piece in eroded if piece is not None]
+    if not kept:
+        raise ConfigError(f"pybullet.collision_margin: {margin * 1e3:.3f} mm leaves nothing of the {name}")
+    return kept
 
 
 def _prism_vertices(outline, z0, z1):
@@ -223,15 +249,13 @@ class PybulletAdapter:
 
     def __init__(self, config):
         self.dt = float(require(config, "physics.timestep"))
-        pb = require(config, "pybullet")
         self.margin = float(require(config, "pybullet.collision_margin"))
         friction = float(require(config, "physics.friction")[0])
         density = float(require(config, "peg_density"))
         peg = [_prism(v) for v in require(config, "peg_pieces")]
         hole = [_prism(v) for v in require(config, "hole_pieces")]
-        mass, com, values, axes = _peg_inertial(peg, density)
-        peg_eroded = [_erode(*piece, self.margin) for piece in peg]
-        hole_eroded = [_erode(*piece, self.margin) for piece in hole]
+        peg_eroded = _erode_all(peg, self.margin, "peg")
+        hole_eroded = _erode_all(hole, self.margin, "hole")
 
         self.client = pybullet.connect(pybullet.DIRECT)
         c = self.client
@@ -245,46 +269,51 @@ class PybulletAdapter:
             frictionERP=float(require(config, "pybullet.friction_erp")),
             contactBreakingThreshold=float(require(config, "pybullet.contact_breaking_threshold")),
             enableConeFriction=int(bool(require(config, "pybullet.cone_friction"))),
-            useSplitImpulse=int(bool(require(config, "pybullet.split_impulse"))),
-            splitImpulsePenetrationThreshold=float(require(config, "pybullet.split_impulse_threshold")),
+            # Split impulse is Bullet's rigid-body solver path; measured: no effect on a
+            # multibody's contacts, so it is left at its default.
             deterministicOverlappingPairs=1,
             physicsClientId=c,
         )
-        del pb
         peg_p, peg_r = robot.flange_to_peg(float(require(config, "peg_length_m")))
         base, chain = _urdf_chain()
+        # A compound holds at most 16 shapes (MAX_COMPOUND_CHILD_SHAPES; more are dropped
+        # without a word), so the peg is several fixed links and the block several bodies.
+        peg_chunks = _chunks(peg_eroded)
         with tempfile.TemporaryDirectory(prefix="insertion_envs_") as folder:
             try:
-                peg_shape = _mesh_shape(c, folder, "peg", peg_eroded, self.margin)
-                hole_shape = _mesh_shape(c, folder, "hole", hole_eroded, self.margin)
+                peg_shapes = [_mesh_shape(c, folder, f"peg{k}", chunk, self.margin) for k, chunk in enumerate(peg_chunks)]
+                hole_shapes = [_mesh_shape(c, folder, f"hole{k}", chunk, self.margin)
+                               for k, chunk in enumerate(_chunks(hole_eroded))]
             except pybullet.error as exc:
                 raise ConfigError(f"PyBullet could not build the part shapes: {exc}") from exc
+        # Inertia from the pieces as given (not eroded): the mass is the part's.
+        peg_inertials = [_peg_inertial(chunk, density) for chunk in _chunks(peg)]
         names = [j["name"] for j in chain]
-        link_names = [j["child"] for j in chain] + [PEG_LINK]
+        link_names = [j["child"] for j in chain]
         parents = [link_names.index(j["parent"]) + 1 if j["parent"] in link_names else 0 for j in chain]
         flange_index = link_names.index(robot.FLANGE_LINK)
-        r_com = axes
+        n_peg = len(peg_shapes)
         self.body = pybullet.createMultiBody(
             baseMass=0.0,  # fixed base
             baseInertialFramePosition=base["com"],
-            linkMasses=[j["mass"] for j in chain] + [mass],
-            linkCollisionShapeIndices=[-1] * len(chain) + [peg_shape],
-            linkVisualShapeIndices=[-1] * (len(chain) + 1),
-            linkPositions=[j["xyz"] for j in chain] + [peg_p.tolist()],
-            linkOrientations=[pybullet.getQuaternionFromEuler(j["rpy"]) for j in chain] + [_xyzw(peg_r)],
-            linkInertialFramePositions=[j["com"] for j in chain] + [com.tolist()],
+            linkMasses=[j["mass"] for j in chain] + [m for m, _, _, _ in peg_inertials],
+            linkCollisionShapeIndices=[-1] * len(chain) + peg_shapes,
+            linkVisualShapeIndices=[-1] * (len(chain) + n_peg),
+            linkPositions=[j["xyz"] for j in chain] + [peg_p.tolist()] * n_peg,
+            linkOrientations=[pybullet.getQuaternionFromEuler(j["rpy"]) for j in chain] + [_xyzw(peg_r)] * n_peg,
+            linkInertialFramePositions=[j["com"] for j in chain] + [com.tolist() for _, com, _, _ in peg_inertials],
             linkInertialFrameOrientations=[pybullet.getQuaternionFromEuler(j["com_rpy"]) for j in chain]
-            + [_xyzw(r_com)],
-            linkParentIndices=parents + [flange_index + 1],
-            linkJointTypes=[pybullet.JOINT_REVOLUTE] * len(chain) + [pybullet.JOINT_FIXED],
-            linkJointAxis=[j["axis"] for j in chain] + [[0.0, 0.0, 1.0]],
+            + [_xyzw(axes) for _, _, _, axes in peg_inertials],
+            linkParentIndices=parents + [flange_index + 1] * n_peg,
+            linkJointTypes=[pybullet.JOINT_REVOLUTE] * len(chain) + [pybullet.JOINT_FIXED] * n_peg,
+            linkJointAxis=[j["axis"] for j in chain] + [[0.0, 0.0, 1.0]] * n_peg,
             physicsClientId=c,
         )
-        self.hole = pybullet.createMultiBody(0.0, hole_shape, physicsClientId=c)
-        pybullet.changeDynamics(self.hole, -1, collisionMargin=self.margin, physicsClientId=c)
+        self.holes = [pybullet.createMultiBody(0.0, shape, physicsClientId=c) for shape in hole_shapes]
         self.joints = [names.index(n) for n in robot.JOINT_NAMES]
         self.dof = len(self.joints)
-        self.peg_link = len(chain)
+        self.peg_link = len(chain)  # the first peg link; its origin is the TCP
+        self.peg_links = list(range(len(chain), len(chain) + n_peg))
         self.flange_link = flange_index
         # calculateJacobian's point is in the link's URDF frame (its docs say the
         # centre-of-mass frame; a finite-difference check, envs/tests, says otherwise), and
@@ -298,14 +327,16 @@ class PybulletAdapter:
                 jointLowerLimit=j["limits"][0], jointUpperLimit=j["limits"][1],
                 linearDamping=0.0, angularDamping=0.0, physicsClientId=c,
             )
-        pybullet.changeDynamics(
-            self.body, self.peg_link, localInertiaDiagonal=values.tolist(), lateralFriction=friction,
-            linearDamping=0.0, angularDamping=0.0, physicsClientId=c,
-        )
+        for link, (_, _, values, _) in zip(self.peg_links, peg_inertials):
+            pybullet.changeDynamics(
+                self.body, link, localInertiaDiagonal=values.tolist(), lateralFriction=friction,
+                linearDamping=0.0, angularDamping=0.0, physicsClientId=c,
+            )
         pybullet.setJointMotorControlArray(
             self.body, self.joints, pybullet.VELOCITY_CONTROL, forces=[0.0] * self.dof, physicsClientId=c
         )
-        pybullet.changeDynamics(self.hole, -1, lateralFriction=friction, physicsClientId=c)
+        for hole in self.holes:
+            pybullet.changeDynamics(hole, -1, lateralFriction=friction, physicsClientId=c)
         self._hole = ([0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0])
         self._initial = pybullet.saveState(physicsClientId=c)
         self._time = 0.0
@@ -333,7 +364,7 @@ class PybulletAdapter:
         # Restoring the saved state clears contact caches and solver warm starts, so a
         # reset is the same whatever ran before it.
         pybullet.restoreState(self._initial, physicsClientId=c)
-        pybullet.resetBasePositionAndOrientation(self.hole, *self._hole, physicsClientId=c)
+        self._place_hole()
         self.set_kinematic_state(q)
         self._time = 0.0
         self._contacts = ()
@@ -345,7 +376,11 @@ class PybulletAdapter:
 
     def set_hole_pose(self, p, r):
         self._hole = ([float(v) for v in p], _xyzw(r))
-        pybullet.resetBasePositionAndOrientation(self.hole, *self._hole, physicsClientId=self.client)
+        self._place_hole()
+
+    def _place_hole(self):
+        for hole in self.holes:
+            pybullet.resetBasePositionAndOrientation(hole, *self._hole, physicsClientId=self.client)
 
     # --- kinematics and dynamics at the current state ---------------------------
     def prepare(self):
@@ -388,7 +423,8 @@ class PybulletAdapter:
         )
         pybullet.stepSimulation(physicsClientId=c)
         self._time += self.dt
-        self._contacts = pybullet.getContactPoints(self.body, self.hole, self.peg_link, -1, physicsClientId=c)
+        # Only peg links carry shapes on the robot, so every robot contact is the peg's.
+        self._contacts = [pt for hole in self.holes for pt in pybullet.getContactPoints(self.body, hole, physicsClientId=c)]
         self._read_joints()
 
     # --- contact ----------------------------------------------------------------

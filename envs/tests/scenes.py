@@ -37,7 +37,6 @@ def square_scene(backend="mujoco", clearance=0.1e-3, half=0.01, depth=0.015, wal
         "pybullet": {
             "collision_margin": 1e-5, "contact_breaking_threshold": 1e-4, "solver_iterations": 100,
             "erp": 0.2, "contact_erp": 0.2, "friction_erp": 0.2, "cone_friction": True,
-            "split_impulse": True, "split_impulse_threshold": -0.01,
         },
         "robot": {"joint_damping": 0.5, "armature": 0.1},
         "controller": {"null_stiffness": 20.0, "null_damping_ratio": 1.0,

@@ -73,9 +73,12 @@ pub struct RunArgs {
     /// Run seed (overrides `seed`).
     #[arg(long)]
     pub seed: Option<u64>,
-    /// Physics engine (overrides `backend`): mujoco.
+    /// Physics engine (overrides `backend`): mujoco or pybullet.
     #[arg(long)]
     pub backend: Option<String>,
+    /// Policies to run, comma-separated (overrides `policies`): direct, manifold.
+    #[arg(long, value_delimiter = ',')]
+    pub policies: Option<Vec<String>>,
     /// Parent directory of the run directory (overrides `out`).
     #[arg(long)]
     pub out: Option<PathBuf>,

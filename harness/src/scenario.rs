@@ -38,14 +38,16 @@ pub enum ScenarioError {
 #[serde(rename_all = "lowercase")]
 pub enum Backend {
     Mujoco,
+    Pybullet,
 }
 
 impl Backend {
-    pub const ALL: [Backend; 1] = [Backend::Mujoco];
+    pub const ALL: [Backend; 2] = [Backend::Mujoco, Backend::Pybullet];
 
     pub fn name(self) -> &'static str {
         match self {
             Self::Mujoco => "mujoco",
+            Self::Pybullet => "pybullet",
         }
     }
 
@@ -64,11 +66,17 @@ pub enum PolicyKind {
 }
 
 impl PolicyKind {
+    pub const ALL: [PolicyKind; 2] = [PolicyKind::Direct, PolicyKind::Manifold];
+
     pub fn name(self) -> &'static str {
         match self {
             Self::Direct => "direct",
             Self::Manifold => "manifold",
         }
+    }
+
+    pub fn parse(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|p| p.name() == name)
     }
 }
 
@@ -104,8 +112,12 @@ pub struct Scenario {
     pub projection: ProjectionSpec,
     #[serde(default)]
     pub control: ControlSpec,
+    /// Settings every engine reads, and MuJoCo's own.
     #[serde(default)]
     pub physics: PhysicsSpec,
+    /// PyBullet's own settings (read only with `backend: pybullet`).
+    #[serde(default)]
+    pub pybullet: PybulletSpec,
     #[serde(default)]
     pub robot: RobotSpec,
     #[serde(default)]
@@ -267,6 +279,40 @@ impl Default for PhysicsSpec {
     }
 }
 
+/// PyBullet's contact and solver settings; docs/physics.md has the measurements behind
+/// each default. The timestep, friction coefficient, peg density and penetration limit
+/// come from `physics`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PybulletSpec {
+    /// Bullet's margin around every convex piece; the pieces are shrunk by it, so the
+    /// surface stays where the part is and only convex edges round off by this radius.
+    pub collision_margin_mm: f64,
+    /// How far apart cached contact points survive.
+    pub contact_breaking_threshold_mm: f64,
+    pub solver_iterations: u32,
+    /// Error reduction for joints, contacts and friction (0..1).
+    pub erp: f64,
+    pub contact_erp: f64,
+    pub friction_erp: f64,
+    /// Cone (true) or two-direction pyramid friction.
+    pub cone_friction: bool,
+}
+
+impl Default for PybulletSpec {
+    fn default() -> Self {
+        Self {
+            collision_margin_mm: 0.01,
+            contact_breaking_threshold_mm: 0.1,
+            solver_iterations: 100,
+            erp: 0.2,
+            contact_erp: 0.2,
+            friction_erp: 0.2,
+            cone_friction: true,
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RobotSpec {
@@ -388,6 +434,34 @@ impl Scenario {
                     self.physics.solref_timeconst_s
                 ),
             ));
+        }
+        let pb = &self.pybullet;
+        if !(pb.collision_margin_mm.is_finite() && pb.collision_margin_mm >= 0.0) {
+            return Err(invalid(
+                "pybullet.collision_margin_mm",
+                format!("must be zero or positive, got {}", pb.collision_margin_mm),
+            ));
+        }
+        if pb.collision_margin_mm > 0.5 * self.part.clearance_mm {
+            return Err(invalid(
+                "pybullet.collision_margin_mm",
+                format!(
+                    "{} mm rounds the part's edges by more than half its {} mm clearance; use \
+                     at most {} mm",
+                    pb.collision_margin_mm,
+                    self.part.clearance_mm,
+                    0.5 * self.part.clearance_mm
+                ),
+            ));
+        }
+        for (field, value) in [
+            ("pybullet.erp", pb.erp),
+            ("pybullet.contact_erp", pb.contact_erp),
+            ("pybullet.friction_erp", pb.friction_erp),
+        ] {
+            if !(0.0..=1.0).contains(&value) {
+                return Err(invalid(field, format!("must lie in 0..1, got {value}")));
+            }
         }
         if self.trials == 0 {
             return Err(invalid("trials", "must be at least 1".into()));

@@ -1,6 +1,7 @@
 //! The scene config handed to `insertion_envs.make_env`: part pieces in metres and the
 //! scenario's physics, robot, controller and sensor settings, under the names the
-//! Python side reads (envs/insertion_envs/env.py, `require`).
+//! Python side reads (envs/insertion_envs/env.py, `require`). Each piece is a convex prism:
+//! its outline at the bottom, then the same outline at the top (`Prism::vertices`).
 
 use policies::part::{Part, Prism};
 use serde_json::{Value, json};
@@ -21,6 +22,7 @@ fn pieces_m(prisms: &[Prism]) -> Value {
 
 pub fn scene_config(scenario: &Scenario, part: &Part) -> Value {
     let ph = &scenario.physics;
+    let pb = &scenario.pybullet;
     json!({
         "backend": scenario.backend.name(),
         "peg_pieces": pieces_m(&part.peg_prisms()),
@@ -42,6 +44,15 @@ pub fn scene_config(scenario: &Scenario, part: &Part) -> Value {
             "multiccd": ph.multiccd,
             "margin": ph.margin_mm * 1e-3,
             "max_penetration": ph.max_penetration_mm * 1e-3,
+        },
+        "pybullet": {
+            "collision_margin": pb.collision_margin_mm * 1e-3,
+            "contact_breaking_threshold": pb.contact_breaking_threshold_mm * 1e-3,
+            "solver_iterations": pb.solver_iterations,
+            "erp": pb.erp,
+            "contact_erp": pb.contact_erp,
+            "friction_erp": pb.friction_erp,
+            "cone_friction": pb.cone_friction,
         },
         "robot": {
             "joint_damping": scenario.robot.joint_damping,

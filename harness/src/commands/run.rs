@@ -1,4 +1,4 @@
-//! `harness run SCENARIO [--trials N] [--seed S] [--backend NAME] [--out DIR]`
+//! `harness run SCENARIO [--trials N] [--seed S] [--backend NAME] [--policies A,B] [--out DIR]`
 
 use std::time::{Instant, SystemTime, UNIX_EPOCH};
 
@@ -35,6 +35,20 @@ pub fn run(ctx: &Ctx, args: &RunArgs) -> Result<(), Failure> {
                 valid.join(", ")
             ))
         })?;
+    }
+    if let Some(names) = &args.policies {
+        scenario.policies = names
+            .iter()
+            .map(|name| {
+                PolicyKind::parse(name).ok_or_else(|| {
+                    let valid: Vec<_> = PolicyKind::ALL.iter().map(|p| p.name()).collect();
+                    Failure::Input(anyhow::anyhow!(
+                        "--policies {name}: unknown policy; valid: {}",
+                        valid.join(", ")
+                    ))
+                })
+            })
+            .collect::<Result<_, _>>()?;
     }
     if let Some(out) = &args.out {
         scenario.out = out.clone();
