@@ -66,7 +66,8 @@ pub struct ManifoldArgs {
 #[derive(Debug, Args)]
 pub struct RunArgs {
     /// The scenario file (YAML).
-    pub scenario: PathBuf,
+    #[arg(required_unless_present = "resume")]
+    pub scenario: Option<PathBuf>,
     /// Number of trials (overrides `trials`).
     #[arg(long)]
     pub trials: Option<u32>,
@@ -82,6 +83,11 @@ pub struct RunArgs {
     /// Parent directory of the run directory (overrides `out`).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Finish an interrupted run: its own scenario.yaml, skipping the trials that
+    /// results.jsonl already holds.
+    #[arg(long, value_name = "RUN_DIR",
+          conflicts_with_all = ["scenario", "trials", "seed", "backend", "policies", "out"])]
+    pub resume: Option<PathBuf>,
 }
 
 #[derive(Debug, Subcommand)]

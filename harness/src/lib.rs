@@ -2,6 +2,7 @@
 //! trials and run directories. The `harness` binary (main.rs, cli.rs, commands/) is a
 //! thin CLI over it; integration tests drive it directly.
 
+pub mod log;
 pub mod offline;
 pub mod python;
 pub mod rundir;

@@ -3,7 +3,7 @@
 
 use std::fs::{File, OpenOptions};
 use std::io::{BufWriter, Write};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::Context as _;
 use reports::TrialRecord;
@@ -39,6 +39,10 @@ impl RunDir {
         let info = serde_json::to_string_pretty(run_info)?;
         std::fs::write(path.join("run.json"), info + "\n")
             .with_context(|| format!("writing {}/run.json", path.display()))?;
+        Self::open(path)
+    }
+
+    fn open(path: PathBuf) -> anyhow::Result<Self> {
         let open = |name: &str| -> anyhow::Result<BufWriter<File>> {
             let file = OpenOptions::new()
                 .create(true)
@@ -52,6 +56,23 @@ impl RunDir {
             timing: open("timing.jsonl")?,
             path,
         })
+    }
+
+    /// Reopens an interrupted run for appending, with the records it already holds. A
+    /// line cut short by the interruption is removed (that trial runs again).
+    pub fn reopen(path: PathBuf) -> anyhow::Result<(Self, Vec<TrialRecord>)> {
+        let results = path.join("results.jsonl");
+        drop_partial_line(&results)?;
+        drop_partial_line(&path.join("timing.jsonl"))?;
+        let records = read_records(&results)?;
+        Ok((Self::open(path)?, records))
+    }
+
+    /// The directory's own copy of the `.mcap` log of a trial.
+    pub fn log_path(&self, trial: u32, policy: &str) -> PathBuf {
+        self.path
+            .join("mcap")
+            .join(format!("trial{trial:04}-{policy}.mcap"))
     }
 
     pub fn append(&mut self, record: &TrialRecord, timing: &TrialTiming<'_>) -> anyhow::Result<()> {
@@ -73,6 +94,36 @@ impl RunDir {
         }
         Ok(())
     }
+}
+
+/// Every record of a `results.jsonl`; a bad line is an error naming file and line.
+pub fn read_records(path: &Path) -> anyhow::Result<Vec<TrialRecord>> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    text.lines()
+        .enumerate()
+        .filter(|(_, line)| !line.trim().is_empty())
+        .map(|(i, line)| {
+            serde_json::from_str(line)
+                .with_context(|| format!("{}:{}: not a trial record", path.display(), i + 1))
+        })
+        .collect()
+}
+
+fn drop_partial_line(path: &Path) -> anyhow::Result<()> {
+    let Ok(bytes) = std::fs::read(path) else {
+        return Ok(()); // absent: nothing to repair
+    };
+    let keep = bytes.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+    if keep < bytes.len() {
+        let file = OpenOptions::new()
+            .write(true)
+            .open(path)
+            .with_context(|| format!("opening {}", path.display()))?;
+        file.set_len(keep as u64)
+            .with_context(|| format!("truncating {}", path.display()))?;
+    }
+    Ok(())
 }
 
 /// `YYYYMMDDTHHMMSSZ` for a time since the Unix epoch (UTC, proleptic Gregorian).

@@ -124,6 +124,8 @@ pub struct Scenario {
     pub controller: ControllerSpec,
     #[serde(default)]
     pub sensor: SensorSpec,
+    #[serde(default)]
+    pub log: LogSpec,
 }
 
 fn default_trials() -> u32 {
@@ -371,6 +373,29 @@ impl Default for SensorSpec {
     }
 }
 
+/// Per-trial MCAP logs (docs/logs.md).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LogSpec {
+    /// Write `mcap/trialNNNN-<policy>.mcap` in the run directory.
+    pub mcap: bool,
+    /// Sample rate of the high-rate topics (peg frame, wrench, contact, setpoint), Hz of
+    /// sim time; 0 logs every control period.
+    pub rate_hz: f64,
+    /// zstd-compressed chunks.
+    pub compression: bool,
+}
+
+impl Default for LogSpec {
+    fn default() -> Self {
+        Self {
+            mcap: true,
+            rate_hz: 50.0,
+            compression: true,
+        }
+    }
+}
+
 impl Scenario {
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
         let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read {
@@ -462,6 +487,15 @@ impl Scenario {
             if !(0.0..=1.0).contains(&value) {
                 return Err(invalid(field, format!("must lie in 0..1, got {value}")));
             }
+        }
+        if !(self.log.rate_hz.is_finite() && self.log.rate_hz >= 0.0) {
+            return Err(invalid(
+                "log.rate_hz",
+                format!(
+                    "must be zero (every control period) or positive, got {}",
+                    self.log.rate_hz
+                ),
+            ));
         }
         if self.trials == 0 {
             return Err(invalid("trials", "must be at least 1".into()));

@@ -92,6 +92,8 @@ impl TrialCell for crate::python::env::PyEnv {
 pub struct TrialResult {
     pub record: TrialRecord,
     pub registration_time_s: Option<f64>,
+    /// What the policy observed and estimated, for the trial's log.
+    pub belief: Belief,
 }
 
 /// Runs one policy on one trial. `projection` is required by the manifold policy.
@@ -133,6 +135,7 @@ pub fn run_trial(
             return TrialResult {
                 record,
                 registration_time_s: None,
+                belief: Belief::default(),
             };
         }
     };
@@ -164,6 +167,7 @@ pub fn run_trial(
             return TrialResult {
                 record,
                 registration_time_s: None,
+                belief: Belief::default(),
             };
         }
     };
@@ -205,6 +209,7 @@ pub fn run_trial(
             .as_ref()
             .map(|_| belief.registration_time_s),
         record,
+        belief,
     }
 }
 

@@ -1,9 +1,16 @@
-//! End to end through the built binary: exit codes, stdout/stderr, run directories.
+//! End to end through the built binary: exit codes, stdout/stderr, run directories, and
+//! trial logs read back with the Python `mcap` package (CRCs validated), including after
+//! an interrupted run and its `--resume`.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use harness::scenario::Scenario;
+use harness::trial::{nominal_hole, trial_spec};
+use serde_json::Value;
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
@@ -339,12 +346,19 @@ fn manifold_policy_runs_paired_with_the_baseline_and_prints_table_one() {
             .find(|r| r.policy == "direct" && r.trial == m.trial)
             .unwrap();
         assert_eq!(d.hole_error, m.hole_error);
+        let log = read_mcap(&dir.join(format!("mcap/trial{:04}-manifold.mcap", m.trial)));
+        assert_eq!(log["problems"], Value::Array(vec![]));
         if m.observations > 0 {
             assert!(m.registration_iterations >= 1);
             assert_ne!(
                 m.estimate_error, d.estimate_error,
                 "registration changed the estimate"
             );
+            // Every iteration's estimate is logged, as a transform and as a message.
+            assert_eq!(log["topics"]["/registration"], m.registration_iterations);
+            assert_eq!(log["estimates"], m.registration_iterations);
+            assert_eq!(log["schemas"]["/tf_estimate"], "foxglove.FrameTransform");
+            assert_eq!(log["topics"]["/observations"], 1);
         }
     }
     let timing = std::fs::read_to_string(dir.join("timing.jsonl")).unwrap();
@@ -353,5 +367,185 @@ fn manifold_policy_runs_paired_with_the_baseline_and_prints_table_one() {
             .lines()
             .any(|l| l.contains("\"registration_time_s\":") && !l.contains("null"))
             || manifold.iter().all(|m| m.observations == 0)
+    );
+}
+
+/// The summary `read_mcap.py` prints for one file.
+fn read_mcap(path: &Path) -> Value {
+    let python = root().join(".venv/bin/python");
+    let o: Output = Command::new(python)
+        .arg(root().join("harness/tests/read_mcap.py"))
+        .arg(path)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "{}: {}",
+        path.display(),
+        text(&o.stderr)
+    );
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
+fn run_smoke(out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
+        "run",
+        "scenarios/smoke.yaml",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let o = harness_command(&args).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    o
+}
+
+#[test]
+fn every_trial_has_an_mcap_log_that_reads_back_with_its_draw_and_result() {
+    let tmp = tempfile::tempdir().unwrap();
+    run_smoke(tmp.path(), &["--trials", "1"]);
+    let dir = run_dir(tmp.path());
+    let log = read_mcap(&dir.join("mcap/trial0000-direct.mcap"));
+
+    let schemas = &log["schemas"];
+    for (topic, schema) in [
+        ("/tf", "foxglove.FrameTransform"),
+        ("/scene", "foxglove.SceneUpdate"),
+        ("/wrench", "insertion.Wrench"),
+        ("/contact", "insertion.Contact"),
+        ("/command", "insertion.Command"),
+        ("/result", "insertion.TrialResult"),
+    ] {
+        assert_eq!(schemas[topic], schema, "{topic}: {log}");
+    }
+    assert_eq!(log["problems"], Value::Array(vec![]), "schema violations");
+    assert_eq!(log["monotonic"], true, "log time is sim time, in order");
+
+    // The true hole in the log is the trial's draw.
+    let scenario = Scenario::load(&root().join("scenarios/smoke.yaml")).unwrap();
+    let spec = trial_spec(&scenario, 0);
+    let hole = nominal_hole(&scenario) * spec.hole_error.to_isometry();
+    let logged = &log["hole"];
+    let t = hole.translation.vector;
+    for (axis, want) in [("x", t.x), ("y", t.y), ("z", t.z)] {
+        let got = logged["translation"][axis].as_f64().unwrap();
+        assert!((got - want).abs() < 1e-12, "{axis}: {got} vs {want}");
+    }
+    let q = hole.rotation.quaternion();
+    let logged_q = &logged["rotation"];
+    let dot = q.w * logged_q["w"].as_f64().unwrap()
+        + q.i * logged_q["x"].as_f64().unwrap()
+        + q.j * logged_q["y"].as_f64().unwrap()
+        + q.k * logged_q["z"].as_f64().unwrap();
+    assert!(
+        (dot.abs() - 1.0).abs() < 1e-12,
+        "rotation differs: {logged_q}"
+    );
+
+    // Metadata: the effective scenario, the trial's seed, engine versions.
+    let meta = &log["metadata"];
+    let yaml = std::fs::read_to_string(dir.join("scenario.yaml")).unwrap();
+    assert_eq!(meta["scenario"]["yaml"], yaml.as_str());
+    assert_eq!(meta["trial"]["seed"], spec.seed.to_string().as_str());
+    assert_eq!(meta["trial"]["policy"], "direct");
+    assert!(meta["versions"]["mujoco"].is_string() && meta["versions"]["harness"].is_string());
+
+    // The result message is the trial's results.jsonl line.
+    let line = std::fs::read_to_string(dir.join("results.jsonl")).unwrap();
+    let record: Value = serde_json::from_str(line.lines().next().unwrap()).unwrap();
+    assert_eq!(log["result"], record);
+    // High-rate topics follow log.rate_hz (50 Hz of sim time), not the 250 Hz control rate.
+    let sim_s = record["sim_time_s"].as_f64().unwrap();
+    let wrenches = log["topics"]["/wrench"].as_f64().unwrap();
+    assert!(
+        (wrenches - 50.0 * sim_s).abs() < 0.05 * 50.0 * sim_s + 2.0,
+        "{wrenches} wrench messages over {sim_s} s"
+    );
+}
+
+#[test]
+fn an_interrupted_run_keeps_finished_logs_and_resume_completes_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("killed");
+    let mut child = harness_command(&[
+        "run",
+        "scenarios/smoke.yaml",
+        "--out",
+        out.to_str().unwrap(),
+    ])
+    .stdout(Stdio::null())
+    .stderr(Stdio::null())
+    .spawn()
+    .unwrap();
+    // Kill it once the first trial is on disk, while the second runs.
+    let started = Instant::now();
+    let dir = loop {
+        let found = std::fs::read_dir(&out)
+            .ok()
+            .and_then(|mut d| d.next())
+            .map(|e| e.unwrap().path());
+        if let Some(dir) = found {
+            let lines = std::fs::read_to_string(dir.join("results.jsonl")).unwrap_or_default();
+            if lines.lines().count() >= 1 {
+                break dir;
+            }
+        }
+        assert!(
+            started.elapsed() < Duration::from_secs(120),
+            "first trial never finished"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let results = std::fs::read_to_string(dir.join("results.jsonl")).unwrap();
+    assert_eq!(results.lines().count(), 1, "killed during the second trial");
+    assert!(
+        !dir.join("mcap/trial0001-direct.mcap").exists(),
+        "an unfinished log is not .mcap"
+    );
+    let first = read_mcap(&dir.join("mcap/trial0000-direct.mcap"));
+    assert_eq!(first["problems"], Value::Array(vec![]));
+    assert!(
+        first["result"].is_object(),
+        "the finished trial's log is complete"
+    );
+
+    let resumed = harness_command(&["run", "--resume", dir.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(resumed.status.success(), "{}", text(&resumed.stderr));
+    assert!(
+        text(&resumed.stderr).contains("1 finished trials are kept"),
+        "{}",
+        text(&resumed.stderr)
+    );
+    assert!(dir.join("mcap/trial0001-direct.mcap").is_file());
+
+    let fresh_out = tmp.path().join("fresh");
+    run_smoke(&fresh_out, &[]);
+    let fresh = std::fs::read_to_string(run_dir(&fresh_out).join("results.jsonl")).unwrap();
+    let completed = std::fs::read_to_string(dir.join("results.jsonl")).unwrap();
+    assert_eq!(
+        completed, fresh,
+        "resumed run differs from an uninterrupted one"
+    );
+}
+
+#[test]
+fn resume_refuses_other_flags_and_a_directory_that_is_not_a_run() {
+    let o = harness_command(&["run", "--resume", "/nonexistent-run", "--trials", "3"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+    let tmp = tempfile::tempdir().unwrap();
+    let o = harness_command(&["run", "--resume", tmp.path().to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stderr).contains("scenario.yaml"),
+        "{}",
+        text(&o.stderr)
     );
 }

@@ -81,8 +81,12 @@ impl Default for ManifoldPolicyParams {
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Belief {
     pub observations: usize,
+    /// The downsampled contact poses that were registered (base frame).
+    pub observed: Vec<Isometry3<f64>>,
     pub registration: Option<Registration>,
     pub registration_time_s: f64,
+    /// Sim time at which the registration ran.
+    pub registered_at_s: f64,
 }
 
 /// Keeps `count` observations evenly spread in time (all of them if fewer).
@@ -149,6 +153,8 @@ pub fn run(
     let contacts = collect_observations(session, hole_estimate, &params.collect)?;
     let observations = downsample(&contacts, params.collect.observations);
     belief.observations = observations.len();
+    belief.observed.clone_from(&observations);
+    belief.registered_at_s = session.time_s();
     if observations.is_empty() {
         return Ok(Finish::SearchFailed);
     }
