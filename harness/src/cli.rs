@@ -31,6 +31,18 @@ pub enum Command {
         #[command(subcommand)]
         command: ManifoldCommand,
     },
+    /// Success-rate report (md, csv, json, self-contained html, svg) over run directories.
+    Report(ReportArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct ReportArgs {
+    /// Run directories to merge (say, one per backend).
+    #[arg(required = true)]
+    pub runs: Vec<PathBuf>,
+    /// Where to write the report (default: RUN_DIR/report for a single run).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 #[derive(Debug, Subcommand)]

@@ -98,16 +98,7 @@ impl RunDir {
 
 /// Every record of a `results.jsonl`; a bad line is an error naming file and line.
 pub fn read_records(path: &Path) -> anyhow::Result<Vec<TrialRecord>> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    text.lines()
-        .enumerate()
-        .filter(|(_, line)| !line.trim().is_empty())
-        .map(|(i, line)| {
-            serde_json::from_str(line)
-                .with_context(|| format!("{}:{}: not a trial record", path.display(), i + 1))
-        })
-        .collect()
+    Ok(reports::report::read_jsonl(path)?)
 }
 
 fn drop_partial_line(path: &Path) -> anyhow::Result<()> {

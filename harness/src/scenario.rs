@@ -373,6 +373,25 @@ impl Default for SensorSpec {
     }
 }
 
+/// PyBullet's measured peak penetration while the peg is pressed with `force_n` against
+/// the block: 0.112 mm at 60 N with a 1 ms step, halving with the step (0.056 mm at
+/// 0.5 ms, 0.028 mm at 0.25 ms) and growing roughly as the square root of the force
+/// (0.049 / 0.092 / 0.112 mm at 10 / 30 / 60 N). Contact ERP, solver iterations and split
+/// impulse did not change it (docs/physics.md).
+pub fn pybullet_jam_penetration_mm(timestep_s: f64, force_n: f64) -> f64 {
+    0.112 * (timestep_s / 1e-3) * (force_n.max(0.0) / 60.0).sqrt()
+}
+
+/// The coarsest PyBullet step that keeps that penetration within half the clearance.
+pub fn pybullet_max_timestep_s(clearance_mm: f64, jam_force_n: f64) -> f64 {
+    let per_second = pybullet_jam_penetration_mm(1.0, jam_force_n);
+    if per_second > 0.0 {
+        0.5 * clearance_mm / per_second
+    } else {
+        f64::INFINITY
+    }
+}
+
 /// Per-trial MCAP logs (docs/logs.md).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -411,7 +430,9 @@ impl Scenario {
         Ok(scenario)
     }
 
-    fn validate(&self, path: &Path) -> Result<(), ScenarioError> {
+    /// Checks values serde cannot: ranges, and what each engine can resolve. Run again
+    /// after command-line overrides.
+    pub fn validate(&self, path: &Path) -> Result<(), ScenarioError> {
         let invalid = |field: &str, message: String| ScenarioError::Invalid {
             path: path.to_owned(),
             field: field.to_owned(),
@@ -478,6 +499,29 @@ impl Scenario {
                     0.5 * self.part.clearance_mm
                 ),
             ));
+        }
+        if self.backend == Backend::Pybullet {
+            let max_dt = pybullet_max_timestep_s(self.part.clearance_mm, self.success.jam_force_n);
+            if self.physics.timestep_s > max_dt {
+                let suggested = self.control.period_s / (self.control.period_s / max_dt).ceil();
+                return Err(invalid(
+                    "physics.timestep_s",
+                    format!(
+                        "{} s is too coarse for PyBullet at {} mm clearance: pressed at the {} N \
+                         jam force the peg would sink up to {:.3} mm into the hole's walls, more \
+                         than half the clearance, and trials would report nonsense. Use \
+                         physics.timestep_s: {suggested:.6} or less (docs/physics.md has the \
+                         measurements)",
+                        self.physics.timestep_s,
+                        self.part.clearance_mm,
+                        self.success.jam_force_n,
+                        pybullet_jam_penetration_mm(
+                            self.physics.timestep_s,
+                            self.success.jam_force_n
+                        )
+                    ),
+                ));
+            }
         }
         for (field, value) in [
             ("pybullet.erp", pb.erp),

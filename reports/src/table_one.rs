@@ -5,29 +5,7 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
 use crate::record::{Outcome, TrialRecord};
-
-fn mean_std(values: &[f64]) -> (f64, f64) {
-    if values.is_empty() {
-        return (f64::NAN, f64::NAN);
-    }
-    let n = values.len() as f64;
-    let mean = values.iter().sum::<f64>() / n;
-    (
-        mean,
-        (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n).sqrt(),
-    )
-}
-
-/// The `q`-quantile (nearest rank) of `values`.
-pub fn quantile(values: &[f64], q: f64) -> f64 {
-    if values.is_empty() {
-        return f64::NAN;
-    }
-    let mut sorted = values.to_vec();
-    sorted.sort_by(f64::total_cmp);
-    let rank = ((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len());
-    sorted[rank - 1]
-}
+use crate::stats::{mean_std, quantile};
 
 /// One column of the table.
 #[derive(Debug, Clone, PartialEq)]
@@ -212,7 +190,5 @@ mod tests {
         assert!((c.translation_mae_mm - 0.2).abs() < 1e-12, "z is excluded");
         assert!((c.rotation_mae_deg - 1.0).abs() < 1e-12);
         assert!((c.success_direct - 0.5).abs() < 1e-12 && (c.success_manifold - 1.0).abs() < 1e-12);
-        assert_eq!(quantile(&[3.0, 1.0, 2.0, 4.0], 0.95), 4.0);
-        assert_eq!(quantile(&[3.0, 1.0, 2.0, 4.0], 0.5), 2.0);
     }
 }

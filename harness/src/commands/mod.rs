@@ -3,6 +3,7 @@
 
 pub mod manifold;
 pub mod part;
+pub mod report;
 pub mod run;
 
 use std::path::PathBuf;

@@ -34,6 +34,9 @@ pub fn run(ctx: &Ctx, args: &RunArgs) -> Result<(), Failure> {
             })?;
             let (mut scenario, part) = load(path)?;
             apply_overrides(&mut scenario, args)?;
+            scenario
+                .validate(path)
+                .map_err(|e| Failure::Input(e.into()))?;
             (scenario, part, None)
         }
     };

@@ -1,0 +1,197 @@
+//! Plain SVG charts (no scripts, no external references), so a report is one file that
+//! any browser or Markdown viewer shows.
+
+use std::fmt::Write as _;
+
+use crate::stats::quantile;
+
+const WIDTH: f64 = 720.0;
+const LABEL_W: f64 = 230.0;
+const ROW_H: f64 = 26.0;
+const TOP: f64 = 34.0;
+const BOTTOM: f64 = 34.0;
+
+pub fn escape(text: &str) -> String {
+    text.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+fn header(out: &mut String, title: &str, rows: usize) -> f64 {
+    let height = TOP + BOTTOM + ROW_H * rows as f64;
+    let _ = write!(
+        out,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{WIDTH}" height="{height}" viewBox="0 0 {WIDTH} {height}" font-family="sans-serif" font-size="12"><title>{t}</title><text x="{x}" y="20" font-size="14" font-weight="bold">{t}</text>"#,
+        t = escape(title),
+        x = 8.0,
+    );
+    height
+}
+
+/// A horizontal axis from 0 to `max` under the plot area, with `ticks` divisions.
+fn axis(out: &mut String, height: f64, max: f64, ticks: usize, unit: &str) {
+    let y = height - BOTTOM + 4.0;
+    let span = WIDTH - LABEL_W - 20.0;
+    for k in 0..=ticks {
+        let v = max * k as f64 / ticks as f64;
+        let x = LABEL_W + span * k as f64 / ticks as f64;
+        let _ = write!(
+            out,
+            r##"<line x1="{x:.1}" y1="{top}" x2="{x:.1}" y2="{y:.1}" stroke="#ddd"/><text x="{x:.1}" y="{ty:.1}" text-anchor="middle">{v}</text>"##,
+            top = TOP - 4.0,
+            ty = y + 14.0,
+            v = format_tick(v),
+        );
+    }
+    let _ = write!(
+        out,
+        r#"<text x="{x:.1}" y="{y:.1}" text-anchor="end">{u}</text>"#,
+        x = WIDTH - 8.0,
+        y = y + 28.0,
+        u = escape(unit)
+    );
+}
+
+fn format_tick(v: f64) -> String {
+    if v == v.round() {
+        format!("{v:.0}")
+    } else if v >= 1.0 {
+        format!("{v:.1}")
+    } else {
+        format!("{v:.2}")
+    }
+}
+
+fn scale(v: f64, max: f64) -> f64 {
+    LABEL_W + (WIDTH - LABEL_W - 20.0) * (v / max).clamp(0.0, 1.0)
+}
+
+/// One bar per row: the success rate, with its 95 % interval as a whisker.
+pub fn success_chart(title: &str, rows: &[(String, f64, f64, f64)]) -> String {
+    let mut out = String::new();
+    let height = header(&mut out, title, rows.len());
+    axis(
+        &mut out,
+        height,
+        100.0,
+        5,
+        "success, % (whiskers: 95 % Wilson interval)",
+    );
+    for (i, (label, rate, lo, hi)) in rows.iter().enumerate() {
+        let y = TOP + ROW_H * i as f64;
+        let (x0, x, xl, xh) = (
+            scale(0.0, 1.0),
+            scale(*rate, 1.0),
+            scale(*lo, 1.0),
+            scale(*hi, 1.0),
+        );
+        let mid = y + ROW_H / 2.0;
+        let _ = write!(
+            out,
+            r##"<text x="{lx}" y="{ty:.1}" text-anchor="end">{label}</text><rect x="{x0:.1}" y="{ry:.1}" width="{w:.1}" height="{h:.1}" fill="#4e79a7"><title>{label}: {pct:.1} % [{lop:.1}, {hip:.1}]</title></rect><line x1="{xl:.1}" y1="{mid:.1}" x2="{xh:.1}" y2="{mid:.1}" stroke="#222" stroke-width="1.5"/><line x1="{xl:.1}" y1="{a:.1}" x2="{xl:.1}" y2="{b:.1}" stroke="#222"/><line x1="{xh:.1}" y1="{a:.1}" x2="{xh:.1}" y2="{b:.1}" stroke="#222"/><text x="{tx:.1}" y="{ty:.1}">{pct:.1} %</text>"##,
+            lx = LABEL_W - 8.0,
+            ty = mid + 4.0,
+            label = escape(label),
+            ry = y + 5.0,
+            w = (x - x0).max(0.0),
+            h = ROW_H - 10.0,
+            pct = rate * 100.0,
+            lop = lo * 100.0,
+            hip = hi * 100.0,
+            a = mid - 5.0,
+            b = mid + 5.0,
+            tx = xh + 6.0,
+        );
+    }
+    out.push_str("</svg>");
+    out
+}
+
+/// One row per series: every value as a dot, and the quartile box with the median.
+pub fn distribution_chart(title: &str, unit: &str, series: &[(String, Vec<f64>)]) -> String {
+    let mut out = String::new();
+    let height = header(&mut out, title, series.len());
+    let max = series
+        .iter()
+        .flat_map(|(_, v)| v.iter().copied())
+        .filter(|v| v.is_finite())
+        .fold(0.0_f64, f64::max);
+    let max = nice_ceiling(max);
+    axis(&mut out, height, max, 5, unit);
+    for (i, (label, values)) in series.iter().enumerate() {
+        let y = TOP + ROW_H * i as f64;
+        let mid = y + ROW_H / 2.0;
+        let _ = write!(
+            out,
+            r#"<text x="{lx}" y="{ty:.1}" text-anchor="end">{label} (n={n})</text>"#,
+            lx = LABEL_W - 8.0,
+            ty = mid + 4.0,
+            label = escape(label),
+            n = values.len(),
+        );
+        if values.is_empty() {
+            continue;
+        }
+        let (q1, q2, q3) = (
+            quantile(values, 0.25),
+            quantile(values, 0.5),
+            quantile(values, 0.75),
+        );
+        let _ = write!(
+            out,
+            r##"<rect x="{x1:.1}" y="{ry:.1}" width="{w:.1}" height="{h:.1}" fill="#f28e2b" fill-opacity="0.35" stroke="#f28e2b"/><line x1="{xm:.1}" y1="{ry:.1}" x2="{xm:.1}" y2="{rb:.1}" stroke="#b35c00" stroke-width="2"/>"##,
+            x1 = scale(q1, max),
+            w = (scale(q3, max) - scale(q1, max)).max(1.0),
+            ry = y + 4.0,
+            h = ROW_H - 8.0,
+            xm = scale(q2, max),
+            rb = y + ROW_H - 4.0,
+        );
+        for (k, v) in values.iter().enumerate() {
+            // A small deterministic vertical spread so equal values stay visible.
+            let jitter = ((k * 7919) % 11) as f64 - 5.0;
+            let _ = write!(
+                out,
+                r##"<circle cx="{cx:.1}" cy="{cy:.1}" r="2" fill="#222" fill-opacity="0.6"/>"##,
+                cx = scale(*v, max),
+                cy = mid + jitter,
+            );
+        }
+    }
+    out.push_str("</svg>");
+    out
+}
+
+/// 1, 2 or 5 times a power of ten, at least `v`.
+fn nice_ceiling(v: f64) -> f64 {
+    if !(v > 0.0) {
+        return 1.0;
+    }
+    let p = 10f64.powf(v.log10().floor());
+    [1.0, 2.0, 5.0, 10.0]
+        .into_iter()
+        .map(|m| m * p)
+        .find(|c| *c >= v)
+        .unwrap_or(10.0 * p)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nice_ceiling_rounds_up_to_one_two_five() {
+        assert_eq!(nice_ceiling(0.0), 1.0);
+        assert_eq!(nice_ceiling(3.2), 5.0);
+        assert_eq!(nice_ceiling(0.07), 0.1);
+        assert_eq!(nice_ceiling(120.0), 200.0);
+    }
+
+    #[test]
+    fn labels_are_escaped() {
+        let svg = success_chart("a < b", &[("x & y".into(), 0.5, 0.3, 0.7)]);
+        assert!(svg.contains("a &lt; b") && svg.contains("x &amp; y"));
+        assert!(!svg.contains("x & y"));
+    }
+}
