@@ -549,3 +549,31 @@ fn resume_refuses_other_flags_and_a_directory_that_is_not_a_run() {
         text(&o.stderr)
     );
 }
+
+#[test]
+fn pybullet_backend_runs_end_to_end_from_the_flag() {
+    let tmp = tempfile::tempdir().unwrap();
+    let o = run_smoke(tmp.path(), &["--trials", "1", "--backend", "pybullet"]);
+    assert!(text(&o.stdout).contains("pybullet"), "{}", text(&o.stdout));
+    let dir = run_dir(tmp.path());
+    let records = harness::rundir::read_records(&dir.join("results.jsonl")).unwrap();
+    assert_eq!(records.len(), 1);
+    assert_eq!(records[0].backend, "pybullet");
+    assert!(records[0].sim_time_s > 0.0 && records[0].reason.len() > 3);
+    let log = read_mcap(&dir.join("mcap/trial0000-direct.mcap"));
+    assert_eq!(log["metadata"]["trial"]["backend"], "pybullet");
+    assert_eq!(log["problems"], Value::Array(vec![]));
+}
+
+#[test]
+fn pybullet_refuses_a_step_too_coarse_for_the_cross() {
+    let o = harness(&["run", "scenarios/cross.yaml", "--backend", "pybullet"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+    let err = text(&o.stderr);
+    assert!(
+        err.contains("physics.timestep_s")
+            && err.contains("0.000444")
+            && err.contains("scenarios/cross.yaml"),
+        "{err}"
+    );
+}

@@ -1,0 +1,74 @@
+"""What the PyBullet adapter must get right that MuJoCo gives for free: the same robot,
+exact part surfaces despite Bullet's collision margins, every piece of a many-piece
+block, and a Jacobian that matches the motion."""
+
+import numpy as np
+import pybullet
+import pytest
+
+from insertion_envs import BACKENDS, make_env
+from insertion_envs.transforms import rotation_log
+from scenes import HOLE, above_hole, box, square_scene
+
+Q = np.array([0.1, 0.6, 0.1, -1.4, 0.1, 1.15, 0.2])
+
+
+def tcp_at(env, q):
+    env.adapter.set_kinematic_state(q)
+    env.adapter.prepare()
+    return env.adapter.tcp_pose()
+
+
+def test_both_engines_build_the_same_robot():
+    poses = [tcp_at(make_env(square_scene(b)), Q) for b in BACKENDS]
+    (p0, r0), (p1, r1) = poses
+    # PyBullet is single precision: agreement to ~1e-6 m is all it can give.
+    assert np.linalg.norm(p0 - p1) < 2e-6, (p0, p1)
+    assert np.linalg.norm(rotation_log(r0 @ r1.T)) < 2e-6
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_jacobian_matches_finite_differences(backend):
+    env = make_env(square_scene(backend))
+    p0, r0 = tcp_at(env, Q)
+    jac = env.adapter.tcp_jacobian()
+    h = 1e-3  # large enough for PyBullet's float32 poses, small against the curvature
+    numeric = np.zeros((6, 7))
+    for i in range(7):
+        dq = Q.copy()
+        dq[i] += h
+        p, r = tcp_at(env, dq)
+        numeric[:3, i] = (p - p0) / h
+        numeric[3:, i] = rotation_log(r @ r0.T) / h
+    assert np.abs(jac - numeric).max() < 2e-3, np.abs(jac - numeric).max()
+
+
+@pytest.mark.parametrize("margin", [0.0, 1e-5, 5e-5])
+def test_surfaces_stay_where_the_part_is_whatever_the_margin(margin):
+    # Tip 5 mm above the block's top face, beside the hole: the closest distance is 5 mm.
+    config = square_scene("pybullet")
+    config["pybullet"]["collision_margin"] = margin
+    env = make_env(config)
+    env.reset(0, HOLE, above_hole(0.005, dx=0.02))
+    a = env.adapter
+    distance = min(
+        pt[8] for hole in a.holes
+        for pt in pybullet.getClosestPoints(a.body, hole, 0.1, physicsClientId=a.client)
+    )
+    assert abs(distance - 0.005) < 3e-6, distance
+
+
+def test_a_block_of_many_pieces_keeps_every_piece():
+    # Bullet drops compound children past 16 without a word; 40 thin slabs make the floor.
+    config = square_scene("pybullet")
+    slabs = [box(-0.03 + 0.0015 * i, -0.03 + 0.0015 * (i + 1), -0.03, 0.03, -0.02, -0.015) for i in range(40)]
+    config["hole_pieces"] = config["hole_pieces"][:4] + slabs
+    env = make_env(config)
+    a = env.adapter
+    shapes = sum(len(pybullet.getCollisionShapeData(h, -1, physicsClientId=a.client)) for h in a.holes)
+    assert shapes == 44
+    # And the last slab is solid: the peg rests on the floor, not 5 mm lower.
+    env.reset(0, HOLE, above_hole(-0.013))
+    for _ in range(100):
+        state = env.step("cartesian_impedance", above_hole(-0.02), [1000.0] * 3 + [30.0] * 3, 1.0, 0.01)
+    assert HOLE[2] - state["peg_pose"][2] < 0.0151
