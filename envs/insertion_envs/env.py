@@ -1,9 +1,20 @@
 """The env is the robot: setpoints in, measured state out, control law at physics rate.
 
 The harness calls :meth:`Env.step` at control rate (every few milliseconds of sim
-time), never per physics step. Everything engine-specific sits behind an adapter
-(``mujoco_adapter``, later ``pybullet_adapter``); the control law, IK, sensor noise,
-contact flag and the stability checks here are shared by every engine.
+time), never per physics step. Everything engine-specific sits behind an adapter; the
+control law, IK, sensor noise, contact flag and the stability checks here are shared by
+every engine, so a difference between engines is the engines'.
+
+An adapter (one file each) builds the scene from the config and answers, at the current
+state: ``q``, ``qd``, ``time``, the TCP and flange poses, the TCP Jacobian, the mass
+matrix and bias forces; it resets, places the hole, applies torques and steps; and it
+reports contacts (``in_contact``, ``penetration``, ``contact_wrench``) and ``warnings``.
+``ik_tolerance`` is the engine's own precision.
+
+- ``mujoco_adapter.MujocoAdapter``: the reference (double precision, soft contacts
+  tuned stiff, warnings raised). Use it unless the question is about the engine.
+- ``pybullet_adapter.PybulletAdapter``: the second opinion (single precision, rigid
+  contacts with margins), to see whether a result survives a change of engine.
 """
 
 import numpy as np
