@@ -33,6 +33,15 @@ pub enum Command {
     },
     /// Success-rate report (md, csv, json, self-contained html, svg) over run directories.
     Report(ReportArgs),
+    /// Internal: a `run -j N` worker; reads tasks on stdin, answers on stdout.
+    #[command(hide = true)]
+    Worker(WorkerArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct WorkerArgs {
+    /// The run directory whose scenario.yaml the worker runs.
+    pub run_dir: PathBuf,
 }
 
 #[derive(Debug, Args)]
@@ -95,10 +104,18 @@ pub struct RunArgs {
     /// Parent directory of the run directory (overrides `out`).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Worker processes, each with its own interpreter and engine (default: the
+    /// number of cores). Results are identical to -j 1.
+    #[arg(short = 'j', long)]
+    pub jobs: Option<usize>,
+    /// Run only part K of N of the trials (by a hash of scenario and trial seed), for
+    /// batch systems; `harness report` merges the parts.
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<String>,
     /// Finish an interrupted run: its own scenario.yaml, skipping the trials that
     /// results.jsonl already holds.
     #[arg(long, value_name = "RUN_DIR",
-          conflicts_with_all = ["scenario", "trials", "seed", "backend", "policies", "out"])]
+          conflicts_with_all = ["scenario", "trials", "seed", "backend", "policies", "out", "shard"])]
     pub resume: Option<PathBuf>,
 }
 

@@ -4,8 +4,10 @@
 
 pub mod log;
 pub mod offline;
+pub mod pool;
 pub mod python;
 pub mod rundir;
+pub mod runner;
 pub mod scenario;
 pub mod scene;
 pub mod trial;

@@ -470,6 +470,8 @@ fn an_interrupted_run_keeps_finished_logs_and_resume_completes_it() {
     let mut child = harness_command(&[
         "run",
         "scenarios/smoke.yaml",
+        "-j",
+        "1",
         "--out",
         out.to_str().unwrap(),
     ])
@@ -576,4 +578,144 @@ fn pybullet_refuses_a_step_too_coarse_for_the_cross() {
             && err.contains("scenarios/cross.yaml"),
         "{err}"
     );
+}
+
+#[test]
+fn worker_processes_give_the_same_results_as_one_process() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut results = Vec::new();
+    for jobs in ["1", "2"] {
+        let out = tmp.path().join(jobs);
+        let o = run_smoke(&out, &["--trials", "3", "-j", jobs]);
+        if jobs == "2" {
+            assert!(
+                text(&o.stderr).contains("2 worker processes"),
+                "{}",
+                text(&o.stderr)
+            );
+        }
+        let dir = run_dir(&out);
+        for trial in 0..3 {
+            assert!(
+                dir.join(format!("mcap/trial{trial:04}-direct.mcap"))
+                    .is_file()
+            );
+        }
+        results.push(std::fs::read_to_string(dir.join("results.jsonl")).unwrap());
+    }
+    assert_eq!(results[0], results[1], "-j 2 differs from -j 1");
+}
+
+/// The harness's worker processes (children of `pid`), from /proc.
+fn children(pid: u32) -> Vec<u32> {
+    std::fs::read_to_string(format!("/proc/{pid}/task/{pid}/children"))
+        .unwrap_or_default()
+        .split_whitespace()
+        .filter_map(|p| p.parse().ok())
+        .collect()
+}
+
+fn partial_logs(out: &Path) -> usize {
+    std::fs::read_dir(out)
+        .ok()
+        .and_then(|mut d| d.next())
+        .and_then(|e| std::fs::read_dir(e.unwrap().path().join("mcap")).ok())
+        .map_or(0, |d| {
+            d.filter(|e| {
+                e.as_ref()
+                    .unwrap()
+                    .path()
+                    .to_string_lossy()
+                    .ends_with(".partial")
+            })
+            .count()
+        })
+}
+
+#[test]
+fn a_worker_that_dies_costs_its_trial_only() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    let args = [
+        "run",
+        "scenarios/smoke.yaml",
+        "--trials",
+        "4",
+        "-j",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    let mut child = harness_command(&args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    // Kill one worker once both are running trials (their logs are being written).
+    let started = Instant::now();
+    while partial_logs(&out) < 2 {
+        assert!(
+            started.elapsed() < Duration::from_secs(120),
+            "workers never started"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let workers = children(child.id());
+    assert_eq!(workers.len(), 2, "{workers:?}");
+    Command::new("kill")
+        .args(["-9", &workers[0].to_string()])
+        .status()
+        .unwrap();
+    assert!(child.wait().unwrap().success(), "the run goes on");
+    let records = harness::rundir::read_records(&run_dir(&out).join("results.jsonl")).unwrap();
+    assert_eq!(records.len(), 4);
+    let lost: Vec<_> = records
+        .iter()
+        .filter(|r| r.reason.contains("worker process died"))
+        .collect();
+    assert_eq!(lost.len(), 1, "{records:?}");
+    assert_eq!(lost[0].outcome, reports::Outcome::Error);
+    assert_eq!(
+        records.iter().map(|r| r.trial).collect::<Vec<_>>(),
+        [0, 1, 2, 3]
+    );
+}
+
+#[test]
+fn workers_stop_when_their_run_is_killed() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    let args = [
+        "run",
+        "scenarios/smoke.yaml",
+        "-j",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    let mut child = harness_command(&args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    while partial_logs(&out) < 2 {
+        assert!(
+            started.elapsed() < Duration::from_secs(120),
+            "workers never started"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let workers = children(child.id());
+    child.kill().unwrap();
+    child.wait().unwrap();
+    // Orphaned workers must not go on writing into a run that may be resumed.
+    std::thread::sleep(Duration::from_secs(2));
+    for pid in workers {
+        let state = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
+        assert!(
+            state.is_empty() || state.contains(") Z "),
+            "worker {pid} still runs: {state}"
+        );
+    }
 }

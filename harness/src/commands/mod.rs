@@ -5,6 +5,7 @@ pub mod manifold;
 pub mod part;
 pub mod report;
 pub mod run;
+pub mod worker;
 
 use std::path::PathBuf;
 

@@ -1,8 +1,8 @@
 //! `harness run SCENARIO [--trials N] [--seed S] [--backend NAME] [--policies A,B] [--out DIR]`
-//! and `harness run --resume RUN_DIR`.
+//! [-j N] [--shard K/N], and `harness run --resume RUN_DIR`.
 
 use std::collections::{BTreeMap, BTreeSet};
-use std::time::{Instant, SystemTime, UNIX_EPOCH};
+use std::time::{SystemTime, UNIX_EPOCH};
 
 use anyhow::Context as _;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -10,14 +10,13 @@ use serde_json::json;
 
 use super::{Ctx, Failure, load};
 use crate::cli::RunArgs;
-use harness::log::{LogMeta, LoggedCell, TrialLog};
+use harness::pool;
 use harness::python::{bootstrap, env::PyEnv};
 use harness::rundir::{RunDir, TrialTiming, utc_stamp};
+use harness::runner::{self, Finished, Shard, Task, TrialRunner, log_versions};
 use harness::scenario::Backend;
 use harness::scenario::{PolicyKind, ProjectionKind, Scenario};
 use harness::scene::scene_config;
-use harness::trial::TrialResult;
-use harness::trial::{nominal_hole, run_trial, trial_spec};
 use policies::part::Part;
 use policies::projection::Projection;
 use policies::projection::kdtree::KdProjection;
@@ -42,24 +41,38 @@ pub fn run(ctx: &Ctx, args: &RunArgs) -> Result<(), Failure> {
     };
 
     let python = bootstrap::prepare(&ctx.root).map_err(|e| Failure::Environment(e.into()))?;
+    // Built (or trained) here even with workers, so they all find it in the cache.
     let projection = if scenario.policies.contains(&PolicyKind::Manifold) {
         Some(projection(ctx, &scenario, &part)?)
     } else {
         None
     };
     let config = scene_config(&scenario, &part).to_string();
-    let mut env = PyEnv::new(&config).map_err(|e| Failure::Runtime(e.into()))?;
     let versions = PyEnv::versions().map_err(|e| Failure::Runtime(e.into()))?;
     let effective = serde_saphyr::to_string(&scenario)
         .context("serialising the scenario")
         .map_err(Failure::Runtime)?;
 
-    let (mut run_dir, mut records) = match resume {
-        Some(dir) => RunDir::reopen(dir).map_err(Failure::Input)?,
-        None => (
-            new_run_dir(args, &scenario, &effective, &config, &python, &versions)?,
-            Vec::new(),
-        ),
+    let (mut run_dir, mut records, shard) = match resume {
+        Some(dir) => {
+            let shard = resumed_shard(&dir)?;
+            let (run_dir, records) = RunDir::reopen(dir).map_err(Failure::Input)?;
+            (run_dir, records, shard)
+        }
+        None => {
+            let shard = match &args.shard {
+                Some(text) => Some(Shard::parse(text).ok_or_else(|| {
+                    Failure::Input(anyhow::anyhow!(
+                        "--shard {text}: expected K/N with 1 <= K <= N, such as 2/4"
+                    ))
+                })?),
+                None => None,
+            };
+            let dir = new_run_dir(
+                args, &scenario, shard, &effective, &config, &python, &versions,
+            )?;
+            (dir, Vec::new(), shard)
+        }
     };
     eprintln!("harness: run directory {}", run_dir.path.display());
     let finished: BTreeSet<(u32, String)> = records
@@ -72,85 +85,86 @@ pub fn run(ctx: &Ctx, args: &RunArgs) -> Result<(), Failure> {
             finished.len()
         );
     }
-    let mut log_versions: BTreeMap<String, String> = versions.iter().cloned().collect();
-    log_versions.insert("harness".into(), env!("CARGO_PKG_VERSION").into());
-    log_versions.insert("mcap_crate".into(), "0.26".into());
+    let all = runner::tasks(&scenario, |t| {
+        shard.is_none_or(|s| s.contains(&scenario, t))
+    });
+    let todo: Vec<Task> = all
+        .iter()
+        .copied()
+        .filter(|t| !finished.contains(&(t.trial, t.policy.name().to_owned())))
+        .collect();
+    let jobs = args
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+        .max(1);
 
-    let total = u64::from(scenario.trials) * scenario.policies.len() as u64;
-    let progress = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
+    let progress =
+        ProgressBar::with_draw_target(Some(all.len() as u64), ProgressDrawTarget::stderr());
     progress.set_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} trials  {elapsed} (eta {eta})  {msg}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    progress.inc(finished.len() as u64);
+    progress.inc((all.len() - todo.len()) as u64);
     let mut registration_s: BTreeMap<String, Vec<f64>> = Default::default();
-    for index in 0..scenario.trials {
-        let spec = trial_spec(&scenario, index);
-        for &policy in &scenario.policies {
-            if finished.contains(&(index, policy.name().to_owned())) {
-                continue;
-            }
-            let started = Instant::now();
-            let meta = LogMeta {
-                scenario_text: effective.clone(),
-                scenario_name: scenario.name.clone(),
-                trial: index,
-                seed: spec.seed,
-                policy: policy.name().into(),
-                backend: scenario.backend.name().into(),
-                versions: log_versions.clone(),
-            };
-            let result = if scenario.log.mcap {
-                logged_trial(
-                    &mut env,
-                    &scenario,
-                    &part,
-                    &spec,
-                    policy,
-                    projection.as_deref(),
-                    &run_dir.log_path(index, policy.name()),
-                    &meta,
-                )?
-            } else {
-                run_trial(
-                    &mut env,
-                    &scenario,
-                    &part,
-                    &spec,
-                    policy,
-                    projection.as_deref(),
-                )
-            };
-            let TrialResult {
-                record,
-                registration_time_s,
-                ..
-            } = result;
-            let timing = TrialTiming {
-                trial: index,
-                policy: policy.name(),
-                wall_time_s: started.elapsed().as_secs_f64(),
-                sim_time_s: record.sim_time_s,
-                registration_time_s,
-            };
-            run_dir.append(&record, &timing).map_err(Failure::Runtime)?;
-            if let Some(t) = registration_time_s {
-                registration_s
-                    .entry(record.part.clone())
-                    .or_default()
-                    .push(t);
-            }
-            progress.set_message(format!(
-                "trial {index} {}: {}",
-                policy.name(),
-                record.outcome.name()
-            ));
-            progress.inc(1);
-            records.push(record);
+    let run_path = run_dir.path.clone();
+    let mut finish = |task: Task, done: Finished| -> anyhow::Result<()> {
+        let timing = TrialTiming {
+            trial: task.trial,
+            policy: task.policy.name(),
+            wall_time_s: done.wall_time_s,
+            sim_time_s: done.record.sim_time_s,
+            registration_time_s: done.registration_time_s,
+        };
+        run_dir.append(&done.record, &timing)?;
+        if let Some(t) = done.registration_time_s {
+            registration_s
+                .entry(done.record.part.clone())
+                .or_default()
+                .push(t);
         }
+        progress.set_message(format!(
+            "trial {} {}: {}",
+            task.trial,
+            task.policy.name(),
+            done.record.outcome.name()
+        ));
+        progress.inc(1);
+        records.push(done.record);
+        Ok(())
+    };
+    if jobs <= 1 || todo.len() <= 1 {
+        let env = PyEnv::new(&config).map_err(|e| Failure::Runtime(e.into()))?;
+        let mut runner = TrialRunner {
+            env,
+            scenario: scenario.clone(),
+            part,
+            projection,
+            scenario_text: effective.clone(),
+            versions: log_versions(&versions),
+            run_dir: run_path,
+        };
+        for &task in &todo {
+            let done = runner
+                .run(task)
+                .map_err(|e| Failure::Runtime(anyhow::anyhow!("trial log: {e}")))?;
+            finish(task, done).map_err(Failure::Runtime)?;
+        }
+    } else {
+        drop(projection);
+        eprintln!("harness: {} worker processes", jobs.min(todo.len()));
+        let exe = std::env::current_exe()
+            .context("locating the harness binary for its workers")
+            .map_err(Failure::Runtime)?;
+        pool::run(&exe, &run_path, &scenario, jobs, &todo, &mut finish)
+            .map_err(Failure::Runtime)?;
     }
     progress.finish_and_clear();
-    records.sort_by(|a, b| (a.trial, &a.policy).cmp(&(b.trial, &b.policy)));
+    records.sort_by_key(|r| {
+        (
+            r.trial,
+            scenario.policies.iter().position(|p| p.name() == r.policy),
+        )
+    });
     print!("{}", reports::summary::table(&records));
     print!("{}", reports::table_one::table(&records, &registration_s));
     eprintln!(
@@ -158,6 +172,18 @@ pub fn run(ctx: &Ctx, args: &RunArgs) -> Result<(), Failure> {
         run_dir.path.display()
     );
     Ok(())
+}
+
+/// The shard an interrupted run was started with (its run.json).
+fn resumed_shard(dir: &std::path::Path) -> Result<Option<Shard>, Failure> {
+    let path = dir.join("run.json");
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("reading {}", path.display()))
+        .map_err(Failure::Input)?;
+    let info: serde_json::Value = serde_json::from_str(&text)
+        .with_context(|| format!("{}: not JSON", path.display()))
+        .map_err(Failure::Input)?;
+    Ok(info["shard"].as_str().and_then(Shard::parse))
 }
 
 fn apply_overrides(scenario: &mut Scenario, args: &RunArgs) -> Result<(), Failure> {
@@ -199,6 +225,7 @@ fn apply_overrides(scenario: &mut Scenario, args: &RunArgs) -> Result<(), Failur
 fn new_run_dir(
     args: &RunArgs,
     scenario: &Scenario,
+    shard: Option<Shard>,
     effective: &str,
     config: &str,
     python: &impl serde::Serialize,
@@ -208,8 +235,9 @@ fn new_run_dir(
         .duration_since(UNIX_EPOCH)
         .map(|d| d.as_secs())
         .unwrap_or(0);
+    let suffix = shard.map_or(String::new(), |s| format!("-shard{}of{}", s.index, s.count));
     let dir = scenario.out.join(format!(
-        "{}-{}-{}",
+        "{}-{}-{}{suffix}",
         scenario.name,
         scenario.backend.name(),
         utc_stamp(now)
@@ -219,6 +247,7 @@ fn new_run_dir(
         "seed": scenario.seed,
         "trials": scenario.trials,
         "backend": scenario.backend.name(),
+        "shard": shard.map(|s| s.to_string()),
         "harness_version": env!("CARGO_PKG_VERSION"),
         "python": python,
         "packages": versions.iter().cloned().collect::<BTreeMap<_, _>>(),
@@ -231,49 +260,13 @@ fn new_run_dir(
     Ok(run_dir)
 }
 
-/// One trial with its MCAP log; a log that cannot be written stops the run (the disk is
-/// the problem, and every earlier trial is already on it).
-#[allow(clippy::too_many_arguments)]
-fn logged_trial(
-    env: &mut PyEnv,
-    scenario: &Scenario,
-    part: &Part,
-    spec: &harness::trial::TrialSpec,
-    policy: PolicyKind,
-    projection: Option<&dyn Projection>,
-    path: &std::path::Path,
-    meta: &LogMeta,
-) -> Result<TrialResult, Failure> {
-    let log_failure =
-        |e: harness::log::LogError| Failure::Runtime(anyhow::anyhow!("trial log: {e}"));
-    let mut log = TrialLog::create(path, meta, scenario.log.rate_hz, scenario.log.compression)
-        .map_err(log_failure)?;
-    log.scene(
-        part,
-        &(nominal_hole(scenario) * spec.hole_error.to_isometry()),
-    );
-    let result = {
-        let mut cell = LoggedCell {
-            inner: env,
-            log: &mut log,
-        };
-        run_trial(&mut cell, scenario, part, spec, policy, projection)
-    };
-    let belief = &result.belief;
-    if !belief.observed.is_empty() {
-        log.observations(belief.registered_at_s, &belief.observed);
-    }
-    if let Some(registration) = &belief.registration {
-        log.registration(belief.registered_at_s, registration);
-    }
-    log.finish(result.record.sim_time_s, &result.record)
-        .map_err(log_failure)?;
-    Ok(result)
-}
-
 /// The manifold policy's projection, built or taken from the cache (summaries on stderr:
 /// stdout is for the results table).
-fn projection(ctx: &Ctx, scenario: &Scenario, part: &Part) -> Result<Box<dyn Projection>, Failure> {
+pub(crate) fn projection(
+    ctx: &Ctx,
+    scenario: &Scenario,
+    part: &Part,
+) -> Result<Box<dyn Projection>, Failure> {
     let mut log = std::io::stderr();
     Ok(match scenario.projection.kind {
         ProjectionKind::Kdtree => {

@@ -1,0 +1,213 @@
+//! `harness run -j N`: N worker processes (`harness worker RUN_DIR`), each with its own
+//! interpreter and engine, fed one task at a time so a slow trial never holds up the
+//! rest. Protocol, one JSON line each way: the parent writes a [`Task`] to the worker's
+//! stdin; the worker answers on stdout with a line starting [`RESULT_PREFIX`] (anything
+//! else on stdout, such as an engine's banner, is ignored).
+//!
+//! A worker that dies takes only its current trial with it: that trial is recorded as
+//! `error` with the exit status, a fresh worker takes its place, and the run goes on.
+
+use std::io::{BufRead, BufReader, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Child, ChildStdin, Command, Stdio};
+use std::sync::mpsc;
+
+use reports::Outcome;
+
+use crate::runner::{Finished, Task};
+use crate::scenario::Scenario;
+use crate::trial::trial_spec;
+
+pub const RESULT_PREFIX: &str = "HARNESS-RESULT ";
+
+#[derive(Debug, thiserror::Error)]
+pub enum PoolError {
+    #[error("starting worker {exe}: {source}")]
+    Spawn {
+        exe: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("every worker failed to start a trial; the last said: {0}")]
+    AllFailed(String),
+}
+
+enum Event {
+    Done(usize, Box<Finished>),
+    Failed(usize, String),
+    Exited(usize, String),
+}
+
+struct Worker {
+    child: Child,
+    stdin: ChildStdin,
+    busy: Option<usize>,
+}
+
+fn spawn(
+    exe: &Path,
+    run_dir: &Path,
+    id: usize,
+    events: &mpsc::Sender<Event>,
+) -> Result<Worker, PoolError> {
+    let mut child = Command::new(exe)
+        .arg("worker")
+        .arg(run_dir)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .map_err(|source| PoolError::Spawn {
+            exe: exe.to_owned(),
+            source,
+        })?;
+    let (Some(stdin), Some(stdout)) = (child.stdin.take(), child.stdout.take()) else {
+        return Err(PoolError::Spawn {
+            exe: exe.to_owned(),
+            source: std::io::Error::other("no pipes to the worker"),
+        });
+    };
+    let events = events.clone();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stdout).lines() {
+            let Ok(line) = line else { break };
+            let Some(json) = line.strip_prefix(RESULT_PREFIX) else {
+                continue;
+            };
+            let event = match serde_json::from_str::<Result<Finished, String>>(json) {
+                Ok(Ok(done)) => Event::Done(id, Box::new(done)),
+                Ok(Err(message)) => Event::Failed(id, message),
+                Err(e) => Event::Failed(id, format!("unreadable worker answer: {e}")),
+            };
+            if events.send(event).is_err() {
+                return;
+            }
+        }
+        let _ = events.send(Event::Exited(id, "its output ended".into()));
+    });
+    Ok(Worker {
+        child,
+        stdin,
+        busy: None,
+    })
+}
+
+/// The record of a trial whose worker died under it.
+fn lost_trial(scenario: &Scenario, task: Task, why: &str) -> Finished {
+    let spec = trial_spec(scenario, task.trial);
+    let record = reports::TrialRecord {
+        scenario: scenario.name.clone(),
+        part: scenario.part.kind.name().into(),
+        clearance_mm: scenario.part.clearance_mm,
+        backend: scenario.backend.name().into(),
+        policy: task.policy.name().into(),
+        trial: task.trial,
+        seed: spec.seed,
+        outcome: Outcome::Error,
+        reason: format!("worker process died during the trial: {why}"),
+        hole_error: spec.hole_error.0,
+        estimate_error: [0.0; 6],
+        depth_mm: 0.0,
+        peak_force_n: 0.0,
+        max_penetration_mm: 0.0,
+        sim_time_s: 0.0,
+        observations: 0,
+        registration_iterations: 0,
+    };
+    Finished {
+        record,
+        wall_time_s: 0.0,
+        registration_time_s: None,
+    }
+}
+
+/// Runs `tasks` on `jobs` workers; `done` gets each finished task in canonical order (the
+/// order of `tasks`), as soon as every task before it has finished too.
+pub fn run(
+    exe: &Path,
+    run_dir: &Path,
+    scenario: &Scenario,
+    jobs: usize,
+    tasks: &[Task],
+    mut done: impl FnMut(Task, Finished) -> anyhow::Result<()>,
+) -> anyhow::Result<()> {
+    let (tx, rx) = mpsc::channel();
+    let mut workers: Vec<Option<Worker>> = Vec::new();
+    for id in 0..jobs.min(tasks.len()).max(1) {
+        workers.push(Some(spawn(exe, run_dir, id, &tx)?));
+    }
+    let mut next = 0; // next task to hand out
+    let mut results: Vec<Option<Finished>> = (0..tasks.len()).map(|_| None).collect();
+    let mut flushed = 0; // tasks passed to `done`
+    let mut consecutive_deaths = 0;
+    let assign = |worker: &mut Worker, next: &mut usize| -> bool {
+        if *next >= tasks.len() {
+            return false;
+        }
+        let line = match serde_json::to_string(&tasks[*next]) {
+            Ok(line) => line,
+            Err(_) => return false,
+        };
+        if writeln!(worker.stdin, "{line}")
+            .and_then(|()| worker.stdin.flush())
+            .is_err()
+        {
+            return false;
+        }
+        worker.busy = Some(*next);
+        *next += 1;
+        true
+    };
+    for worker in workers.iter_mut().flatten() {
+        assign(worker, &mut next);
+    }
+    while flushed < tasks.len() {
+        let event = rx.recv()?;
+        let (id, finished) = match event {
+            Event::Done(id, finished) => {
+                consecutive_deaths = 0;
+                (id, Some(*finished))
+            }
+            Event::Failed(id, message) => anyhow::bail!("worker {id}: {message}"),
+            Event::Exited(id, why) => {
+                let Some(mut dead) = workers[id].take() else {
+                    continue;
+                };
+                let status = dead.child.wait().map(|s| s.to_string()).unwrap_or(why);
+                if let Some(task) = dead.busy {
+                    results[task] = Some(lost_trial(scenario, tasks[task], &status));
+                    consecutive_deaths += 1;
+                    if consecutive_deaths > 2 * jobs {
+                        return Err(PoolError::AllFailed(status).into());
+                    }
+                }
+                if next < tasks.len() {
+                    let mut fresh = spawn(exe, run_dir, id, &tx)?;
+                    assign(&mut fresh, &mut next);
+                    workers[id] = Some(fresh);
+                }
+                (id, None)
+            }
+        };
+        if let Some(finished) = finished {
+            if let Some(worker) = workers[id].as_mut() {
+                if let Some(task) = worker.busy.take() {
+                    results[task] = Some(finished);
+                }
+                assign(worker, &mut next);
+            }
+        }
+        while flushed < tasks.len() {
+            let Some(result) = results[flushed].take() else {
+                break;
+            };
+            done(tasks[flushed], result)?;
+            flushed += 1;
+        }
+    }
+    // Closing stdin ends each worker's loop.
+    for mut worker in workers.into_iter().flatten() {
+        drop(worker.stdin);
+        let _ = worker.child.wait();
+    }
+    Ok(())
+}
