@@ -719,3 +719,63 @@ fn workers_stop_when_their_run_is_killed() {
         );
     }
 }
+
+#[test]
+fn shards_split_a_run_and_the_report_merges_them() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut dirs = Vec::new();
+    let mut sharded = Vec::new();
+    for shard in ["1/2", "2/2"] {
+        let out = tmp.path().join(shard.replace('/', "of"));
+        run_smoke(&out, &["--trials", "4", "-j", "1", "--shard", shard]);
+        let dir = run_dir(&out);
+        assert!(
+            dir.to_string_lossy()
+                .ends_with(&format!("-shard{}", shard.replace('/', "of")))
+        );
+        sharded.extend(harness::rundir::read_records(&dir.join("results.jsonl")).unwrap());
+        dirs.push(dir);
+    }
+    let whole_out = tmp.path().join("whole");
+    run_smoke(&whole_out, &["--trials", "4"]);
+    let whole = harness::rundir::read_records(&run_dir(&whole_out).join("results.jsonl")).unwrap();
+    sharded.sort_by_key(|r| r.trial);
+    assert_eq!(sharded, whole, "the shards together are the whole run");
+
+    let report_dir = tmp.path().join("report");
+    let o = harness(&[
+        "report",
+        dirs[0].to_str().unwrap(),
+        dirs[1].to_str().unwrap(),
+        "--out",
+        report_dir.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let report: Value =
+        serde_json::from_str(&std::fs::read_to_string(report_dir.join("report.json")).unwrap())
+            .unwrap();
+    assert_eq!(report["groups"][0]["trials"], 4);
+    let inserted = whole
+        .iter()
+        .filter(|r| r.outcome == reports::Outcome::Inserted)
+        .count();
+    assert_eq!(report["groups"][0]["inserted"], inserted);
+    assert!(report_dir.join("report.html").is_file() && report_dir.join("success.svg").is_file());
+    assert!(
+        text(&o.stdout).contains("| gear | 0.3 | mujoco | direct | 4 |"),
+        "{}",
+        text(&o.stdout)
+    );
+}
+
+#[test]
+fn report_refuses_a_directory_without_results() {
+    let tmp = tempfile::tempdir().unwrap();
+    let o = harness(&["report", tmp.path().to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        text(&o.stderr).contains("results.jsonl"),
+        "{}",
+        text(&o.stderr)
+    );
+}
