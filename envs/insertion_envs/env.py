@@ -17,6 +17,8 @@ reports contacts (``in_contact``, ``penetration``, ``contact_wrench``) and ``war
   contacts with margins), to see whether a result survives a change of engine.
 """
 
+import time
+
 import numpy as np
 
 from . import robot
@@ -91,6 +93,7 @@ class Env:
 
     def step(self, mode, target, stiffness, damping_ratio, duration):
         """Runs the controller for ``duration`` seconds of sim time; returns the state."""
+        started = time.perf_counter()
         self.controller.set_command(mode, target, stiffness, damping_ratio)
         steps = max(1, int(round(duration / self.adapter.dt)))
         a = self.adapter
@@ -107,7 +110,11 @@ class Env:
                 wrench_sum += a.contact_wrench()
         self.physics_steps += steps
         self._check(penetration)
-        return self._state(penetration, wrench_sum / steps)
+        state = self._state(penetration, wrench_sum / steps)
+        # Wall time inside the engine and control law, so the harness can tell what the
+        # call across the boundary itself costs (harness bench).
+        state["step_wall_s"] = time.perf_counter() - started
+        return state
 
     def _check(self, penetration):
         a = self.adapter

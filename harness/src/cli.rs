@@ -33,9 +33,22 @@ pub enum Command {
     },
     /// Success-rate report (md, csv, json, self-contained html, svg) over run directories.
     Report(ReportArgs),
+    /// Measure the hot paths: engines, the Python boundary, -j scaling, projections.
+    Bench(BenchArgs),
     /// Internal: a `run -j N` worker; reads tasks on stdin, answers on stdout.
     #[command(hide = true)]
     Worker(WorkerArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    pub scenario: PathBuf,
+    /// Trials per engine for the physics and boundary figures.
+    #[arg(long, default_value_t = 3)]
+    pub trials: u32,
+    /// Trials for each of -j 1 and -j 2.
+    #[arg(long, default_value_t = 8)]
+    pub throughput_trials: u32,
 }
 
 #[derive(Debug, Args)]

@@ -779,3 +779,39 @@ fn report_refuses_a_directory_without_results() {
         text(&o.stderr)
     );
 }
+
+#[test]
+fn bench_prints_every_figure_as_a_ratio() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scenario = write_scenario(
+        tmp.path(),
+        "name: b\nseed: 3\npart: {kind: gear, clearance_mm: 0.3, depth_mm: 8}\n\
+         hole: {error_xy_mm: 1.0, error_rotation_deg: 0.5}\nsuccess: {time_limit_s: 20}\n\
+         manifold: {count: 2000}\n",
+    );
+    let o = harness_with_cache(
+        &[
+            "bench",
+            scenario.to_str().unwrap(),
+            "--trials",
+            "1",
+            "--throughput-trials",
+            "2",
+        ],
+        &tmp.path().join("cache"),
+    );
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let out = text(&o.stdout);
+    for needle in [
+        "physics st/s",
+        "Python boundary %",
+        "ratio mujoco / pybullet",
+        "-j 1:",
+        "-j 2:",
+        "ratio -j 2 / -j 1",
+        "kd-tree (2000 poses)",
+        "ratio mlp / kd-tree",
+    ] {
+        assert!(out.contains(needle), "{needle} missing:\n{out}");
+    }
+}

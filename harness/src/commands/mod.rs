@@ -1,6 +1,7 @@
 //! One module per subcommand, each with `run(ctx, args)`. Results go to stdout,
 //! diagnostics to stderr.
 
+pub mod bench;
 pub mod manifold;
 pub mod part;
 pub mod report;

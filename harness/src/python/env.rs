@@ -13,10 +13,24 @@ pub enum EnvError {
     Build(String),
 }
 
+/// Where a cell's wall time went, summed over its `step` calls (for `harness bench`).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StepStats {
+    pub calls: u64,
+    /// Wall time of the calls as seen from Rust: conversion, the call, the state back.
+    pub call_s: f64,
+    /// Of that, the time inside `Env.step` (engine and control law).
+    pub inside_s: f64,
+    /// Physics steps taken.
+    pub physics_steps: u64,
+}
+
 #[derive(Debug)]
 pub struct PyEnv {
     env: Py<PyAny>,
     unstable: Py<PyAny>,
+    pub stats: StepStats,
+    steps_since_reset: u64,
 }
 
 impl PyEnv {
@@ -32,7 +46,12 @@ impl PyEnv {
                 Ok((env.unbind(), module.getattr("SimulatorUnstable")?.unbind()))
             };
             build()
-                .map(|(env, unstable)| Self { env, unstable })
+                .map(|(env, unstable)| Self {
+                    env,
+                    unstable,
+                    stats: StepStats::default(),
+                    steps_since_reset: 0,
+                })
                 .map_err(|e| EnvError::Build(describe(py, &e)))
         })
     }
@@ -44,6 +63,7 @@ impl PyEnv {
         hole: &Isometry3<f64>,
         peg_start: &Isometry3<f64>,
     ) -> Result<RobotState, RobotError> {
+        self.steps_since_reset = 0;
         Python::attach(|py| {
             let result = self.env.bind(py).call_method1(
                 "reset",
@@ -101,7 +121,8 @@ impl PyEnv {
 
 impl Robot for PyEnv {
     fn command(&mut self, command: &Command) -> Result<RobotState, RobotError> {
-        Python::attach(|py| {
+        let started = std::time::Instant::now();
+        let state = Python::attach(|py| {
             let env = self.env.bind(py);
             let result = match &command.mode {
                 ControlMode::CartesianImpedance { target, stiffness } => env.call_method1(
@@ -125,7 +146,18 @@ impl Robot for PyEnv {
                     ),
                 ),
             };
+            if let Ok(state) = &result {
+                let read = |key: &str| state.get_item(key).and_then(|v| v.extract::<f64>());
+                self.stats.inside_s += read("step_wall_s").unwrap_or(0.0);
+                // Cumulative since the reset; the difference is this call's.
+                let total = read("physics_steps").unwrap_or(0.0) as u64;
+                self.stats.physics_steps += total.saturating_sub(self.steps_since_reset);
+                self.steps_since_reset = total;
+            }
             self.state_from(py, result)
-        })
+        });
+        self.stats.calls += 1;
+        self.stats.call_s += started.elapsed().as_secs_f64();
+        state
     }
 }
