@@ -125,10 +125,17 @@ pub struct RunArgs {
     /// batch systems; `harness report` merges the parts.
     #[arg(long, value_name = "K/N")]
     pub shard: Option<String>,
+    /// Run the shards as tasks on this Ray cluster (HOST:PORT), collected into one run
+    /// directory; needs `pip install -r envs/requirements-ray.txt`.
+    #[arg(long, value_name = "ADDRESS", conflicts_with_all = ["jobs", "shard"])]
+    pub ray: Option<String>,
+    /// Shards for --ray (default: the cluster's CPUs).
+    #[arg(long, requires = "ray")]
+    pub ray_shards: Option<u32>,
     /// Finish an interrupted run: its own scenario.yaml, skipping the trials that
     /// results.jsonl already holds.
     #[arg(long, value_name = "RUN_DIR",
-          conflicts_with_all = ["scenario", "trials", "seed", "backend", "policies", "out", "shard"])]
+          conflicts_with_all = ["scenario", "trials", "seed", "backend", "policies", "out", "shard", "ray"])]
     pub resume: Option<PathBuf>,
 }
 

@@ -815,3 +815,89 @@ fn bench_prints_every_figure_as_a_ratio() {
         assert!(out.contains(needle), "{needle} missing:\n{out}");
     }
 }
+
+/// A local Ray head on 127.0.0.1, stopped however the test ends.
+struct RayHead {
+    port: u16,
+}
+
+impl RayHead {
+    fn start() -> Self {
+        let port = 20_000 + (std::process::id() % 20_000) as u16;
+        let ray = root().join(".venv/bin/ray");
+        let o = Command::new(&ray)
+            .args([
+                "start",
+                "--head",
+                "--node-ip-address",
+                "127.0.0.1",
+                "--port",
+                &port.to_string(),
+            ])
+            .args([
+                "--num-cpus",
+                "2",
+                "--include-dashboard",
+                "false",
+                "--disable-usage-stats",
+            ])
+            .env("RAY_AUTH_MODE", "disabled")
+            .output()
+            .expect("ray is installed by scripts/test (envs/requirements-ray.txt)");
+        assert!(o.status.success(), "ray start: {}", text(&o.stderr));
+        Self { port }
+    }
+}
+
+impl Drop for RayHead {
+    fn drop(&mut self) {
+        let _ = Command::new(root().join(".venv/bin/ray"))
+            .arg("stop")
+            .output();
+    }
+}
+
+#[test]
+fn ray_runs_the_shards_on_a_cluster_and_retries_a_failed_one() {
+    let head = RayHead::start();
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("ray");
+    let marker = tmp.path().join("failed-once");
+    let address = format!("127.0.0.1:{}", head.port);
+    let o = harness_command(&[
+        "run",
+        "scenarios/smoke.yaml",
+        "--trials",
+        "3",
+        "--ray",
+        &address,
+        "--ray-shards",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+    ])
+    .env("RAY_AUTH_MODE", "disabled")
+    .env("HARNESS_RAY_FAIL_ONCE", &marker)
+    .output()
+    .unwrap();
+    let err = text(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        marker.exists() && err.contains("retrying"),
+        "the injected failure was retried: {err}"
+    );
+    assert!(err.contains("done (2/2"), "progress: {err}");
+    let dir = run_dir(&out);
+    assert!(!dir.join("shards").exists(), "shard outputs are merged");
+    for trial in 0..3 {
+        assert!(
+            dir.join(format!("mcap/trial{trial:04}-direct.mcap"))
+                .is_file()
+        );
+    }
+    let local_out = tmp.path().join("local");
+    run_smoke(&local_out, &["--trials", "3"]);
+    let local = std::fs::read_to_string(run_dir(&local_out).join("results.jsonl")).unwrap();
+    let merged = std::fs::read_to_string(dir.join("results.jsonl")).unwrap();
+    assert_eq!(merged, local, "a Ray run's results are the local run's");
+}

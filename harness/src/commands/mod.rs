@@ -4,6 +4,7 @@
 pub mod bench;
 pub mod manifold;
 pub mod part;
+pub mod ray;
 pub mod report;
 pub mod run;
 pub mod worker;

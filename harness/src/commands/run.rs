@@ -8,7 +8,7 @@ use anyhow::Context as _;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde_json::json;
 
-use super::{Ctx, Failure, load};
+use super::{Ctx, Failure, load, ray};
 use crate::cli::RunArgs;
 use harness::pool;
 use harness::python::{bootstrap, env::PyEnv};
@@ -132,7 +132,16 @@ pub fn run(ctx: &Ctx, args: &RunArgs) -> Result<(), Failure> {
         records.push(done.record);
         Ok(())
     };
-    if jobs <= 1 || todo.len() <= 1 {
+    if let Some(address) = &args.ray {
+        drop(projection);
+        let exe = std::env::current_exe()
+            .context("locating the harness binary for the Ray tasks")
+            .map_err(Failure::Runtime)?;
+        ray::run(ctx, &python, &exe, &run_path, address, args.ray_shards)?;
+        for (task, done) in ray::collect(&run_path, &todo).map_err(Failure::Runtime)? {
+            finish(task, done).map_err(Failure::Runtime)?;
+        }
+    } else if jobs <= 1 || todo.len() <= 1 {
         let env = PyEnv::new(&config).map_err(|e| Failure::Runtime(e.into()))?;
         let mut runner = TrialRunner {
             env,
