@@ -49,7 +49,16 @@ fn spawn(
     id: usize,
     events: &mpsc::Sender<Event>,
 ) -> Result<Worker, PoolError> {
-    let mut child = Command::new(exe)
+    let mut command = Command::new(exe);
+    // One BLAS thread per worker: numpy's small solves gain nothing from threads, and N
+    // workers each starting one per core oversubscribe the machine (measured, gear,
+    // 8 trials on 2 cores: -j 2 / -j 1 went from 1.52 to 1.80).
+    for var in ["OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"] {
+        if std::env::var_os(var).is_none() {
+            command.env(var, "1");
+        }
+    }
+    let mut child = command
         .arg("worker")
         .arg(run_dir)
         .stdin(Stdio::piped())

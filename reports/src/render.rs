@@ -169,7 +169,9 @@ const ABOUT: &str = "Success is full depth within tolerance, inside the time lim
 force. Intervals are 95 % Wilson score intervals. The paired table counts trials that both \
 policies ran on the same draw; McNemar's exact test asks whether the discordant pairs \
 favour one policy more than chance would. Estimate errors are those of the final hole \
-estimate (the baseline keeps the nominal pose, so its error is the draw).";
+estimate over all trials: the baseline keeps the nominal pose, so its error is the draw, and \
+a manifold trial whose search failed keeps it too (the run's Table I averages registered \
+trials only).";
 
 pub fn markdown(report: &Report) -> String {
     let mut out = String::from("# Insertion report\n\n");
