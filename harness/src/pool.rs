@@ -197,13 +197,11 @@ pub fn run(
                 (id, None)
             }
         };
-        if let Some(finished) = finished {
-            if let Some(worker) = workers[id].as_mut() {
-                if let Some(task) = worker.busy.take() {
-                    results[task] = Some(finished);
-                }
-                assign(worker, &mut next);
+        if let (Some(finished), Some(worker)) = (finished, workers[id].as_mut()) {
+            if let Some(task) = worker.busy.take() {
+                results[task] = Some(finished);
             }
+            assign(worker, &mut next);
         }
         while flushed < tasks.len() {
             let Some(result) = results[flushed].take() else {

@@ -165,7 +165,7 @@ pub fn distribution_chart(title: &str, unit: &str, series: &[(String, Vec<f64>)]
 
 /// 1, 2 or 5 times a power of ten, at least `v`.
 fn nice_ceiling(v: f64) -> f64 {
-    if !(v > 0.0) {
+    if v.is_nan() || v <= 0.0 {
         return 1.0;
     }
     let p = 10f64.powf(v.log10().floor());
