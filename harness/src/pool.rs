@@ -12,11 +12,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, Command, Stdio};
 use std::sync::mpsc;
 
-use reports::Outcome;
-
 use crate::runner::{Finished, Task};
 use crate::scenario::Scenario;
-use crate::trial::trial_spec;
+use crate::trial::{trial_spec, unfinished_record};
 
 pub const RESULT_PREFIX: &str = "HARNESS-RESULT ";
 
@@ -103,25 +101,8 @@ fn spawn(
 /// The record of a trial whose worker died under it.
 fn lost_trial(scenario: &Scenario, task: Task, why: &str) -> Finished {
     let spec = trial_spec(scenario, task.trial);
-    let record = reports::TrialRecord {
-        scenario: scenario.name.clone(),
-        part: scenario.part.kind.name().into(),
-        clearance_mm: scenario.part.clearance_mm,
-        backend: scenario.backend.name().into(),
-        policy: task.policy.name().into(),
-        trial: task.trial,
-        seed: spec.seed,
-        outcome: Outcome::Error,
-        reason: format!("worker process died during the trial: {why}"),
-        hole_error: spec.hole_error.0,
-        estimate_error: [0.0; 6],
-        depth_mm: 0.0,
-        peak_force_n: 0.0,
-        max_penetration_mm: 0.0,
-        sim_time_s: 0.0,
-        observations: 0,
-        registration_iterations: 0,
-    };
+    let mut record = unfinished_record(scenario, &spec, task.policy);
+    record.reason = format!("worker process died during the trial: {why}");
     Finished {
         record,
         wall_time_s: 0.0,

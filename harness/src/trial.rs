@@ -96,6 +96,31 @@ pub struct TrialResult {
     pub belief: Belief,
 }
 
+/// A trial's record before it runs: an `error` with no reason, the nominal estimate's
+/// error, nothing measured. A trial that never finishes keeps it (with a reason).
+pub fn unfinished_record(scenario: &Scenario, spec: &TrialSpec, policy: PolicyKind) -> TrialRecord {
+    let true_hole = nominal_hole(scenario) * spec.hole_error.to_isometry();
+    TrialRecord {
+        scenario: scenario.name.clone(),
+        part: scenario.part.kind.name().into(),
+        clearance_mm: scenario.part.clearance_mm,
+        backend: scenario.backend.name().into(),
+        policy: policy.name().into(),
+        trial: spec.index,
+        seed: spec.seed,
+        outcome: Outcome::Error,
+        reason: String::new(),
+        hole_error: spec.hole_error.0,
+        estimate_error: PoseVec::from_isometry(&(true_hole.inverse() * nominal_hole(scenario))).0,
+        depth_mm: 0.0,
+        peak_force_n: 0.0,
+        max_penetration_mm: 0.0,
+        sim_time_s: 0.0,
+        observations: 0,
+        registration_iterations: 0,
+    }
+}
+
 /// Runs one policy on one trial. `projection` is required by the manifold policy.
 pub fn run_trial(
     cell: &mut dyn TrialCell,
@@ -108,25 +133,7 @@ pub fn run_trial(
     let nominal = nominal_hole(scenario);
     let true_hole = nominal * spec.hole_error.to_isometry();
     let estimate = nominal;
-    let mut record = TrialRecord {
-        scenario: scenario.name.clone(),
-        part: part.spec.kind.name().into(),
-        clearance_mm: part.spec.clearance_mm,
-        backend: scenario.backend.name().into(),
-        policy: policy.name().into(),
-        trial: spec.index,
-        seed: spec.seed,
-        outcome: Outcome::Error,
-        reason: String::new(),
-        hole_error: spec.hole_error.0,
-        estimate_error: PoseVec::from_isometry(&(true_hole.inverse() * estimate)).0,
-        depth_mm: 0.0,
-        peak_force_n: 0.0,
-        max_penetration_mm: 0.0,
-        sim_time_s: 0.0,
-        observations: 0,
-        registration_iterations: 0,
-    };
+    let mut record = unfinished_record(scenario, spec, policy);
     let start = scenario.direct.start_pose(&estimate);
     let initial = match cell.reset(spec.seed, &true_hole, &start) {
         Ok(state) => state,

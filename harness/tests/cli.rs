@@ -632,28 +632,25 @@ fn partial_logs(out: &Path) -> usize {
         })
 }
 
-#[test]
-fn a_worker_that_dies_costs_its_trial_only() {
-    let tmp = tempfile::tempdir().unwrap();
-    let out = tmp.path().join("out");
+/// A `-j 2` smoke run of `trials` trials, once both workers are running one; with their pids.
+fn two_busy_workers(out: &Path, trials: &str) -> (std::process::Child, Vec<u32>) {
     let args = [
         "run",
         "scenarios/smoke.yaml",
         "--trials",
-        "4",
+        trials,
         "-j",
         "2",
         "--out",
         out.to_str().unwrap(),
     ];
-    let mut child = harness_command(&args)
+    let child = harness_command(&args)
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    // Kill one worker once both are running trials (their logs are being written).
     let started = Instant::now();
-    while partial_logs(&out) < 2 {
+    while partial_logs(out) < 2 {
         assert!(
             started.elapsed() < Duration::from_secs(120),
             "workers never started"
@@ -662,6 +659,15 @@ fn a_worker_that_dies_costs_its_trial_only() {
     }
     let workers = children(child.id());
     assert_eq!(workers.len(), 2, "{workers:?}");
+    (child, workers)
+}
+
+#[test]
+fn a_worker_that_dies_costs_its_trial_only() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    // Kill one worker once both are running trials (their logs are being written).
+    let (mut child, workers) = two_busy_workers(&out, "4");
     Command::new("kill")
         .args(["-9", &workers[0].to_string()])
         .status()
@@ -685,28 +691,7 @@ fn a_worker_that_dies_costs_its_trial_only() {
 fn workers_stop_when_their_run_is_killed() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("out");
-    let args = [
-        "run",
-        "scenarios/smoke.yaml",
-        "-j",
-        "2",
-        "--out",
-        out.to_str().unwrap(),
-    ];
-    let mut child = harness_command(&args)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let started = Instant::now();
-    while partial_logs(&out) < 2 {
-        assert!(
-            started.elapsed() < Duration::from_secs(120),
-            "workers never started"
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    let workers = children(child.id());
+    let (mut child, workers) = two_busy_workers(&out, "2");
     child.kill().unwrap();
     child.wait().unwrap();
     // Orphaned workers must not go on writing into a run that may be resumed.
