@@ -54,16 +54,19 @@ def test_peg_offset_beyond_clearance_stays_out(backend):
     assert state["contact"]
 
 
-def test_known_push_reads_back_as_the_sensed_force(backend):
-    # A 10 N push (1000 N/m x 10 mm) onto the floor of the hole reads |F| = 10 N +- 10 %.
-    config = square_scene(backend)
-    env = make_env(config)
-    env.reset(0, HOLE, above_hole(-0.014))
+@pytest.mark.parametrize("face", ["top_face", "floor"])
+def test_known_push_reads_back_as_the_sensed_force(backend, face):
+    # A 10 N push (1000 N/m x 10 mm) on the block's top face beside the hole, or on the
+    # hole's floor, reads |F| = 10 N +- 10 %, pointing up.
+    env = make_env(square_scene(backend))
+    dx, rest = (0.0176, 0.0) if face == "top_face" else (0.0, -0.015)
+    env.reset(0, HOLE, above_hole(rest + 0.001, dx))
     for _ in range(100):
-        state = env.step("cartesian_impedance", above_hole(-0.025), SOFT, 1.0, 0.01)
+        state = env.step("cartesian_impedance", above_hole(rest - 0.010, dx), SOFT, 1.0, 0.01)
     force = np.array(state["wrench"][:3])
     assert abs(np.linalg.norm(force) - 10.0) < 1.0, force
-    assert force[2] > 9.0, "the floor pushes the peg up"
+    assert force[2] > 9.0, "the block pushes the peg up"
+    assert abs(HOLE[2] + rest - state["peg_pose"][2]) < 1e-4, "resting on that face"
 
 
 def test_same_seed_same_trajectory_with_noise(backend):
