@@ -69,19 +69,24 @@ def test_known_push_reads_back_as_the_sensed_force(backend, face):
     assert abs(HOLE[2] + rest - state["peg_pose"][2]) < 1e-4, "resting on that face"
 
 
+def simulated(state):
+    """A state without its wall-clock field, the one part that is not reproducible."""
+    assert state["step_wall_s"] > 0.0
+    return {k: v for k, v in state.items() if k != "step_wall_s"}
+
+
 def test_same_seed_same_trajectory_with_noise(backend):
     config = square_scene(backend)
     config["sensor"]["force_noise_std"] = 0.5
-    runs = []
-    for _ in range(2):
+
+    def trajectory(seed):
         env = make_env(config)
-        env.reset(42, HOLE, above_hole(0.002))
-        runs.append([env.step("cartesian_impedance", above_hole(-0.005), SOFT, 1.0, 0.004) for _ in range(200)])
-    assert runs[0] == runs[1]
-    env = make_env(config)
-    env.reset(43, HOLE, above_hole(0.002))
-    other = [env.step("cartesian_impedance", above_hole(-0.005), SOFT, 1.0, 0.004) for _ in range(200)]
-    assert other != runs[0], "another seed draws other sensor noise"
+        env.reset(seed, HOLE, above_hole(0.002))
+        return [simulated(env.step("cartesian_impedance", above_hole(-0.005), SOFT, 1.0, 0.004)) for _ in range(200)]
+
+    first = trajectory(42)
+    assert trajectory(42) == first
+    assert trajectory(43) != first, "another seed draws other sensor noise"
 
 
 def test_runaway_penetration_is_reported_as_unstable(backend):
