@@ -416,6 +416,16 @@ impl Default for LogSpec {
 }
 
 impl Scenario {
+    /// The largest PyBullet step, no coarser than `physics.timestep_s`, that this part's
+    /// clearance allows ([`pybullet_max_timestep_s`]) and that divides the control period.
+    pub fn pybullet_timestep_s(&self) -> f64 {
+        let max_dt = pybullet_max_timestep_s(self.part.clearance_mm, self.success.jam_force_n);
+        if self.physics.timestep_s <= max_dt {
+            return self.physics.timestep_s;
+        }
+        self.control.period_s / (self.control.period_s / max_dt).ceil()
+    }
+
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
         let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read {
             path: path.to_owned(),
@@ -501,9 +511,8 @@ impl Scenario {
             ));
         }
         if self.backend == Backend::Pybullet {
-            let max_dt = pybullet_max_timestep_s(self.part.clearance_mm, self.success.jam_force_n);
-            if self.physics.timestep_s > max_dt {
-                let suggested = self.control.period_s / (self.control.period_s / max_dt).ceil();
+            let suggested = self.pybullet_timestep_s();
+            if self.physics.timestep_s > suggested {
                 return Err(invalid(
                     "physics.timestep_s",
                     format!(

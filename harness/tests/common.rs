@@ -29,21 +29,16 @@ pub fn python() {
 /// A 10 mm deep hole of `part` on `backend`, at the step the harness accepts for it (on
 /// PyBullet the 0.1 mm cross needs a finer one than the 1 ms default).
 pub fn scenario(part: &str, clearance: f64, backend: Backend) -> Scenario {
-    let default_dt = harness::scenario::PhysicsSpec::default().timestep_s;
-    let dt = match backend {
-        Backend::Pybullet => {
-            let max = harness::scenario::pybullet_max_timestep_s(clearance, 60.0);
-            let period = harness::scenario::ControlSpec::default().period_s;
-            default_dt.min(period / (period / max).ceil())
-        }
-        Backend::Mujoco => default_dt,
-    };
     let text = format!(
-        "name: test\nbackend: {}\npart: {{kind: {part}, clearance_mm: {clearance}, depth_mm: 10}}\n\
-         physics: {{timestep_s: {dt}}}\n",
-        backend.name()
+        "name: test\nbackend: mujoco\npart: {{kind: {part}, clearance_mm: {clearance}, depth_mm: 10}}\n"
     );
-    Scenario::parse(&text, Path::new("test.yaml")).unwrap()
+    let mut scenario = Scenario::parse(&text, Path::new("test.yaml")).unwrap();
+    scenario.backend = backend;
+    if backend == Backend::Pybullet {
+        scenario.physics.timestep_s = scenario.pybullet_timestep_s();
+    }
+    scenario.validate(Path::new("test.yaml")).unwrap();
+    scenario
 }
 
 pub fn cell(scenario: &Scenario) -> (PyEnv, Part) {

@@ -49,7 +49,7 @@ pub fn run(ctx: &Ctx, args: &BenchArgs) -> Result<(), Failure> {
 
     println!("\n1. engines ({}, direct policy)", part.spec.kind.name());
     println!(
-        "{:<10} {:>14} {:>12} {:>18} {:>14}",
+        "{:<28} {:>14} {:>12} {:>18} {:>14}",
         "backend", "physics st/s", "real time x", "Python boundary %", "wall s/trial"
     );
     let mut figures = Vec::new();
@@ -57,14 +57,22 @@ pub fn run(ctx: &Ctx, args: &BenchArgs) -> Result<(), Failure> {
         let mut on = scenario.clone();
         on.backend = backend;
         on.log.mcap = false;
+        // At the step the harness would require for this part on that engine.
+        let label =
+            if backend == Backend::Pybullet && on.pybullet_timestep_s() < on.physics.timestep_s {
+                on.physics.timestep_s = on.pybullet_timestep_s();
+                format!("{} ({:.6} s step)", backend.name(), on.physics.timestep_s)
+            } else {
+                backend.name().to_owned()
+            };
         if let Err(e) = on.validate(&args.scenario) {
-            println!("{:<10} refused: {e}", backend.name());
+            println!("{label:<28} refused: {e}");
             continue;
         }
         let f = engine(&on, &part, args.trials, &tmp)?;
         println!(
-            "{:<10} {:>14.0} {:>12.2} {:>18.2} {:>14.2}",
-            backend.name(),
+            "{:<28} {:>14.0} {:>12.2} {:>18.2} {:>14.2}",
+            label,
             f.steps_per_s,
             f.real_time_factor,
             100.0 * f.boundary_share,
