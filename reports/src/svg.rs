@@ -9,7 +9,7 @@ const WIDTH: f64 = 720.0;
 const LABEL_W: f64 = 230.0;
 const ROW_H: f64 = 26.0;
 const TOP: f64 = 34.0;
-const BOTTOM: f64 = 34.0;
+const BOTTOM: f64 = 46.0;
 
 pub fn escape(text: &str) -> String {
     text.replace('&', "&amp;")
