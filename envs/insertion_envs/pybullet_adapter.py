@@ -1,4 +1,4 @@
-"""PyBullet adapter: the same iiwa URDF, the peg as a fixed link after link 7, the hole block.
+"""PyBullet adapter: the same iiwa URDF, the peg as fixed links after link 7, the hole block.
 
 PyBullet is not MuJoCo with other names, so the scene is built for Bullet's contact model
 (values come from the scenario's ``pybullet`` section; defaults and measurements are in
@@ -7,8 +7,8 @@ docs/physics.md):
 - Bullet puts a collision margin around every convex hull: the effective shape is the
   hull grown by the margin, and URDF meshes get 1 mm by default, ten times the cross's
   clearance (bullet3 issue 2148). Every piece is therefore shrunk by the margin before it
-  is handed to Bullet (``_erode``), so hull + margin is the part itself, and the margin
-  is set per link with ``changeDynamics(collisionMargin=...)``.
+  is handed to Bullet (``_erode``), so hull + margin is the part itself; the margin is
+  set on the shared shapes before the robot is built with them (``_mesh_shape``).
 - The contact breaking threshold (how far apart cached contact points survive) is set
   small, so contacts do not linger across the clearance gap.
 - Robot links carry no collision shapes (as in the MuJoCo scene): only the peg touches
@@ -29,8 +29,6 @@ from . import robot
 from .env import require
 from .errors import ConfigError
 from .transforms import mat_to_quat, quat_to_mat
-
-PEG_LINK = "peg"
 
 
 def _cross2(a, b):
@@ -122,13 +120,10 @@ def _prism_vertices(outline, z0, z1):
 
 
 def _write_obj(path, outline, z0, z1):
-    _write_obj_vertices(path, _prism_vertices(outline, z0, z1), len(outline))
-
-
-def _write_obj_vertices(path, vertices, n):
-    """A prism's triangle and quad faces over its two rings of ``n`` vertices."""
+    """A prism as OBJ: its two rings of vertices, triangle caps and quad sides."""
+    n = len(outline)
     with open(path, "w") as f:
-        for x, y, z in vertices:
+        for x, y, z in _prism_vertices(outline, z0, z1):
             f.write(f"v {x:.9f} {y:.9f} {z:.9f}\n")
         for i in range(1, n - 1):
             f.write(f"f 1 {i + 2} {i + 1}\n")
@@ -269,8 +264,8 @@ class PybulletAdapter:
             frictionERP=float(require(config, "pybullet.friction_erp")),
             contactBreakingThreshold=float(require(config, "pybullet.contact_breaking_threshold")),
             enableConeFriction=int(bool(require(config, "pybullet.cone_friction"))),
-            # Split impulse is Bullet's rigid-body solver path; measured: no effect on a
-            # multibody's contacts, so it is left at its default.
+            # Split impulse is left at its default: its threshold did not change the
+            # penetration of an aligned push (docs/physics.md).
             deterministicOverlappingPairs=1,
             physicsClientId=c,
         )
@@ -315,10 +310,6 @@ class PybulletAdapter:
         self.peg_link = len(chain)  # the first peg link; its origin is the TCP
         self.peg_links = list(range(len(chain), len(chain) + n_peg))
         self.flange_link = flange_index
-        # calculateJacobian's point is in the link's URDF frame (its docs say the
-        # centre-of-mass frame; a finite-difference check, envs/tests, says otherwise), and
-        # the TCP is the peg link's origin.
-        self._tcp_local = [0.0, 0.0, 0.0]
         damping = float(require(config, "robot.joint_damping"))
         for index, j in zip(range(len(chain)), chain):
             # createMultiBody derives inertia from the (absent) collision shape: set the URDF's.
@@ -402,7 +393,9 @@ class PybulletAdapter:
         q = self._q.tolist()
         zeros = [0.0] * self.dof
         lin, ang = pybullet.calculateJacobian(
-            self.body, self.peg_link, self._tcp_local, q, zeros, zeros, physicsClientId=self.client
+            # The point is in the link's URDF frame (its docs say the centre-of-mass frame; a
+            # finite-difference test says otherwise), and the TCP is the peg link's origin.
+            self.body, self.peg_link, [0.0, 0.0, 0.0], q, zeros, zeros, physicsClientId=self.client
         )
         return np.vstack([np.asarray(lin), np.asarray(ang)])
 

@@ -376,8 +376,8 @@ impl Default for SensorSpec {
 /// PyBullet's measured peak penetration while the peg is pressed with `force_n` against
 /// the block: 0.112 mm at 60 N with a 1 ms step, halving with the step (0.056 mm at
 /// 0.5 ms, 0.028 mm at 0.25 ms) and growing roughly as the square root of the force
-/// (0.049 / 0.092 / 0.112 mm at 10 / 30 / 60 N). Contact ERP, solver iterations and split
-/// impulse did not change it (docs/physics.md).
+/// (0.049 / 0.092 / 0.112 mm at 10 / 30 / 60 N). Contact ERP, global ERP, CFM and solver
+/// iterations did not change it (docs/physics.md).
 pub fn pybullet_jam_penetration_mm(timestep_s: f64, force_n: f64) -> f64 {
     0.112 * (timestep_s / 1e-3) * (force_n.max(0.0) / 60.0).sqrt()
 }

@@ -141,7 +141,9 @@ pub fn run(ctx: &Ctx, args: &RunArgs) -> Result<(), Failure> {
         for (task, done) in ray::collect(&run_path, &todo).map_err(Failure::Runtime)? {
             finish(task, done).map_err(Failure::Runtime)?;
         }
-    } else if jobs <= 1 || todo.len() <= 1 {
+    } else if todo.is_empty() {
+        // Everything was already finished (a resumed complete run): no engine needed.
+    } else if jobs <= 1 || todo.len() == 1 {
         let env = PyEnv::new(&config).map_err(|e| Failure::Runtime(e.into()))?;
         let mut runner = TrialRunner {
             env,
