@@ -5,7 +5,9 @@
 //! else on stdout, such as an engine's banner, is ignored).
 //!
 //! A worker that dies takes only its current trial with it: that trial is recorded as
-//! `error` with the exit status, a fresh worker takes its place, and the run goes on.
+//! `error` with the exit status, a fresh worker takes its place, and the run goes on. A
+//! worker that answers with a failure (its trial log could not be written, an answer
+//! that does not parse) loses that trial the same way and takes the next task.
 
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
@@ -98,11 +100,11 @@ fn spawn(
     })
 }
 
-/// The record of a trial whose worker died under it.
-fn lost_trial(scenario: &Scenario, task: Task, why: &str) -> Finished {
+/// The `error` record of a trial its worker could not report: `why` says what happened.
+fn lost_trial(scenario: &Scenario, task: Task, why: String) -> Finished {
     let spec = trial_spec(scenario, task.trial);
     let mut record = unfinished_record(scenario, &spec, task.policy);
-    record.reason = format!("worker process died during the trial: {why}");
+    record.reason = why;
     Finished {
         record,
         wall_time_s: 0.0,
@@ -157,14 +159,28 @@ pub fn run(
                 consecutive_deaths = 0;
                 (id, Some(*finished))
             }
-            Event::Failed(id, message) => anyhow::bail!("worker {id}: {message}"),
+            // The worker lives on; only its trial is lost (recorded, not dropped).
+            Event::Failed(id, message) => {
+                let Some(task) = workers[id].as_mut().and_then(|w| w.busy) else {
+                    anyhow::bail!("worker {id}: {message}");
+                };
+                (
+                    id,
+                    Some(lost_trial(
+                        scenario,
+                        tasks[task],
+                        format!("worker {id} could not report the trial: {message}"),
+                    )),
+                )
+            }
             Event::Exited(id, why) => {
                 let Some(mut dead) = workers[id].take() else {
                     continue;
                 };
                 let status = dead.child.wait().map(|s| s.to_string()).unwrap_or(why);
                 if let Some(task) = dead.busy {
-                    results[task] = Some(lost_trial(scenario, tasks[task], &status));
+                    let why = format!("worker process died during the trial: {status}");
+                    results[task] = Some(lost_trial(scenario, tasks[task], why));
                     consecutive_deaths += 1;
                     if consecutive_deaths > 2 * jobs {
                         return Err(PoolError::AllFailed(status).into());

@@ -27,6 +27,7 @@ pub struct Task {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Finished {
     pub record: TrialRecord,
+    #[serde(deserialize_with = "reports::record::nullable::number")]
     pub wall_time_s: f64,
     pub registration_time_s: Option<f64>,
 }

@@ -107,6 +107,10 @@ pub fn register(
             .collect();
         let update = se3::mean(&deltas, 1e-12, 20);
         estimate *= update;
+        // A rotation a rounding error off unit length makes `estimate^-1 a` (a conjugate,
+        // not an inverse) off by as much again, and the next update compounds it: the
+        // drift doubles every iteration, from 1e-16 to a corrupted estimate in about 50.
+        estimate.rotation.renormalize();
         if params.known_z {
             estimate.translation.vector.z = initial_estimate.translation.vector.z;
         }

@@ -49,6 +49,9 @@ pub fn mean(poses: &[Isometry3<f64>], tolerance: f64, max_iterations: usize) -> 
             .sum::<Vector6<f64>>()
             / n;
         m *= exp(&step);
+        // Products of unit quaternions drift off the unit sphere by rounding; renormalise
+        // so the drift cannot compound.
+        m.rotation.renormalize();
         if step.norm() < tolerance {
             break;
         }

@@ -110,3 +110,26 @@ fn zero_error_stays_put() {
     assert!(t < 1e-9 && rot < 1e-9, "{t} {rot}");
     assert_eq!(r.iterations, 1, "converged at once");
 }
+
+#[test]
+fn long_runs_keep_the_estimate_a_rigid_motion() {
+    // Rounding puts a composed rotation 1e-16 off unit length; unless renormalised, the
+    // next iteration's `estimate^-1 a` doubles that, and by 60 iterations the estimate
+    // was NaN (seen in a 400-iteration run).
+    let manifold = gear_manifold(5_000);
+    let kd = KdProjection::new(manifold.clone(), MetricScale::default()).unwrap();
+    let c = case(&manifold, PoseVec([0.6, -0.4, 0.0, 0.5, -0.3, 0.8]));
+    let params = RegistrationParams {
+        iterations: 300,
+        convergence_mm_deg: 0.0,
+        ..RegistrationParams::default()
+    };
+    let r = register(&c.observations, &c.initial, &kd, &params).unwrap();
+    assert_eq!(r.iterations, 300);
+    for estimate in &r.history {
+        let norm = estimate.rotation.quaternion().norm();
+        assert!((norm - 1.0).abs() < 1e-12, "rotation norm {norm}");
+    }
+    let (t, rot) = error(&r.estimate, &c.truth);
+    assert!(t < 0.05 && rot < 0.05, "{t} mm, {rot} deg");
+}

@@ -43,6 +43,7 @@ impl Outcome {
 pub struct TrialRecord {
     pub scenario: String,
     pub part: String,
+    #[serde(deserialize_with = "nullable::number")]
     pub clearance_mm: f64,
     pub backend: String,
     pub policy: String,
@@ -52,14 +53,20 @@ pub struct TrialRecord {
     /// Why, in words (the stop condition, the exception).
     pub reason: String,
     /// True hole pose relative to the nominal one: `[x, y, z]` mm, `[alpha, beta, gamma]` deg.
+    #[serde(deserialize_with = "nullable::pose")]
     pub hole_error: [f64; 6],
     /// The policy's final hole estimate relative to the truth (the baseline keeps the
     /// nominal pose, so this is minus the draw in effect).
+    #[serde(deserialize_with = "nullable::pose")]
     pub estimate_error: [f64; 6],
     /// Tip depth below the true mouth at the end, mm.
+    #[serde(deserialize_with = "nullable::number")]
     pub depth_mm: f64,
+    #[serde(deserialize_with = "nullable::number")]
     pub peak_force_n: f64,
+    #[serde(deserialize_with = "nullable::number")]
     pub max_penetration_mm: f64,
+    #[serde(deserialize_with = "nullable::number")]
     pub sim_time_s: f64,
     /// Contact observations registered (manifold policy; 0 otherwise).
     #[serde(default)]
@@ -67,6 +74,21 @@ pub struct TrialRecord {
     /// Registration iterations run (manifold policy; 0 otherwise).
     #[serde(default)]
     pub registration_iterations: usize,
+}
+
+/// JSON has no NaN: serde_json writes a non-finite number as `null`. A trial whose
+/// estimate diverged must still read back (for `harness report` and `--resume`), so
+/// `null` reads as NaN.
+pub mod nullable {
+    use serde::{Deserialize, Deserializer};
+
+    pub fn number<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+    }
+
+    pub fn pose<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 6], D::Error> {
+        Ok(<[Option<f64>; 6]>::deserialize(d)?.map(|v| v.unwrap_or(f64::NAN)))
+    }
 }
 
 #[cfg(test)]
@@ -92,5 +114,24 @@ impl TrialRecord {
             observations: 0,
             registration_iterations: 0,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_non_finite_field_survives_a_round_trip_as_nan() {
+        let mut r = TrialRecord::for_test(3, "manifold", Outcome::Error);
+        r.estimate_error = [f64::NAN, 1.0, 0.0, f64::INFINITY, 0.0, 0.0];
+        r.depth_mm = f64::NAN;
+        let line = serde_json::to_string(&r).unwrap();
+        assert!(line.contains("\"estimate_error\":[null,1.0,0.0,null,0.0,0.0]"), "{line}");
+        let back: TrialRecord = serde_json::from_str(&line).unwrap();
+        assert!(back.estimate_error[0].is_nan() && back.estimate_error[3].is_nan());
+        assert_eq!(back.estimate_error[1], 1.0);
+        assert!(back.depth_mm.is_nan());
+        assert_eq!(back.trial, 3);
     }
 }
