@@ -550,6 +550,35 @@ impl Scenario {
                 ),
             ));
         }
+        if self.policies.contains(&PolicyKind::Manifold) {
+            // The deepest observations: the partial insertion plus stage 1's descent.
+            let deepest = self.direct.search.engage_depth_mm
+                + self.manifold_policy.collect.target_depth_mm;
+            let region = self.manifold.region.max_depth_mm;
+            if deepest > region {
+                return Err(invalid(
+                    "manifold_policy.collect.target_depth_mm",
+                    format!(
+                        "observations reach {deepest} mm below the mouth (direct.search.\
+                         engage_depth_mm + target_depth_mm) but the manifold only spans \
+                         {region} mm (manifold.region.max_depth_mm): deeper contacts would \
+                         project onto the region's edge and bias the estimate. Lower \
+                         target_depth_mm to {} or raise max_depth_mm",
+                        region - self.direct.search.engage_depth_mm
+                    ),
+                ));
+            }
+            if deepest >= self.part.depth_mm {
+                return Err(invalid(
+                    "manifold_policy.collect.target_depth_mm",
+                    format!(
+                        "observations would reach {deepest} mm below the mouth, not above \
+                         the {} mm hole's floor (part.depth_mm)",
+                        self.part.depth_mm
+                    ),
+                ));
+            }
+        }
         if self.trials == 0 {
             return Err(invalid("trials", "must be at least 1".into()));
         }
@@ -679,6 +708,26 @@ mod tests {
                 .unwrap_err()
                 .to_string();
         assert!(err.contains("control.period_s"), "{err}");
+    }
+
+    #[test]
+    fn observations_deeper_than_the_manifold_are_refused() {
+        let base = "name: t\npart: {kind: gear, clearance_mm: 0.3}\npolicies: [manifold]\n";
+        let ok = format!("{base}manifold_policy: {{collect: {{target_depth_mm: 5}}}}\n");
+        parse(&ok).unwrap();
+        let deep = format!(
+            "{base}manifold_policy: {{collect: {{target_depth_mm: 12}}}}\n\
+             manifold: {{region: {{max_depth_mm: 8}}}}\n"
+        );
+        let err = parse(&deep).unwrap_err().to_string();
+        assert!(
+            err.contains("manifold_policy.collect.target_depth_mm")
+                && err.contains("max_depth_mm")
+                && err.contains("Lower target_depth_mm to 7"),
+            "{err}"
+        );
+        // The direct policy alone does not collect: no constraint.
+        parse(&deep.replace("[manifold]", "[direct]")).unwrap();
     }
 
     #[test]

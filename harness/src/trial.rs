@@ -118,6 +118,7 @@ pub fn unfinished_record(scenario: &Scenario, spec: &TrialSpec, policy: PolicyKi
         sim_time_s: 0.0,
         observations: 0,
         registration_iterations: 0,
+        partial_insertion: false,
     }
 }
 
@@ -184,6 +185,7 @@ pub fn run_trial(
         record.registration_iterations = registered.iterations;
     }
     record.observations = belief.observations;
+    record.partial_insertion = session.partial_insertion_at_s.is_some();
     let depth_mm = -(true_hole.inverse() * session.state.peg).translation.z * 1e3;
     let full_mm = part.spec.depth_mm - scenario.success.depth_tolerance_mm;
     record.depth_mm = depth_mm;

@@ -312,6 +312,7 @@ fn manifold_policy_runs_paired_with_the_baseline_and_prints_table_one() {
         tmp.path(),
         "name: paired\nseed: 3\ntrials: 2\npart: {kind: gear, clearance_mm: 0.3, depth_mm: 8}\n\
          hole: {error_xy_mm: 1.0, error_rotation_deg: 0.5}\npolicies: [direct, manifold]\n\
+         manifold_policy: {collect: {target_depth_mm: 4}}\n\
          manifold: {count: 3000}\nprojection: {kind: kdtree}\nsuccess: {time_limit_s: 40}\n",
     );
     let out = tmp.path().join("out");
@@ -772,7 +773,7 @@ fn bench_prints_every_figure_as_a_ratio() {
         tmp.path(),
         "name: b\nseed: 3\npart: {kind: gear, clearance_mm: 0.3, depth_mm: 8}\n\
          hole: {error_xy_mm: 1.0, error_rotation_deg: 0.5}\nsuccess: {time_limit_s: 20}\n\
-         manifold: {count: 2000}\n",
+         manifold: {count: 2000}\nmanifold_policy: {collect: {target_depth_mm: 4}}\n",
     );
     let o = harness_with_cache(
         &[

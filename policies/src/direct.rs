@@ -31,7 +31,9 @@ impl Default for DirectParams {
             approach_height_mm: 5.0,
             approach_speed_mm_s: 10.0,
             search_stiffness: [1000.0, 1000.0, 1000.0, 30.0, 30.0, 30.0],
-            insert_stiffness: [1000.0, 1000.0, 1000.0, 30.0, 30.0, 30.0],
+            // Tuned, as the paper tuned its baseline: from a partial insertion the gear went
+            // in 8 of 11 times at 30 N m/rad and 11 of 11 at 5.
+            insert_stiffness: [1000.0, 1000.0, 1000.0, 5.0, 5.0, 5.0],
             search: SearchParams::default(),
             wiggle: WiggleParams::default(),
             push: PushParams::default(),
@@ -55,9 +57,22 @@ pub enum Finish {
     SearchFailed,
 }
 
-/// Approach, search for a partial insertion, then advance it. Shared by both policies:
-/// the manifold policy continues from here with its own observation phase.
+/// Approach and search for a partial insertion; records when it was reached in
+/// `session.partial_insertion_at_s`. Shared by both policies: each continues from here
+/// with its own phase.
 pub fn reach_partial_insertion(
+    session: &mut Session<'_>,
+    hole_estimate: &Isometry3<f64>,
+    params: &DirectParams,
+) -> Result<bool, Stop> {
+    let reached = search_partial_insertion(session, hole_estimate, params)?;
+    if reached {
+        session.partial_insertion_at_s = Some(session.time_s());
+    }
+    Ok(reached)
+}
+
+fn search_partial_insertion(
     session: &mut Session<'_>,
     hole_estimate: &Isometry3<f64>,
     params: &DirectParams,

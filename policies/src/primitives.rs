@@ -74,6 +74,8 @@ pub struct SearchParams {
     pub pitch_mm: f64,
     /// Speed along the spiral.
     pub speed_mm_s: f64,
+    /// The spiral turns back inward here (and outward again at the centre) until
+    /// `max_time_s`.
     pub max_radius_mm: f64,
     /// Force pressing the peg onto the surface while searching.
     pub press_force_n: f64,
@@ -102,8 +104,21 @@ impl Default for SearchParams {
     }
 }
 
-/// Spiral in x, y with oscillation in alpha, beta, gamma, pressing along -z, until the tip
-/// sinks below the engage depth. Returns whether a partial insertion was reached.
+/// The spiral's radius after `unrolled` of outward growth: out to `max_radius`, back in to
+/// the centre, out again. A pass over the hole finds it only if the oscillating yaw and
+/// tilt line up as the tip crosses it, so later passes (at other phases) are new chances
+/// within the same time budget.
+fn spiral_radius(unrolled: f64, max_radius: f64) -> f64 {
+    if max_radius <= 0.0 {
+        return 0.0;
+    }
+    let r = unrolled.rem_euclid(2.0 * max_radius);
+    if r > max_radius { 2.0 * max_radius - r } else { r }
+}
+
+/// Spiral in x, y (out and back, see [`spiral_radius`]) with oscillation in alpha, beta,
+/// gamma, pressing along -z, until the tip sinks below the engage depth or `max_time_s`
+/// passes. Returns whether a partial insertion was reached.
 pub fn spiral_search(
     session: &mut Session<'_>,
     frame: &Isometry3<f64>,
@@ -123,10 +138,7 @@ pub fn spiral_search(
         if t > params.max_time_s {
             return Ok(false);
         }
-        let radius = pitch * theta / TAU;
-        if radius > params.max_radius_mm * 1e-3 {
-            return Ok(false);
-        }
+        let radius = spiral_radius(pitch * theta / TAU, params.max_radius_mm * 1e-3);
         // Constant speed along the spiral; near the centre limit the angular rate.
         theta += speed * session.control_period_s / radius.max(pitch / 2.0);
         let rel = local_translation(radius * theta.cos(), radius * theta.sin(), press_z)
@@ -264,5 +276,19 @@ pub fn push_along_axis(
         if t > params.max_time_s {
             return Ok(start - tip);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::spiral_radius;
+
+    #[test]
+    fn the_spiral_goes_out_and_back() {
+        let max = 8.0;
+        for (unrolled, radius) in [(0.0, 0.0), (3.0, 3.0), (8.0, 8.0), (11.0, 5.0), (16.0, 0.0), (19.0, 3.0)] {
+            assert!((spiral_radius(unrolled, max) - radius).abs() < 1e-12, "{unrolled}");
+        }
+        assert_eq!(spiral_radius(5.0, 0.0), 0.0);
     }
 }

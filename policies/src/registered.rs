@@ -13,6 +13,7 @@ use crate::pose::{local_rotation, local_translation};
 use crate::primitives::{self, PushParams};
 use crate::projection::Projection;
 use crate::registration::{self, Registration, RegistrationParams};
+use crate::se3;
 use crate::session::{Session, Stop};
 
 /// Observation collection (paper III-C): two stages within `t_obs`.
@@ -22,8 +23,12 @@ pub struct CollectParams {
     /// Total time budget t_obs; the first stage takes `first_stage_fraction` of it.
     pub t_obs_s: f64,
     pub first_stage_fraction: f64,
-    /// How far below the partial insertion the first stage pushes, mm.
+    /// How far below the partial insertion the first stage works the peg, mm. The depth
+    /// target follows this schedule; the manifold region must reach this deep.
     pub target_depth_mm: f64,
+    /// Most force the depth target may press with while the peg is held up: the target
+    /// leads the tip by at most `press_force_n / k_z`, so a stuck peg is pressed but a
+    /// free one stops at the schedule's depth instead of sinking past the manifold.
     pub press_force_n: f64,
     /// Spiral radius (mm) and oscillation amplitude (deg), stage 1 then stage 2. The
     /// rotation amplitude must exceed the tilt freedom at the observation depth (about
@@ -35,22 +40,52 @@ pub struct CollectParams {
     pub spiral_period_s: f64,
     /// Observations kept after temporal downsampling.
     pub observations: usize,
-    pub stiffness: [f64; 6],
+    /// Impedance, stage 1 then stage 2: `[kx, ky, kz]` N/m, `[ka, kb, kg]` N m/rad. A low
+    /// rotational stiffness lets stage 2's swings reach both tilt walls at depth without
+    /// pressing hard on them (the force is about k_rot x over-travel / depth).
+    pub stiffness: [[f64; 6]; 2],
+    /// What stage 2 moves about (see [`Stage2Centre`]).
+    pub stage2_centre: Stage2Centre,
 }
+
+/// The frame stage 2 of the collection oscillates about. Deep in the hole the walls hold
+/// the peg within about clearance / depth of the true axis while the initial estimate
+/// may be 5 deg off: oscillating about the estimate keeps the peg in one corner of the
+/// tilt range (measured: every gear observation on one side in alpha and in beta), and
+/// from one corner tilt is not observable (synthetic one-corner observation sets
+/// register to about 1 deg; sets from all sides to 0.001 deg).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Stage2Centre {
+    /// The initial hole estimate, as in stage 1.
+    Initial,
+    /// Algorithm 1 on stage 1's observations.
+    Registered,
+    /// The peg's mean measured pose over the last second of stage 1: where the walls
+    /// have put it, within the tilt freedom of the true axis.
+    Measured,
+}
+
+/// How long before the end of stage 1 the measured centre is averaged over, s.
+const MEASURED_CENTRE_WINDOW_S: f64 = 1.0;
 
 impl Default for CollectParams {
     fn default() -> Self {
         Self {
             t_obs_s: 8.0,
             first_stage_fraction: 0.5,
-            target_depth_mm: 3.0,
+            target_depth_mm: 9.0,
             press_force_n: 5.0,
             xy_amplitude_mm: [1.0, 0.4],
-            rotation_amplitude_deg: [6.0, 4.0],
+            rotation_amplitude_deg: [6.0, 7.0],
             rotation_frequency_hz: [0.9, 1.3, 0.6],
             spiral_period_s: 1.1,
             observations: 100,
-            stiffness: [500.0, 500.0, 1000.0, 15.0, 15.0, 15.0],
+            stiffness: [
+                [500.0, 500.0, 1000.0, 15.0, 15.0, 15.0],
+                [2000.0, 2000.0, 1000.0, 3.0, 3.0, 3.0],
+            ],
+            stage2_centre: Stage2Centre::Measured,
         }
     }
 }
@@ -71,7 +106,7 @@ impl Default for ManifoldPolicyParams {
             collect: CollectParams::default(),
             registration: RegistrationParams::default(),
             align_speed_mm_s: 5.0,
-            insert_stiffness: [1000.0, 1000.0, 1000.0, 30.0, 30.0, 30.0],
+            insert_stiffness: [1000.0, 1000.0, 1000.0, 5.0, 5.0, 5.0],
             insert: PushParams::default(),
         }
     }
@@ -84,6 +119,7 @@ pub struct Belief {
     /// The downsampled contact poses that were registered (base frame).
     pub observed: Vec<Isometry3<f64>>,
     pub registration: Option<Registration>,
+    /// Wall time of the registrations (the stage-1 one included), s.
     pub registration_time_s: f64,
     /// Sim time at which the registration ran.
     pub registered_at_s: f64,
@@ -99,44 +135,143 @@ pub fn downsample<T: Clone>(items: &[T], count: usize) -> Vec<T> {
         .collect()
 }
 
-/// Probes the engaged hole and returns the base-frame peg poses sensed in contact.
-pub fn collect_observations(
+/// One stage of observation collection: a spiral in x, y of radius `xy_amplitude_mm`
+/// and oscillation in alpha, beta, gamma of `rotation_amplitude_deg` about `frame`, for
+/// `duration_s`, while the depth target moves linearly from `from_depth_m` to
+/// `to_depth_m` below the frame's mouth. Returns the base-frame peg poses sensed in
+/// contact.
+struct Stage {
+    duration_s: f64,
+    from_depth_m: f64,
+    to_depth_m: f64,
+    xy_amplitude_mm: f64,
+    rotation_amplitude_deg: f64,
+    stiffness: [f64; 6],
+}
+
+/// `late` gets the measured poses (task frame) of the stage's last
+/// [`MEASURED_CENTRE_WINDOW_S`].
+fn collect_stage(
     session: &mut Session<'_>,
     frame: &Isometry3<f64>,
+    stage: &Stage,
     params: &CollectParams,
+    late: &mut Vec<Isometry3<f64>>,
 ) -> Result<Vec<Isometry3<f64>>, Stop> {
-    let start_z = primitives::measured_rel(session, frame).translation.z;
     let t0 = session.time_s();
-    let stage1 = params.t_obs_s * params.first_stage_fraction;
-    let press = params.press_force_n / params.stiffness[2].max(1e-9);
+    let press = params.press_force_n / stage.stiffness[2].max(1e-9);
     let f = params.rotation_frequency_hz;
+    let amp_xy = stage.xy_amplitude_mm * 1e-3;
+    let amp_rot = stage.rotation_amplitude_deg.to_radians();
     let mut contacts = Vec::new();
-    while session.time_s() - t0 < params.t_obs_s {
+    while session.time_s() - t0 < stage.duration_s {
         let t = session.time_s() - t0;
-        let stage = usize::from(t >= stage1);
-        let (amp_xy, amp_rot) = (
-            params.xy_amplitude_mm[stage] * 1e-3,
-            params.rotation_amplitude_deg[stage].to_radians(),
-        );
-        // Stage 1 works down to the target depth; stage 2 stays there.
-        let depth = params.target_depth_mm * 1e-3 * (t / stage1).min(1.0);
+        let s = (t / stage.duration_s.max(1e-9)).min(1.0);
+        let depth = stage.from_depth_m + s * (stage.to_depth_m - stage.from_depth_m);
         let phase = TAU * t / params.spiral_period_s;
         let radius = amp_xy * (0.6 + 0.4 * (phase / 5.3).sin());
-        let rel = local_translation(
-            radius * phase.cos(),
-            radius * phase.sin(),
-            start_z - depth - press,
-        ) * local_rotation(
-            amp_rot * (TAU * f[0] * t).sin(),
-            amp_rot * (TAU * f[1] * t).sin(),
-            amp_rot * (TAU * f[2] * t).sin(),
-        );
-        let state = session.impedance(frame * rel, params.stiffness)?;
+        let tip_z = primitives::measured_rel(session, frame).translation.z;
+        let target_z = (-depth).max(tip_z - press);
+        let rel = local_translation(radius * phase.cos(), radius * phase.sin(), target_z)
+            * local_rotation(
+                amp_rot * (TAU * f[0] * t).sin(),
+                amp_rot * (TAU * f[1] * t).sin(),
+                amp_rot * (TAU * f[2] * t).sin(),
+            );
+        let state = session.impedance(frame * rel, stage.stiffness)?;
         if state.contact {
             contacts.push(state.peg);
         }
+        if t >= stage.duration_s - MEASURED_CENTRE_WINDOW_S {
+            late.push(primitives::measured_rel(session, frame));
+        }
     }
     Ok(contacts)
+}
+
+fn register_timed(
+    observations: &[Isometry3<f64>],
+    initial: &Isometry3<f64>,
+    projection: &dyn Projection,
+    params: &RegistrationParams,
+    belief: &mut Belief,
+) -> Result<Registration, Stop> {
+    let started = Instant::now();
+    let registered = registration::register(observations, initial, projection, params)
+        .map_err(|e| {
+            Stop::Robot(crate::robot::RobotError::Backend(format!(
+                "registration: {e}"
+            )))
+        })?;
+    belief.registration_time_s += started.elapsed().as_secs_f64();
+    Ok(registered)
+}
+
+/// Observation collection (paper III-C) from a partial insertion: stage 1 works down to
+/// the target depth with the large amplitudes, stage 2 stays there with the small ones,
+/// about `stage2_centre`. Returns all contact poses and the frame stage 2 moved about.
+pub fn collect_observations(
+    session: &mut Session<'_>,
+    hole_estimate: &Isometry3<f64>,
+    params: &CollectParams,
+    projection: &dyn Projection,
+    registration_params: &RegistrationParams,
+    belief: &mut Belief,
+) -> Result<(Vec<Isometry3<f64>>, Isometry3<f64>), Stop> {
+    let start_depth = -primitives::measured_rel(session, hole_estimate).translation.z;
+    let target = start_depth + params.target_depth_mm * 1e-3;
+    let stage1_s = params.t_obs_s * params.first_stage_fraction;
+    let mut late = Vec::new();
+    let mut contacts = collect_stage(
+        session,
+        hole_estimate,
+        &Stage {
+            duration_s: stage1_s,
+            from_depth_m: start_depth,
+            to_depth_m: target,
+            xy_amplitude_mm: params.xy_amplitude_mm[0],
+            rotation_amplitude_deg: params.rotation_amplitude_deg[0],
+            stiffness: params.stiffness[0],
+        },
+        params,
+        &mut late,
+    )?;
+    let centre = match params.stage2_centre {
+        Stage2Centre::Registered if !contacts.is_empty() => {
+            let first = downsample(&contacts, params.observations);
+            register_timed(&first, hole_estimate, projection, registration_params, belief)?
+                .estimate
+        }
+        Stage2Centre::Measured if !late.is_empty() => {
+            // The orientation and x, y of the mean pose; the hole's height stays known.
+            let mean = hole_estimate * se3::mean(&late, 1e-12, 20);
+            let mut centre = *hole_estimate;
+            centre.rotation = mean.rotation;
+            let along = centre.rotation * nalgebra::Vector3::z();
+            let offset = mean.translation.vector - hole_estimate.translation.vector;
+            centre.translation.vector += offset - along * along.dot(&offset);
+            centre.translation.vector.z = hole_estimate.translation.vector.z;
+            centre
+        }
+        _ => *hole_estimate,
+    };
+    // The hole's depth is known (z held), so the target depth carries over.
+    let depth = -primitives::measured_rel(session, &centre).translation.z;
+    contacts.extend(collect_stage(
+        session,
+        &centre,
+        &Stage {
+            duration_s: params.t_obs_s - stage1_s,
+            from_depth_m: depth.max(target),
+            to_depth_m: target,
+            xy_amplitude_mm: params.xy_amplitude_mm[1],
+            rotation_amplitude_deg: params.rotation_amplitude_deg[1],
+            stiffness: params.stiffness[1],
+        },
+        params,
+        &mut late,
+    )?);
+    Ok((contacts, centre))
 }
 
 pub fn run(
@@ -150,7 +285,14 @@ pub fn run(
     if !direct::reach_partial_insertion(session, hole_estimate, search)? {
         return Ok(Finish::SearchFailed);
     }
-    let contacts = collect_observations(session, hole_estimate, &params.collect)?;
+    let (contacts, centre) = collect_observations(
+        session,
+        hole_estimate,
+        &params.collect,
+        projection,
+        &params.registration,
+        belief,
+    )?;
     let observations = downsample(&contacts, params.collect.observations);
     belief.observations = observations.len();
     belief.observed.clone_from(&observations);
@@ -158,19 +300,14 @@ pub fn run(
     if observations.is_empty() {
         return Ok(Finish::SearchFailed);
     }
-    let started = Instant::now();
-    let registered = registration::register(
+    // From the stage-1 estimate when there is one (the initial one otherwise).
+    let registered = register_timed(
         &observations,
-        hole_estimate,
+        &centre,
         projection,
         &params.registration,
-    )
-    .map_err(|e| {
-        Stop::Robot(crate::robot::RobotError::Backend(format!(
-            "registration: {e}"
-        )))
-    })?;
-    belief.registration_time_s = started.elapsed().as_secs_f64();
+        belief,
+    )?;
     let estimate = registered.estimate;
     belief.registration = Some(registered);
     // Align with the estimated axis at the current depth, then insert along it.

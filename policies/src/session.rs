@@ -39,6 +39,9 @@ pub struct Session<'r> {
     /// Peak of the low-pass filtered force norm, N.
     pub peak_force_n: f64,
     pub peak_penetration_m: f64,
+    /// Sim time at which the search reached a partial insertion, if it did: the state
+    /// the paper's comparison starts from.
+    pub partial_insertion_at_s: Option<f64>,
     filtered_force_n: f64,
 }
 
@@ -67,6 +70,7 @@ impl<'r> Session<'r> {
             target: initial.peg,
             peak_force_n: 0.0,
             peak_penetration_m: initial.penetration_m,
+            partial_insertion_at_s: None,
             filtered_force_n: initial.force_norm(),
             state: initial,
         }

@@ -133,3 +133,39 @@ fn long_runs_keep_the_estimate_a_rigid_motion() {
     let (t, rot) = error(&r.estimate, &c.truth);
     assert!(t < 0.05 && rot < 0.05, "{t} mm, {rot} deg");
 }
+
+#[test]
+fn tilt_needs_observations_from_both_sides_of_the_tilt_range() {
+    // Why the collection's stage 2 moves about the measured pose (docs/manifold.md): deep
+    // in the hole every simulated gear observation sat in one corner (x < 0, beta > 0,
+    // alpha < 0). Exact manifold poses from that corner alone leave about a degree of
+    // tilt error; poses from all sides recover the hole.
+    let manifold = gear_manifold(40_000);
+    let kd = KdProjection::new(manifold.clone(), MetricScale::default()).unwrap();
+    let truth = Isometry3::translation(0.55, 0.0, 0.10)
+        * PoseVec([1.0, -1.0, 0.0, 3.0, -3.0, 2.0]).to_isometry();
+    let initial = Isometry3::translation(0.55, 0.0, 0.10);
+    let register_from = |keep: &dyn Fn(&Pose6) -> bool| {
+        let chosen: Vec<&Pose6> = manifold.iter().filter(|p| keep(p)).collect();
+        assert!(chosen.len() >= 100, "{} poses", chosen.len());
+        let observations: Vec<Isometry3<f64>> = chosen
+            .iter()
+            .step_by(chosen.len() / 100)
+            .take(100)
+            .map(|p| truth * PoseVec(**p).to_isometry())
+            .collect();
+        let r = register(&observations, &initial, &kd, &RegistrationParams::default()).unwrap();
+        PoseVec::from_isometry(&(truth.inverse() * r.estimate)).0
+    };
+    let all_sides = register_from(&|p| {
+        p[2] < -3.0 && p[3].abs() < 4.0 && p[4].abs() < 4.0 && p[5].abs() < 2.0
+    });
+    let one_corner =
+        register_from(&|p| p[2] < -3.0 && p[0] < 0.0 && p[3] < 0.0 && p[4] > 0.5 && p[5].abs() < 2.0);
+    eprintln!("all sides {all_sides:?}\none corner {one_corner:?}");
+    let tilt = |e: &Pose6| e[3].abs().max(e[4].abs());
+    assert!(tilt(&all_sides) < 0.05, "{all_sides:?}");
+    assert!(tilt(&one_corner) > 0.3, "{one_corner:?}");
+    // x and y stay pinned either way: the walls fix the tip's position.
+    assert!(one_corner[0].abs() < 0.15 && one_corner[1].abs() < 0.15, "{one_corner:?}");
+}

@@ -74,6 +74,10 @@ pub struct TrialRecord {
     /// Registration iterations run (manifold policy; 0 otherwise).
     #[serde(default)]
     pub registration_iterations: usize,
+    /// Whether the search reached a partial insertion (the state from which the paper's
+    /// Table I compares the policies).
+    #[serde(default)]
+    pub partial_insertion: bool,
 }
 
 /// JSON has no NaN: serde_json writes a non-finite number as `null`. A trial whose
@@ -113,6 +117,7 @@ impl TrialRecord {
             sim_time_s: 0.0,
             observations: 0,
             registration_iterations: 0,
+            partial_insertion: false,
         }
     }
 }

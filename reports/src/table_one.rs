@@ -21,6 +21,13 @@ pub struct PartColumn {
     pub registered: usize,
     pub success_direct: f64,
     pub success_manifold: f64,
+    /// Pairs in which both policies' searches reached a partial insertion (the search is
+    /// the same code on the same draw, so they agree unless a limit cut one short).
+    pub partial_insertions: usize,
+    /// Success over those pairs only: the paper's protocol, whose comparison starts from
+    /// a partial insertion. NaN without any.
+    pub success_direct_partial: f64,
+    pub success_manifold_partial: f64,
 }
 
 /// Columns by (part, backend); only trials run by both policies count.
@@ -71,6 +78,17 @@ pub fn columns(records: &[TrialRecord]) -> BTreeMap<(String, String), PartColumn
                     .count() as f64
                     / pairs.len() as f64
             };
+            let partial: Vec<&(&TrialRecord, &TrialRecord)> = pairs
+                .iter()
+                .filter(|(d, m)| d.partial_insertion && m.partial_insertion)
+                .collect();
+            let partial_rate = |manifold: bool| {
+                partial
+                    .iter()
+                    .filter(|(d, m)| if manifold { m } else { d }.outcome == Outcome::Inserted)
+                    .count() as f64
+                    / partial.len() as f64
+            };
             let column = PartColumn {
                 clearance_mm: pairs[0].0.clearance_mm,
                 paired_trials: pairs.len(),
@@ -81,6 +99,9 @@ pub fn columns(records: &[TrialRecord]) -> BTreeMap<(String, String), PartColumn
                 registered: registered.len(),
                 success_direct: rate(false),
                 success_manifold: rate(true),
+                partial_insertions: partial.len(),
+                success_direct_partial: partial_rate(false),
+                success_manifold_partial: partial_rate(true),
             };
             (key, column)
         })
@@ -99,7 +120,7 @@ pub fn table(records: &[TrialRecord], registration_s: &BTreeMap<String, Vec<f64>
         let _ = write!(out, " {:>18}", format!("{part}/{backend}"));
     }
     out.push('\n');
-    let rows: [(&str, fn(&PartColumn) -> String); 9] = [
+    let rows: [(&str, fn(&PartColumn) -> String); 12] = [
         ("Clearance [mm]", |c| format!("{:.1}", c.clearance_mm)),
         ("Paired trials", |c| c.paired_trials.to_string()),
         ("Registered", |c| c.registered.to_string()),
@@ -120,6 +141,15 @@ pub fn table(records: &[TrialRecord], registration_s: &BTreeMap<String, Vec<f64>
         }),
         ("Success, manifold [%]", |c| {
             format!("{:.1}", 100.0 * c.success_manifold)
+        }),
+        ("Partial insertions (search)", |c| {
+            c.partial_insertions.to_string()
+        }),
+        ("  from there, direct [%]", |c| {
+            format!("{:.1}", 100.0 * c.success_direct_partial)
+        }),
+        ("  from there, manifold [%]", |c| {
+            format!("{:.1}", 100.0 * c.success_manifold_partial)
         }),
     ];
     for (name, cell) in rows {
@@ -158,6 +188,7 @@ mod tests {
             estimate_error: err,
             observations: 100,
             registration_iterations: iterations,
+            partial_insertion: trial != 1,
             ..TrialRecord::for_test(trial, policy, outcome)
         }
     }
@@ -190,5 +221,9 @@ mod tests {
         assert!((c.translation_mae_mm - 0.2).abs() < 1e-12, "z is excluded");
         assert!((c.rotation_mae_deg - 1.0).abs() < 1e-12);
         assert!((c.success_direct - 0.5).abs() < 1e-12 && (c.success_manifold - 1.0).abs() < 1e-12);
+        // Trial 1's search found nothing: only trial 0 starts from a partial insertion.
+        assert_eq!(c.partial_insertions, 1);
+        assert!(c.success_direct_partial.abs() < 1e-12);
+        assert!((c.success_manifold_partial - 1.0).abs() < 1e-12);
     }
 }

@@ -31,6 +31,7 @@ fn record(trial: u32, backend: &str, policy: &str, inserted: bool) -> TrialRecor
         sim_time_s: 12.0,
         observations: 100,
         registration_iterations: 20,
+        partial_insertion: true,
     }
 }
 

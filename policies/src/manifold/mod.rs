@@ -44,7 +44,8 @@ impl Default for Region {
             // Wider than the +-5 deg hole error: observation collection oscillates the
             // peg beyond the estimate, so contacts reach further.
             rotation_deg: 8.0,
-            max_depth_mm: 6.0,
+            // The observation collection works the tip down to about 10 mm.
+            max_depth_mm: 12.0,
             min_depth_mm: 0.0,
         }
     }
@@ -66,7 +67,7 @@ impl Default for ManifoldSpec {
     fn default() -> Self {
         Self {
             sampler: SamplerKind::Geometric,
-            count: 50_000,
+            count: 80_000,
             region: Region::default(),
             seed: 0,
             contact: contact::ContactSamplerParams::default(),
