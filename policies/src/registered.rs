@@ -136,10 +136,9 @@ pub fn downsample<T: Clone>(items: &[T], count: usize) -> Vec<T> {
 }
 
 /// One stage of observation collection: a spiral in x, y of radius `xy_amplitude_mm`
-/// and oscillation in alpha, beta, gamma of `rotation_amplitude_deg` about `frame`, for
-/// `duration_s`, while the depth target moves linearly from `from_depth_m` to
-/// `to_depth_m` below the frame's mouth. Returns the base-frame peg poses sensed in
-/// contact.
+/// and oscillation in alpha, beta, gamma of `rotation_amplitude_deg`, for `duration_s`,
+/// while the depth target moves linearly from `from_depth_m` to `to_depth_m` below the
+/// mouth of the frame it runs in.
 struct Stage {
     duration_s: f64,
     from_depth_m: f64,
@@ -149,21 +148,28 @@ struct Stage {
     stiffness: [f64; 6],
 }
 
-/// `late` gets the measured poses (task frame) of the stage's last
-/// [`MEASURED_CENTRE_WINDOW_S`].
+/// What one stage saw.
+struct StageRecord {
+    /// Base-frame peg poses sensed in contact.
+    contacts: Vec<Isometry3<f64>>,
+    /// Measured peg poses (task frame) over the stage's last [`MEASURED_CENTRE_WINDOW_S`].
+    late: Vec<Isometry3<f64>>,
+}
+
+/// Runs `stage` about `frame`.
 fn collect_stage(
     session: &mut Session<'_>,
     frame: &Isometry3<f64>,
     stage: &Stage,
     params: &CollectParams,
-    late: &mut Vec<Isometry3<f64>>,
-) -> Result<Vec<Isometry3<f64>>, Stop> {
+) -> Result<StageRecord, Stop> {
     let t0 = session.time_s();
     let press = params.press_force_n / stage.stiffness[2].max(1e-9);
     let f = params.rotation_frequency_hz;
     let amp_xy = stage.xy_amplitude_mm * 1e-3;
     let amp_rot = stage.rotation_amplitude_deg.to_radians();
     let mut contacts = Vec::new();
+    let mut late = Vec::new();
     while session.time_s() - t0 < stage.duration_s {
         let t = session.time_s() - t0;
         let s = (t / stage.duration_s.max(1e-9)).min(1.0);
@@ -186,7 +192,7 @@ fn collect_stage(
             late.push(primitives::measured_rel(session, frame));
         }
     }
-    Ok(contacts)
+    Ok(StageRecord { contacts, late })
 }
 
 fn register_timed(
@@ -221,8 +227,7 @@ pub fn collect_observations(
     let start_depth = -primitives::measured_rel(session, hole_estimate).translation.z;
     let target = start_depth + params.target_depth_mm * 1e-3;
     let stage1_s = params.t_obs_s * params.first_stage_fraction;
-    let mut late = Vec::new();
-    let mut contacts = collect_stage(
+    let stage1 = collect_stage(
         session,
         hole_estimate,
         &Stage {
@@ -234,17 +239,17 @@ pub fn collect_observations(
             stiffness: params.stiffness[0],
         },
         params,
-        &mut late,
     )?;
+    let mut contacts = stage1.contacts;
     let centre = match params.stage2_centre {
         Stage2Centre::Registered if !contacts.is_empty() => {
             let first = downsample(&contacts, params.observations);
             register_timed(&first, hole_estimate, projection, registration_params, belief)?
                 .estimate
         }
-        Stage2Centre::Measured if !late.is_empty() => {
+        Stage2Centre::Measured if !stage1.late.is_empty() => {
             // The orientation and x, y of the mean pose; the hole's height stays known.
-            let mean = hole_estimate * se3::mean(&late, 1e-12, 20);
+            let mean = hole_estimate * se3::mean(&stage1.late, 1e-12, 20);
             let mut centre = *hole_estimate;
             centre.rotation = mean.rotation;
             let along = centre.rotation * nalgebra::Vector3::z();
@@ -269,8 +274,8 @@ pub fn collect_observations(
             stiffness: params.stiffness[1],
         },
         params,
-        &mut late,
-    )?);
+    )?
+    .contacts);
     Ok((contacts, centre))
 }
 
@@ -300,7 +305,8 @@ pub fn run(
     if observations.is_empty() {
         return Ok(Finish::SearchFailed);
     }
-    // From the stage-1 estimate when there is one (the initial one otherwise).
+    // From the frame stage 2 moved about: with `measured` or `registered` it is closer to
+    // the hole than the initial estimate, and Algorithm 1 only needs a starting point.
     let registered = register_timed(
         &observations,
         &centre,
