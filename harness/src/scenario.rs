@@ -552,8 +552,8 @@ impl Scenario {
         }
         if self.policies.contains(&PolicyKind::Manifold) {
             // The deepest observations: the partial insertion plus stage 1's descent.
-            let deepest = self.direct.search.engage_depth_mm
-                + self.manifold_policy.collect.target_depth_mm;
+            let deepest =
+                self.direct.search.engage_depth_mm + self.manifold_policy.collect.target_depth_mm;
             let region = self.manifold.region.max_depth_mm;
             if deepest > region {
                 return Err(invalid(

@@ -113,7 +113,11 @@ fn spiral_radius(unrolled: f64, max_radius: f64) -> f64 {
         return 0.0;
     }
     let r = unrolled.rem_euclid(2.0 * max_radius);
-    if r > max_radius { 2.0 * max_radius - r } else { r }
+    if r > max_radius {
+        2.0 * max_radius - r
+    } else {
+        r
+    }
 }
 
 /// Spiral in x, y (out and back, see [`spiral_radius`]) with oscillation in alpha, beta,
@@ -286,8 +290,18 @@ mod tests {
     #[test]
     fn the_spiral_goes_out_and_back() {
         let max = 8.0;
-        for (unrolled, radius) in [(0.0, 0.0), (3.0, 3.0), (8.0, 8.0), (11.0, 5.0), (16.0, 0.0), (19.0, 3.0)] {
-            assert!((spiral_radius(unrolled, max) - radius).abs() < 1e-12, "{unrolled}");
+        for (unrolled, radius) in [
+            (0.0, 0.0),
+            (3.0, 3.0),
+            (8.0, 8.0),
+            (11.0, 5.0),
+            (16.0, 0.0),
+            (19.0, 3.0),
+        ] {
+            assert!(
+                (spiral_radius(unrolled, max) - radius).abs() < 1e-12,
+                "{unrolled}"
+            );
         }
         assert_eq!(spiral_radius(5.0, 0.0), 0.0);
     }

@@ -203,8 +203,8 @@ fn register_timed(
     belief: &mut Belief,
 ) -> Result<Registration, Stop> {
     let started = Instant::now();
-    let registered = registration::register(observations, initial, projection, params)
-        .map_err(|e| {
+    let registered =
+        registration::register(observations, initial, projection, params).map_err(|e| {
             Stop::Robot(crate::robot::RobotError::Backend(format!(
                 "registration: {e}"
             )))
@@ -224,7 +224,9 @@ pub fn collect_observations(
     registration_params: &RegistrationParams,
     belief: &mut Belief,
 ) -> Result<(Vec<Isometry3<f64>>, Isometry3<f64>), Stop> {
-    let start_depth = -primitives::measured_rel(session, hole_estimate).translation.z;
+    let start_depth = -primitives::measured_rel(session, hole_estimate)
+        .translation
+        .z;
     let target = start_depth + params.target_depth_mm * 1e-3;
     let stage1_s = params.t_obs_s * params.first_stage_fraction;
     let stage1 = collect_stage(
@@ -244,8 +246,14 @@ pub fn collect_observations(
     let centre = match params.stage2_centre {
         Stage2Centre::Registered if !contacts.is_empty() => {
             let first = downsample(&contacts, params.observations);
-            register_timed(&first, hole_estimate, projection, registration_params, belief)?
-                .estimate
+            register_timed(
+                &first,
+                hole_estimate,
+                projection,
+                registration_params,
+                belief,
+            )?
+            .estimate
         }
         Stage2Centre::Measured if !stage1.late.is_empty() => {
             // The orientation and x, y of the mean pose; the hole's height stays known.
@@ -262,20 +270,22 @@ pub fn collect_observations(
     };
     // The hole's depth is known (z held), so the target depth carries over.
     let depth = -primitives::measured_rel(session, &centre).translation.z;
-    contacts.extend(collect_stage(
-        session,
-        &centre,
-        &Stage {
-            duration_s: params.t_obs_s - stage1_s,
-            from_depth_m: depth.max(target),
-            to_depth_m: target,
-            xy_amplitude_mm: params.xy_amplitude_mm[1],
-            rotation_amplitude_deg: params.rotation_amplitude_deg[1],
-            stiffness: params.stiffness[1],
-        },
-        params,
-    )?
-    .contacts);
+    contacts.extend(
+        collect_stage(
+            session,
+            &centre,
+            &Stage {
+                duration_s: params.t_obs_s - stage1_s,
+                from_depth_m: depth.max(target),
+                to_depth_m: target,
+                xy_amplitude_mm: params.xy_amplitude_mm[1],
+                rotation_amplitude_deg: params.rotation_amplitude_deg[1],
+                stiffness: params.stiffness[1],
+            },
+            params,
+        )?
+        .contacts,
+    );
     Ok((contacts, centre))
 }
 

@@ -157,15 +157,18 @@ fn tilt_needs_observations_from_both_sides_of_the_tilt_range() {
         let r = register(&observations, &initial, &kd, &RegistrationParams::default()).unwrap();
         PoseVec::from_isometry(&(truth.inverse() * r.estimate)).0
     };
-    let all_sides = register_from(&|p| {
-        p[2] < -3.0 && p[3].abs() < 4.0 && p[4].abs() < 4.0 && p[5].abs() < 2.0
+    let all_sides =
+        register_from(&|p| p[2] < -3.0 && p[3].abs() < 4.0 && p[4].abs() < 4.0 && p[5].abs() < 2.0);
+    let one_corner = register_from(&|p| {
+        p[2] < -3.0 && p[0] < 0.0 && p[3] < 0.0 && p[4] > 0.5 && p[5].abs() < 2.0
     });
-    let one_corner =
-        register_from(&|p| p[2] < -3.0 && p[0] < 0.0 && p[3] < 0.0 && p[4] > 0.5 && p[5].abs() < 2.0);
     eprintln!("all sides {all_sides:?}\none corner {one_corner:?}");
     let tilt = |e: &Pose6| e[3].abs().max(e[4].abs());
     assert!(tilt(&all_sides) < 0.05, "{all_sides:?}");
     assert!(tilt(&one_corner) > 0.3, "{one_corner:?}");
     // x and y stay pinned either way: the walls fix the tip's position.
-    assert!(one_corner[0].abs() < 0.15 && one_corner[1].abs() < 0.15, "{one_corner:?}");
+    assert!(
+        one_corner[0].abs() < 0.15 && one_corner[1].abs() < 0.15,
+        "{one_corner:?}"
+    );
 }

@@ -132,7 +132,10 @@ mod tests {
         r.estimate_error = [f64::NAN, 1.0, 0.0, f64::INFINITY, 0.0, 0.0];
         r.depth_mm = f64::NAN;
         let line = serde_json::to_string(&r).unwrap();
-        assert!(line.contains("\"estimate_error\":[null,1.0,0.0,null,0.0,0.0]"), "{line}");
+        assert!(
+            line.contains("\"estimate_error\":[null,1.0,0.0,null,0.0,0.0]"),
+            "{line}"
+        );
         let back: TrialRecord = serde_json::from_str(&line).unwrap();
         assert!(back.estimate_error[0].is_nan() && back.estimate_error[3].is_nan());
         assert_eq!(back.estimate_error[1], 1.0);
