@@ -71,24 +71,11 @@ pub fn columns(records: &[TrialRecord]) -> BTreeMap<(String, String), PartColumn
                 .collect();
             let (tm, ts) = mean_std(&trans);
             let (rm, rs) = mean_std(&rot);
-            let rate = |manifold: bool| {
-                pairs
-                    .iter()
-                    .filter(|(d, m)| if manifold { m } else { d }.outcome == Outcome::Inserted)
-                    .count() as f64
-                    / pairs.len() as f64
-            };
-            let partial: Vec<&(&TrialRecord, &TrialRecord)> = pairs
+            let partial: Vec<(&TrialRecord, &TrialRecord)> = pairs
                 .iter()
+                .copied()
                 .filter(|(d, m)| d.partial_insertion && m.partial_insertion)
                 .collect();
-            let partial_rate = |manifold: bool| {
-                partial
-                    .iter()
-                    .filter(|(d, m)| if manifold { m } else { d }.outcome == Outcome::Inserted)
-                    .count() as f64
-                    / partial.len() as f64
-            };
             let column = PartColumn {
                 clearance_mm: pairs[0].0.clearance_mm,
                 paired_trials: pairs.len(),
@@ -97,15 +84,24 @@ pub fn columns(records: &[TrialRecord]) -> BTreeMap<(String, String), PartColumn
                 rotation_mae_deg: rm,
                 rotation_std_deg: rs,
                 registered: registered.len(),
-                success_direct: rate(false),
-                success_manifold: rate(true),
+                success_direct: success_rate(&pairs, false),
+                success_manifold: success_rate(&pairs, true),
                 partial_insertions: partial.len(),
-                success_direct_partial: partial_rate(false),
-                success_manifold_partial: partial_rate(true),
+                success_direct_partial: success_rate(&partial, false),
+                success_manifold_partial: success_rate(&partial, true),
             };
             (key, column)
         })
         .collect()
+}
+
+/// Share of `pairs` the manifold (or direct) trial inserted; NaN without pairs.
+fn success_rate(pairs: &[(&TrialRecord, &TrialRecord)], manifold: bool) -> f64 {
+    pairs
+        .iter()
+        .filter(|(d, m)| if manifold { m } else { d }.outcome == Outcome::Inserted)
+        .count() as f64
+        / pairs.len() as f64
 }
 
 /// The table as text, with registration time (ms) per part when `registration_s` has it.
