@@ -31,6 +31,13 @@ fn harness(args: &[&str]) -> Output {
     harness_command(args).output().unwrap()
 }
 
+/// The command exited 2 (bad input) with `needle` in its error.
+fn assert_usage_error(o: &Output, needle: &str) {
+    let stderr = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains(needle), "wanted {needle:?} in: {stderr}");
+}
+
 fn text(bytes: &[u8]) -> String {
     String::from_utf8_lossy(bytes).into_owned()
 }
@@ -115,12 +122,7 @@ fn bad_part_is_rejected_naming_the_field() {
     )
     .unwrap();
     let o = harness(&["part", "show", path.to_str().unwrap()]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(
-        text(&o.stderr).contains("part.polygon: the polygon is not simple"),
-        "{}",
-        text(&o.stderr)
-    );
+    assert_usage_error(&o, "part.polygon: the polygon is not simple");
 }
 
 #[test]
@@ -187,8 +189,7 @@ fn python_without_the_engines_is_an_environment_error_with_a_fix() {
 #[test]
 fn unknown_backend_flag_is_bad_input() {
     let o = harness(&["run", "scenarios/smoke.yaml", "--backend", "gazebo"]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(text(&o.stderr).contains("--backend gazebo"));
+    assert_usage_error(&o, "--backend gazebo");
 }
 
 /// Runs two short gear trials with `extra` YAML appended; returns their records.
@@ -545,12 +546,7 @@ fn resume_refuses_other_flags_and_a_directory_that_is_not_a_run() {
     let o = harness_command(&["run", "--resume", tmp.path().to_str().unwrap()])
         .output()
         .unwrap();
-    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
-    assert!(
-        text(&o.stderr).contains("scenario.yaml"),
-        "{}",
-        text(&o.stderr)
-    );
+    assert_usage_error(&o, "scenario.yaml");
 }
 
 #[test]
@@ -758,12 +754,7 @@ fn shards_split_a_run_and_the_report_merges_them() {
 fn report_refuses_a_directory_without_results() {
     let tmp = tempfile::tempdir().unwrap();
     let o = harness(&["report", tmp.path().to_str().unwrap()]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(
-        text(&o.stderr).contains("results.jsonl"),
-        "{}",
-        text(&o.stderr)
-    );
+    assert_usage_error(&o, "results.jsonl");
 }
 
 #[test]
