@@ -4,13 +4,17 @@ Entry point: :func:`make_env` builds an :class:`~insertion_envs.env.Env` for a b
 from a scene config (a dict the harness fills from the scenario file).
 """
 
-from .env import Env, require
+from . import scene
+from .env import Env
 from .errors import ConfigError, SimulatorUnstable
+from .scene import require
 
 BACKENDS = ("mujoco", "pybullet")
 
 
 def make_env(config):
+    """The env for ``config``, checked against the harness's scene schema first."""
+    scene.check(config)
     backend = require(config, "backend")
     if backend == "mujoco":
         from .mujoco_adapter import MujocoAdapter

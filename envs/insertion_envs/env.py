@@ -24,17 +24,8 @@ import numpy as np
 from . import robot
 from .controller import Controller
 from .errors import ConfigError, SimulatorUnstable
+from .scene import require
 from .transforms import pos_mat_to_pose, pose_to_pos_mat, rotation_log
-
-
-def require(config, path):
-    """``config[a][b]...`` for ``path = "a.b"``, or a ConfigError naming the field."""
-    node = config
-    for key in path.split("."):
-        if not isinstance(node, dict) or key not in node:
-            raise ConfigError(f"scene config: missing field {path!r}")
-        node = node[key]
-    return node
 
 
 class Env:
@@ -88,7 +79,7 @@ class Env:
             q = np.clip(q + dq, robot.JOINT_LIMITS[:, 0], robot.JOINT_LIMITS[:, 1])
         raise ConfigError(
             f"peg start pose {list(np.round(peg_pose, 4))} is out of the iiwa's reach "
-            f"(IK residual {np.linalg.norm(err):.2e}); move the hole closer (scene.hole_position_m)"
+            f"(IK residual {np.linalg.norm(err):.2e}); move the hole closer (the scenario's hole.position_m)"
         )
 
     def step(self, mode, target, stiffness, damping_ratio, duration):

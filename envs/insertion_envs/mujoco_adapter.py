@@ -16,7 +16,7 @@ import mujoco
 import numpy as np
 
 from . import robot
-from .env import require
+from .scene import require
 from .errors import ConfigError
 
 _CONES = {"elliptic": mujoco.mjtCone.mjCONE_ELLIPTIC, "pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL}

@@ -7,7 +7,7 @@ docs/physics.md):
 - Bullet puts a collision margin around every convex hull: the effective shape is the
   hull grown by the margin, and URDF meshes get 1 mm by default, ten times the cross's
   clearance (bullet3 issue 2148). Every piece is therefore shrunk by the margin before it
-  is handed to Bullet (``_erode``), so hull + margin is the part itself; the margin is
+  is handed to Bullet (``prisms.erode``), so hull + margin is the part itself; the margin is
   set on the shared shapes before the robot is built with them (``_mesh_shape``).
 - The contact breaking threshold (how far apart cached contact points survive) is set
   small, so contacts do not linger across the clearance gap.
@@ -20,197 +20,19 @@ docs/physics.md):
 
 import os
 import tempfile
-import xml.etree.ElementTree as ET
 
 import numpy as np
 import pybullet
 
-from . import robot
-from .env import require
+from . import prisms, robot
+from .scene import require
 from .errors import ConfigError
 from .transforms import mat_to_quat, quat_to_mat
-
-
-def _cross2(a, b):
-    return a[0] * b[1] - a[1] * b[0]
-
-
-def _convex_polygon(points):
-    """Counter-clockwise convex hull of 2-D points (monotone chain)."""
-    pts = sorted(set(map(tuple, np.round(points, 12))))
-    if len(pts) < 3:
-        raise ConfigError("a part piece has fewer than three distinct corners in plan")
-
-    def half(seq):
-        out = []
-        for p in seq:
-            while len(out) >= 2 and _cross2(np.subtract(out[-1], out[-2]), np.subtract(p, out[-2])) <= 0:
-                out.pop()
-            out.append(p)
-        return out
-
-    lower, upper = half(pts), half(reversed(pts))
-    return np.array(lower[:-1] + upper[:-1])
-
-
-def _prism(vertices):
-    """A piece (a convex prism along z, as the harness builds them): outline and z range."""
-    v = np.asarray(vertices, dtype=float)
-    if v.ndim != 2 or v.shape[1] != 3:
-        raise ConfigError("a part piece is a list of [x, y, z] vertices")
-    return _convex_polygon(v[:, :2]), float(v[:, 2].min()), float(v[:, 2].max())
-
-
-def _clip(polygon, normal, offset):
-    """The part of a convex polygon where ``normal . x <= offset`` (Sutherland-Hodgman)."""
-    out = []
-    n = len(polygon)
-    for i in range(n):
-        a, b = polygon[i], polygon[(i + 1) % n]
-        da, db = normal @ a - offset, normal @ b - offset
-        if da <= 0:
-            out.append(a)
-        if da * db < 0:
-            out.append(a + (b - a) * (da / (da - db)))
-    return np.array(out)
-
-
-def _erode(outline, z0, z1, margin, name="a part piece"):
-    """Moves every face of a convex prism inwards by ``margin`` (Bullet adds it back).
-
-    The intersection of the shifted half-planes, so edges shorter than the margin
-    allows simply vanish."""
-    if margin <= 0.0:
-        return outline, z0, z1
-    eroded = outline
-    n = len(outline)
-    for i in range(n):
-        a, b = outline[i], outline[(i + 1) % n]
-        edge = b - a
-        normal = np.array([edge[1], -edge[0]]) / np.linalg.norm(edge)  # outward for CCW
-        eroded = _clip(eroded, normal, normal @ a - margin)
-        if len(eroded) < 3:
-            break
-    if z1 - z0 <= 2 * margin:
-        raise ConfigError(
-            f"pybullet.collision_margin: {margin * 1e3:.3f} mm is more than half the height of "
-            f"{name} ({(z1 - z0) * 1e3:.3f} mm); use a smaller margin"
-        )
-    if len(eroded) < 3:
-        return None  # a sliver narrower than two margins: its neighbours' margins cover it
-    return _convex_polygon(eroded), z0 + margin, z1 - margin
 
 
 def _chunks(items, size=16):
     return [items[k:k + size] for k in range(0, len(items), size)]
 
-
-def _erode_all(prisms, margin, name):
-    """Every piece shrunk by the margin; slivers that vanish are left out (the
-    decomposition makes a few at offset corners, a hundredth of a millimetre wide)."""
-    eroded = [_erode(*piece, margin, f"{name} piece {k}") for k, piece in enumerate(prisms)]
-    kept = [piece for piece in eroded if piece is not None]
-    if not kept:
-        raise ConfigError(f"pybullet.collision_margin: {margin * 1e3:.3f} mm leaves nothing of the {name}")
-    return kept
-
-
-def _prism_vertices(outline, z0, z1):
-    return [[x, y, z] for z in (z0, z1) for x, y in outline]
-
-
-def _write_obj(path, outline, z0, z1):
-    """A prism as OBJ: its two rings of vertices, triangle caps and quad sides."""
-    n = len(outline)
-    with open(path, "w") as f:
-        for x, y, z in _prism_vertices(outline, z0, z1):
-            f.write(f"v {x:.9f} {y:.9f} {z:.9f}\n")
-        for i in range(1, n - 1):
-            f.write(f"f 1 {i + 2} {i + 1}\n")
-            f.write(f"f {n + 1} {n + i + 1} {n + i + 2}\n")
-        for i in range(n):
-            j = (i + 1) % n
-            f.write(f"f {i + 1} {j + 1} {n + j + 1} {n + i + 1}\n")
-
-
-def _prism_inertia(outline, z0, z1, density):
-    """Mass, first moment and second moments (about the origin) of a uniform prism."""
-    x, y = outline[:, 0], outline[:, 1]
-    xn, yn = np.roll(x, -1), np.roll(y, -1)
-    c = x * yn - xn * y
-    area = c.sum() / 2
-    sx = ((x + xn) * c).sum() / 6  # integral of x dA
-    sy = ((y + yn) * c).sum() / 6
-    sxx = ((x * x + x * xn + xn * xn) * c).sum() / 12
-    syy = ((y * y + y * yn + yn * yn) * c).sum() / 12
-    sxy = ((x * yn + 2 * x * y + 2 * xn * yn + xn * y) * c).sum() / 24
-    h = z1 - z0
-    iz, izz = (z1 * z1 - z0 * z0) / 2, (z1**3 - z0**3) / 3
-    mass = density * area * h
-    first = density * np.array([sx * h, sy * h, area * iz])
-    # Second moments E[r r^T] * mass.
-    second = density * np.array(
-        [[sxx * h, sxy * h, sx * iz], [sxy * h, syy * h, sy * iz], [sx * iz, sy * iz, area * izz]]
-    )
-    return mass, first, second
-
-
-def _peg_inertial(prisms, density):
-    """Mass, centre of mass and principal inertia (values, axes) of the peg pieces."""
-    mass, first, second = 0.0, np.zeros(3), np.zeros((3, 3))
-    for outline, z0, z1 in prisms:
-        m, f, s = _prism_inertia(outline, z0, z1, density)
-        mass, first, second = mass + m, first + f, second + s
-    com = first / mass
-    second_c = second - mass * np.outer(com, com)
-    inertia = np.trace(second_c) * np.eye(3) - second_c
-    values, axes = np.linalg.eigh(inertia)
-    if np.linalg.det(axes) < 0:
-        axes[:, 0] = -axes[:, 0]
-    return mass, com, values, axes
-
-
-def _floats(text):
-    return [float(v) for v in text.split()]
-
-
-def _urdf_chain():
-    """The iiwa URDF's links from the base outwards: joint and inertial data per link.
-
-    Read here rather than loaded with ``loadURDF`` because the URDF importer gives every
-    mesh a fixed 1 mm collision margin that ``changeDynamics`` cannot reach inside a
-    compound shape; ``createMultiBody`` builds the same tree with shapes made here.
-    """
-    root = ET.parse(robot.urdf_path()).getroot()
-    links = {}
-    for link in root.findall("link"):
-        inertial = link.find("inertial")
-        inertia = inertial.find("inertia").attrib
-        if any(float(inertia.get(k, 0.0)) != 0.0 for k in ("ixy", "ixz", "iyz")):
-            raise ConfigError("the robot URDF has off-diagonal link inertia, which this adapter does not build")
-        origin = inertial.find("origin")
-        links[link.get("name")] = {
-            "mass": float(inertial.find("mass").get("value")),
-            "com": _floats(origin.get("xyz", "0 0 0")),
-            "com_rpy": _floats(origin.get("rpy", "0 0 0")),
-            "inertia": [float(inertia[k]) for k in ("ixx", "iyy", "izz")],
-        }
-    chain = []
-    for joint in root.findall("joint"):
-        origin = joint.find("origin")
-        limit = joint.find("limit")
-        chain.append({
-            "name": joint.get("name"),
-            "parent": joint.find("parent").get("link"),
-            "child": joint.find("child").get("link"),
-            "xyz": _floats(origin.get("xyz", "0 0 0")),
-            "rpy": _floats(origin.get("rpy", "0 0 0")),
-            "axis": _floats(joint.find("axis").get("xyz")),
-            "limits": (float(limit.get("lower")), float(limit.get("upper"))),
-            **links[joint.find("child").get("link")],
-        })
-    base = robot.LINK_NAMES[0]
-    return links[base], chain
 
 
 def _xyzw(r):
@@ -218,7 +40,7 @@ def _xyzw(r):
     return [float(x), float(y), float(z), float(w)]
 
 
-def _mesh_shape(client, folder, name, prisms, margin):
+def _mesh_shape(client, folder, name, pieces, margin):
     """One compound of convex hulls, one OBJ per piece, with the given collision margin.
 
     Bullet gives mesh hulls a 1 mm margin and ``changeDynamics(collisionMargin=...)``
@@ -227,9 +49,9 @@ def _mesh_shape(client, folder, name, prisms, margin):
     parked base-only body that never collides, before the robot is built with it.
     """
     files = []
-    for k, piece in enumerate(prisms):
+    for k, piece in enumerate(pieces):
         files.append(os.path.join(folder, f"{name}_{k}.obj"))
-        _write_obj(files[-1], *piece)
+        prisms.write_obj(files[-1], *piece)
     shape = pybullet.createCollisionShapeArray([pybullet.GEOM_MESH] * len(files), fileNames=files,
                                                physicsClientId=client)
     holder = pybullet.createMultiBody(0.0, shape, basePosition=[0.0, 0.0, -10.0], physicsClientId=client)
@@ -247,10 +69,10 @@ class PybulletAdapter:
         self.margin = float(require(config, "pybullet.collision_margin"))
         friction = float(require(config, "physics.friction")[0])
         density = float(require(config, "peg_density"))
-        peg = [_prism(v) for v in require(config, "peg_pieces")]
-        hole = [_prism(v) for v in require(config, "hole_pieces")]
-        peg_eroded = _erode_all(peg, self.margin, "peg")
-        hole_eroded = _erode_all(hole, self.margin, "hole")
+        peg = [prisms.prism(v) for v in require(config, "peg_pieces")]
+        hole = [prisms.prism(v) for v in require(config, "hole_pieces")]
+        peg_eroded = prisms.erode_all(peg, self.margin, "peg")
+        hole_eroded = prisms.erode_all(hole, self.margin, "hole")
 
         self.client = pybullet.connect(pybullet.DIRECT)
         c = self.client
@@ -270,7 +92,7 @@ class PybulletAdapter:
             physicsClientId=c,
         )
         peg_p, peg_r = robot.flange_to_peg(float(require(config, "peg_length_m")))
-        base, chain = _urdf_chain()
+        base, chain = robot.urdf_chain()
         # A compound holds at most 16 shapes (MAX_COMPOUND_CHILD_SHAPES; more are dropped
         # without a word), so the peg is several fixed links and the block several bodies.
         peg_chunks = _chunks(peg_eroded)
@@ -282,7 +104,7 @@ class PybulletAdapter:
             except pybullet.error as exc:
                 raise ConfigError(f"PyBullet could not build the part shapes: {exc}") from exc
         # Inertia from the pieces as given (not eroded): the mass is the part's.
-        peg_inertials = [_peg_inertial(chunk, density) for chunk in _chunks(peg)]
+        peg_inertials = [prisms.inertial(chunk, density) for chunk in _chunks(peg)]
         names = [j["name"] for j in chain]
         link_names = [j["child"] for j in chain]
         parents = [link_names.index(j["parent"]) + 1 if j["parent"] in link_names else 0 for j in chain]

@@ -1,10 +1,12 @@
 """Scene configs for the Python tests: a square peg in a square blind hole.
 
 The Rust harness builds the real parts' convex pieces; here a 20 mm square peg and a
-block made of four wall boxes and a floor keep the tests self-contained.
+block made of four wall boxes and a floor keep the tests self-contained. Every other
+setting comes from the scene schema the harness writes (insertion_envs/scene_schema.json),
+so these configs cannot drift from what the harness sends.
 """
 
-import numpy as np
+from insertion_envs import scene
 
 
 def box(x0, x1, y0, y1, z0, z1):
@@ -21,28 +23,15 @@ def square_scene(backend="mujoco", clearance=0.1e-3, half=0.01, depth=0.015, wal
         box(-o, -h, -h, h, -depth, 0.0),
         box(-o, o, -o, o, -depth - 0.005, -depth),
     ]
-    return {
-        "backend": backend,
-        "peg_pieces": [box(-half, half, -half, half, 0.0, 0.06)],
-        "hole_pieces": walls,
-        "peg_length_m": 0.06,
-        "peg_density": 2700.0,
-        "physics": {
-            "timestep": 0.001, "solref_timeconst": 0.002, "solref_dampratio": 1.0,
-            "solimp": [0.95, 0.99, 0.0001, 0.5, 2.0], "friction": [0.3, 0.005, 0.0001],
-            "impratio": 10.0, "cone": "elliptic", "solver": "newton", "iterations": 50,
-            "tolerance": 1e-10, "noslip_iterations": 0, "multiccd": True, "margin": 0.0,
-            "max_penetration": 0.002,
-        },
-        "pybullet": {
-            "collision_margin": 1e-5, "contact_breaking_threshold": 1e-4, "solver_iterations": 100,
-            "erp": 0.2, "contact_erp": 0.2, "friction_erp": 0.2, "cone_friction": True,
-        },
-        "robot": {"joint_damping": 0.5, "armature": 0.1},
-        "controller": {"null_stiffness": 20.0, "null_damping_ratio": 1.0,
-                       "joint_stiffness": [800, 800, 500, 500, 200, 100, 50]},
-        "sensor": {"force_noise_std": 0.0, "torque_noise_std": 0.0, "contact_threshold": 2.0},
-    }
+    config = scene.defaults()  # the harness's own defaults, from its scene schema
+    config["backend"] = backend
+    config["peg_pieces"] = [box(-half, half, -half, half, 0.0, 0.06)]
+    config["hole_pieces"] = walls
+    config["peg_length_m"] = 0.06
+    # A noiseless sensor, so the tests' force thresholds are exact.
+    config["sensor"]["force_noise_std"] = 0.0
+    config["sensor"]["torque_noise_std"] = 0.0
+    return config
 
 
 HOLE = [0.55, 0.0, 0.10, 1.0, 0.0, 0.0, 0.0]

@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use harness::scenario::{Backend, PolicyKind};
 
 #[derive(Debug, Parser)]
 #[command(
@@ -108,12 +109,12 @@ pub struct RunArgs {
     /// Run seed (overrides `seed`).
     #[arg(long)]
     pub seed: Option<u64>,
-    /// Physics engine (overrides `backend`): mujoco or pybullet.
-    #[arg(long)]
-    pub backend: Option<String>,
-    /// Policies to run, comma-separated (overrides `policies`): direct, manifold.
-    #[arg(long, value_delimiter = ',')]
-    pub policies: Option<Vec<String>>,
+    /// Physics engine (overrides `backend`).
+    #[arg(long, value_enum)]
+    pub backend: Option<Backend>,
+    /// Policies to run, comma-separated (overrides `policies`).
+    #[arg(long, value_enum, value_delimiter = ',')]
+    pub policies: Option<Vec<PolicyKind>>,
     /// Parent directory of the run directory (overrides `out`).
     #[arg(long)]
     pub out: Option<PathBuf>,

@@ -1,6 +1,7 @@
-//! Runs one (trial, policy) task in an embedded interpreter: the trial, its MCAP log and
-//! its timing. The same code runs in `harness run` (one process) and in each worker of
-//! `harness run -j N` (`pool.rs`), so a trial's result does not depend on where it ran.
+//! Runs one (trial, policy) task in a trial cell (the embedded interpreter's env, or any
+//! other [`TrialCell`]): the trial, its MCAP log and its timing. The same code runs in
+//! `harness run` (one process), in each worker of `harness run -j N` (`pool.rs`) and in
+//! each shard, so a trial's result does not depend on where it ran.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -12,9 +13,8 @@ use reports::TrialRecord;
 use serde::{Deserialize, Serialize};
 
 use crate::log::{LogError, LogMeta, LoggedCell, TrialLog};
-use crate::python::env::PyEnv;
 use crate::scenario::{PolicyKind, Scenario};
-use crate::trial::{TrialResult, nominal_hole, run_trial, trial_spec};
+use crate::trial::{TrialCell, TrialResult, nominal_hole, run_trial, trial_spec};
 
 /// One unit of work.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -46,8 +46,9 @@ pub fn tasks(scenario: &Scenario, keep: impl Fn(u32) -> bool) -> Vec<Task> {
         .collect()
 }
 
-pub struct TrialRunner {
-    pub env: PyEnv,
+pub struct TrialRunner<C: TrialCell> {
+    /// The simulated cell the trials run in (`PyEnv` in the harness).
+    pub cell: C,
     pub scenario: Scenario,
     pub part: Part,
     pub projection: Option<Box<dyn Projection>>,
@@ -58,7 +59,7 @@ pub struct TrialRunner {
     pub run_dir: PathBuf,
 }
 
-impl TrialRunner {
+impl<C: TrialCell> TrialRunner<C> {
     pub fn log_path(&self, task: Task) -> PathBuf {
         self.run_dir.join("mcap").join(format!(
             "trial{:04}-{}.mcap",
@@ -96,7 +97,7 @@ impl TrialRunner {
             );
             let result = {
                 let mut cell = LoggedCell {
-                    inner: &mut self.env,
+                    inner: &mut self.cell,
                     log: &mut log,
                 };
                 run_trial(
@@ -119,7 +120,7 @@ impl TrialRunner {
             result
         } else {
             run_trial(
-                &mut self.env,
+                &mut self.cell,
                 &self.scenario,
                 &self.part,
                 &spec,
@@ -140,45 +141,15 @@ impl TrialRunner {
     }
 }
 
-/// `--shard K/N`: the trials whose hash of (scenario name, trial seed) falls in part K
-/// of N, so any batch system can fan a run out and `harness report` merge the parts.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Shard {
-    /// 1-based.
-    pub index: u32,
-    pub count: u32,
-}
-
-impl Shard {
-    pub fn parse(text: &str) -> Option<Self> {
-        let (k, n) = text.split_once('/')?;
-        let (index, count) = (k.trim().parse().ok()?, n.trim().parse().ok()?);
-        (count >= 1 && (1..=count).contains(&index)).then_some(Self { index, count })
-    }
-
-    pub fn contains(&self, scenario: &Scenario, trial: u32) -> bool {
-        let seed = trial_spec(scenario, trial).seed;
-        let hash = policies::store::fingerprint(&(&scenario.name, seed));
-        let value = u64::from_str_radix(&hash, 16).unwrap_or(0);
-        value % u64::from(self.count) == u64::from(self.index - 1)
-    }
-}
-
-impl std::fmt::Display for Shard {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{}/{}", self.index, self.count)
-    }
-}
-
 /// Versions recorded in every log: the engines', the harness's and the mcap crate's.
 pub fn log_versions(engines: &[(String, String)]) -> BTreeMap<String, String> {
     let mut versions: BTreeMap<String, String> = engines.iter().cloned().collect();
-    versions.insert("harness".into(), env!("CARGO_PKG_VERSION").into());
-    versions.insert("mcap_crate".into(), "0.26".into());
+    versions.insert("harness".into(), crate::VERSION.into());
+    versions.insert("mcap_crate".into(), crate::log::MCAP_CRATE_VERSION.into());
     versions
 }
 
-impl std::fmt::Debug for TrialRunner {
+impl<C: TrialCell> std::fmt::Debug for TrialRunner<C> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("TrialRunner")
             .field("scenario", &self.scenario.name)
@@ -189,31 +160,119 @@ impl std::fmt::Debug for TrialRunner {
 
 #[cfg(test)]
 mod tests {
+    use nalgebra::Isometry3;
+    use policies::robot::{Command, ControlMode, Robot, RobotError, RobotState};
+    use reports::Outcome;
+
     use super::*;
 
-    #[test]
-    fn shards_partition_the_trials_deterministically() {
+    /// A stand-in cell without a simulator: the peg tip goes exactly where it is commanded
+    /// and nothing is ever touched (or, with `fail_reset`, the cell cannot be reset).
+    struct FreeSpace {
+        state: RobotState,
+        fail_reset: bool,
+    }
+
+    impl FreeSpace {
+        fn new(fail_reset: bool) -> Self {
+            let pose = Isometry3::identity();
+            Self {
+                state: RobotState {
+                    time_s: 0.0,
+                    q: [0.0; 7],
+                    flange: pose,
+                    peg: pose,
+                    wrench: [0.0; 6],
+                    contact: false,
+                    penetration_m: 0.0,
+                },
+                fail_reset,
+            }
+        }
+    }
+
+    impl Robot for FreeSpace {
+        fn command(&mut self, command: &Command) -> Result<RobotState, RobotError> {
+            self.state.time_s += command.duration_s;
+            if let ControlMode::CartesianImpedance { target, .. } = &command.mode {
+                self.state.peg = *target;
+                self.state.flange = *target;
+            }
+            Ok(self.state.clone())
+        }
+    }
+
+    impl TrialCell for FreeSpace {
+        fn reset(
+            &mut self,
+            _seed: u64,
+            _hole: &Isometry3<f64>,
+            peg_start: &Isometry3<f64>,
+        ) -> Result<RobotState, RobotError> {
+            if self.fail_reset {
+                return Err(RobotError::Backend("no scene".into()));
+            }
+            self.state.time_s = 0.0;
+            self.state.peg = *peg_start;
+            Ok(self.state.clone())
+        }
+    }
+
+    fn runner(cell: FreeSpace, run_dir: &std::path::Path) -> TrialRunner<FreeSpace> {
+        // No hole error: the believed hole is the true one, so a peg that follows its
+        // setpoints reaches full depth.
         let scenario = Scenario::parse(
-            "name: s\ntrials: 200\npart: {kind: gear, clearance_mm: 0.3}\n",
-            std::path::Path::new("s.yaml"),
+            "name: stand-in\npart: {kind: gear, clearance_mm: 0.3}\n\
+             hole: {error_xy_mm: 0, error_rotation_deg: 0}\n",
+            std::path::Path::new("stand-in.yaml"),
         )
         .unwrap();
-        let shards: Vec<Shard> = (1..=3).map(|k| Shard { index: k, count: 3 }).collect();
-        let mut sizes = Vec::new();
-        for trial in 0..200 {
-            let owners: Vec<_> = shards
-                .iter()
-                .filter(|s| s.contains(&scenario, trial))
-                .collect();
-            assert_eq!(owners.len(), 1, "trial {trial} in {} shards", owners.len());
+        let part = Part::build(&scenario.part).unwrap();
+        TrialRunner {
+            cell,
+            scenario,
+            part,
+            projection: None,
+            scenario_text: String::new(),
+            versions: log_versions(&[]),
+            run_dir: run_dir.to_owned(),
         }
-        for s in &shards {
-            sizes.push((0..200).filter(|&t| s.contains(&scenario, t)).count());
-        }
-        assert!(sizes.iter().all(|&n| n > 40), "{sizes:?}");
-        assert_eq!(Shard::parse("2/3"), Some(shards[1]));
-        for bad in ["0/3", "4/3", "1/0", "x/2", "3"] {
-            assert_eq!(Shard::parse(bad), None, "{bad}");
-        }
+    }
+
+    #[test]
+    fn the_runner_runs_a_trial_and_its_log_in_any_cell() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut runner = runner(FreeSpace::new(false), dir.path());
+        let task = Task {
+            trial: 0,
+            policy: PolicyKind::Direct,
+        };
+        let done = runner.run(task).unwrap();
+        let r = &done.record;
+        assert_eq!(r.outcome, Outcome::Inserted, "{}", r.reason);
+        assert!(r.partial_insertion);
+        assert!(r.depth_mm >= 15.0 - 0.5, "{}", r.depth_mm);
+        // Descent, the 10 s wiggle and a push that never stalls (nothing resists).
+        assert!(
+            r.sim_time_s > 20.0 && r.sim_time_s < 25.0,
+            "{}",
+            r.sim_time_s
+        );
+        assert!(runner.log_path(task).is_file());
+    }
+
+    #[test]
+    fn a_cell_that_cannot_reset_gives_an_error_record() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut runner = runner(FreeSpace::new(true), dir.path());
+        let done = runner
+            .run(Task {
+                trial: 1,
+                policy: PolicyKind::Direct,
+            })
+            .unwrap();
+        assert_eq!(done.record.outcome, Outcome::Error);
+        assert_eq!(done.record.reason, "no scene");
+        assert_eq!(done.record.sim_time_s, 0.0);
     }
 }

@@ -1,16 +1,17 @@
 //! Seeded trials: the per-trial seed and hole-pose draw, one policy run, and its outcome.
 
 use nalgebra::{Isometry3, Translation3};
-use policies::direct;
 use policies::part::Part;
-use policies::pose::PoseVec;
+use policies::policy::direct::DirectPolicy;
+use policies::policy::manifold::ManifoldPolicy;
+use policies::policy::{Belief, Finish, Policy};
+use policies::pose::{PoseVec, uniform_symmetric};
 use policies::projection::Projection;
-use policies::registered::{self, Belief};
 use policies::robot::{Robot, RobotError};
 use policies::session::{Limits, Session, Stop};
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use reports::{Outcome, TrialRecord};
+use reports::{Outcome, TrialIdentity, TrialRecord};
 
 use crate::scenario::{PolicyKind, Scenario};
 
@@ -23,25 +24,20 @@ pub struct TrialSpec {
     pub hole_error: PoseVec,
 }
 
-fn splitmix64(mut x: u64) -> u64 {
+/// A 64-bit mix (SplitMix64's finaliser): derives independent seeds from indices.
+pub fn splitmix64(mut x: u64) -> u64 {
     x = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
     x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
     x ^ (x >> 31)
 }
 
-/// Trial `index` of a run seeded `run_seed`: independent of how many trials run.
+/// Trial `index` of the run seeded `scenario.seed`: independent of how many trials run.
 pub fn trial_spec(scenario: &Scenario, index: u32) -> TrialSpec {
     let seed = splitmix64(scenario.seed ^ splitmix64(u64::from(index)));
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let (xy, rot) = (scenario.hole.error_xy_mm, scenario.hole.error_rotation_deg);
-    let mut uniform = |half: f64| {
-        if half > 0.0 {
-            rng.random_range(-half..=half)
-        } else {
-            0.0
-        }
-    };
+    let mut uniform = |half: f64| uniform_symmetric(&mut rng, half);
     let hole_error = PoseVec([
         uniform(xy),
         uniform(xy),
@@ -75,17 +71,6 @@ pub trait TrialCell: Robot {
     ) -> Result<policies::robot::RobotState, RobotError>;
 }
 
-impl TrialCell for crate::python::env::PyEnv {
-    fn reset(
-        &mut self,
-        seed: u64,
-        hole: &Isometry3<f64>,
-        peg_start: &Isometry3<f64>,
-    ) -> Result<policies::robot::RobotState, RobotError> {
-        crate::python::env::PyEnv::reset(self, seed, hole, peg_start)
-    }
-}
-
 /// A trial's record and the wall time its registration took (not reproducible, so
 /// reported apart from the record).
 #[derive(Debug, Clone, PartialEq)]
@@ -96,11 +81,11 @@ pub struct TrialResult {
     pub belief: Belief,
 }
 
-/// A trial's record before it runs: an `error` with no reason, the nominal estimate's
-/// error, nothing measured. A trial that never finishes keeps it (with a reason).
+/// A trial's record before it runs (see [`TrialRecord::unfinished`]): the nominal
+/// estimate's error, nothing measured.
 pub fn unfinished_record(scenario: &Scenario, spec: &TrialSpec, policy: PolicyKind) -> TrialRecord {
     let true_hole = nominal_hole(scenario) * spec.hole_error.to_isometry();
-    TrialRecord {
+    let identity = TrialIdentity {
         scenario: scenario.name.clone(),
         part: scenario.part.kind.name().into(),
         clearance_mm: scenario.part.clearance_mm,
@@ -108,18 +93,31 @@ pub fn unfinished_record(scenario: &Scenario, spec: &TrialSpec, policy: PolicyKi
         policy: policy.name().into(),
         trial: spec.index,
         seed: spec.seed,
-        outcome: Outcome::Error,
-        reason: String::new(),
         hole_error: spec.hole_error.0,
-        estimate_error: PoseVec::from_isometry(&(true_hole.inverse() * nominal_hole(scenario))).0,
-        depth_mm: 0.0,
-        peak_force_n: 0.0,
-        max_penetration_mm: 0.0,
-        sim_time_s: 0.0,
-        observations: 0,
-        registration_iterations: 0,
-        partial_insertion: false,
-    }
+    };
+    let prior_error = PoseVec::from_isometry(&(true_hole.inverse() * nominal_hole(scenario))).0;
+    TrialRecord::unfinished(identity, prior_error)
+}
+
+/// The policy `kind` with the scenario's parameters: the one place a `PolicyKind` becomes
+/// code. `None` when it needs a projection and has none.
+pub fn policy_for<'a>(
+    kind: PolicyKind,
+    scenario: &'a Scenario,
+    projection: Option<&'a dyn Projection>,
+) -> Option<Box<dyn Policy + 'a>> {
+    let search = &scenario.search;
+    Some(match kind {
+        PolicyKind::Direct => Box::new(DirectPolicy {
+            search,
+            params: &scenario.direct,
+        }),
+        PolicyKind::Manifold => Box::new(ManifoldPolicy {
+            search,
+            params: &scenario.manifold_policy,
+            projection: projection?,
+        }),
+    })
 }
 
 /// Runs one policy on one trial. `projection` is required by the manifold policy.
@@ -135,7 +133,7 @@ pub fn run_trial(
     let true_hole = nominal * spec.hole_error.to_isometry();
     let estimate = nominal;
     let mut record = unfinished_record(scenario, spec, policy);
-    let start = scenario.direct.start_pose(&estimate);
+    let start = scenario.search.start_pose(&estimate);
     let initial = match cell.reset(spec.seed, &true_hole, &start) {
         Ok(state) => state,
         Err(e) => {
@@ -160,17 +158,9 @@ pub fn run_trial(
         initial,
     );
     let mut belief = Belief::default();
-    let result = match (policy, projection) {
-        (PolicyKind::Direct, _) => direct::run(&mut session, &estimate, &scenario.direct),
-        (PolicyKind::Manifold, Some(projection)) => registered::run(
-            &mut session,
-            &estimate,
-            &scenario.direct,
-            &scenario.manifold_policy,
-            projection,
-            &mut belief,
-        ),
-        (PolicyKind::Manifold, None) => {
+    let result = match policy_for(policy, scenario, projection) {
+        Some(runner) => runner.run(&mut session, &estimate, &mut belief),
+        None => {
             record.reason = "the manifold policy needs a projection (internal error)".into();
             return TrialResult {
                 record,
@@ -193,18 +183,18 @@ pub fn run_trial(
     record.max_penetration_mm = session.peak_penetration_m * 1e3;
     record.sim_time_s = session.time_s();
     (record.outcome, record.reason) = match result {
-        Ok(direct::Finish::Pushed { .. }) if depth_mm >= full_mm => (
+        Ok(Finish::Pushed { .. }) if depth_mm >= full_mm => (
             Outcome::Inserted,
             format!("reached {depth_mm:.2} mm of {:.2} mm", part.spec.depth_mm),
         ),
-        Ok(direct::Finish::Pushed { .. }) => (
+        Ok(Finish::Pushed { .. }) => (
             Outcome::Jammed,
             format!(
                 "peg stopped advancing at {depth_mm:.2} mm of {:.2} mm",
                 part.spec.depth_mm
             ),
         ),
-        Ok(direct::Finish::SearchFailed) => (
+        Ok(Finish::SearchFailed) => (
             Outcome::Timeout,
             "search found no partial insertion within its budget".into(),
         ),

@@ -189,7 +189,7 @@ fn python_without_the_engines_is_an_environment_error_with_a_fix() {
 #[test]
 fn unknown_backend_flag_is_bad_input() {
     let o = harness(&["run", "scenarios/smoke.yaml", "--backend", "gazebo"]);
-    assert_usage_error(&o, "--backend gazebo");
+    assert_usage_error(&o, "invalid value 'gazebo' for '--backend");
 }
 
 /// Runs two short gear trials with `extra` YAML appended; returns their records.

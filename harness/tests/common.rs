@@ -44,6 +44,6 @@ pub fn scenario(part: &str, clearance: f64, backend: Backend) -> Scenario {
 pub fn cell(scenario: &Scenario) -> (PyEnv, Part) {
     python();
     let part = Part::build(&scenario.part).unwrap();
-    let env = PyEnv::new(&scene_config(scenario, &part).to_string()).unwrap();
+    let env = PyEnv::new(&scene_config(scenario, &part).to_json()).unwrap();
     (env, part)
 }

@@ -1,7 +1,9 @@
-//! Pose vectors `[x, y, z, alpha, beta, gamma]` in mm and degrees (DESIGN.md), with
-//! `R = Rz(gamma) Ry(beta) Rx(alpha)`, and their conversion to metre isometries.
+//! Pose vectors `[x, y, z, alpha, beta, gamma]` in mm and degrees, with
+//! `R = Rz(gamma) Ry(beta) Rx(alpha)` (the paper's convention, which the project's design
+//! brief fixes), their conversion to metre isometries, and pose helpers.
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+use rand::Rng;
 use serde::{Deserialize, Serialize};
 
 /// A pose as the paper writes it: mm and degrees.
@@ -46,17 +48,49 @@ pub fn from_wxyz(v: &[f64; 7]) -> Isometry3<f64> {
     )
 }
 
-/// Translation in the pose's own frame, metres.
+/// A pure translation, metres. `frame * t` moves along `frame`'s axes; `t * pose` moves
+/// `pose` along the axes of the frame `pose` is expressed in (the task frame).
 pub fn local_translation(x: f64, y: f64, z: f64) -> Isometry3<f64> {
     Isometry3::translation(x, y, z)
 }
 
-/// Rotation by small angles (rad) about the pose's own x, y, z axes.
+/// A pure rotation by ZYX Euler angles (rad), `R = Rz(gamma) Ry(beta) Rx(alpha)`; exact
+/// for any angles. `pose * r` rotates about `pose`'s own origin and axes.
 pub fn local_rotation(alpha: f64, beta: f64, gamma: f64) -> Isometry3<f64> {
     Isometry3::from_parts(
         Translation3::identity(),
         UnitQuaternion::from_euler_angles(alpha, beta, gamma),
     )
+}
+
+/// A uniform draw from `[-half, half]`; exactly 0 (and no draw) when `half` is not
+/// positive.
+pub fn uniform_symmetric(rng: &mut impl Rng, half: f64) -> f64 {
+    if half > 0.0 {
+        rng.random_range(-half..=half)
+    } else {
+        0.0
+    }
+}
+
+/// `pose * offset` (mm, deg) for an offset drawn uniformly within `offset_mm` in x, y, z
+/// and `offset_deg` in alpha, beta, gamma.
+pub fn offset_pose(
+    rng: &mut impl Rng,
+    pose: &[f64; 6],
+    offset_mm: f64,
+    offset_deg: f64,
+) -> [f64; 6] {
+    let mut u = |half: f64| uniform_symmetric(rng, half);
+    let delta = PoseVec([
+        u(offset_mm),
+        u(offset_mm),
+        u(offset_mm),
+        u(offset_deg),
+        u(offset_deg),
+        u(offset_deg),
+    ]);
+    PoseVec::from_isometry(&(PoseVec(*pose).to_isometry() * delta.to_isometry())).0
 }
 
 #[cfg(test)]

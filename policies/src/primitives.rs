@@ -1,4 +1,5 @@
-//! Motion primitives: setpoint streams in a task frame (the hole-pose estimate).
+//! Motion primitives: setpoint streams in a task frame (the hole-pose estimate). The
+//! search for a partial insertion built from them is `search.rs`.
 //!
 //! Each primitive streams one impedance setpoint per control period through a
 //! [`Session`] and returns when its goal or its own time budget is reached. Poses `rel`
@@ -12,6 +13,19 @@ use serde::{Deserialize, Serialize};
 
 use crate::pose::{local_rotation, local_translation};
 use crate::session::{Session, Stop};
+
+/// Angles (rad) of a sinusoidal oscillation in alpha, beta, gamma at time `t`:
+/// `amplitude[k] sin(2 pi frequency[k] t)`. Searching and probing add it to their setpoints
+/// so the peg meets the walls at changing tilts.
+pub fn oscillation(amplitude_rad: [f64; 3], frequency_hz: [f64; 3], t: f64) -> [f64; 3] {
+    std::array::from_fn(|k| amplitude_rad[k] * (TAU * frequency_hz[k] * t).sin())
+}
+
+/// The task-frame setpoint with translation `xyz` (m) and ZYX angles `angles` (rad) in
+/// that frame.
+pub fn setpoint(xyz: [f64; 3], angles: [f64; 3]) -> Isometry3<f64> {
+    local_translation(xyz[0], xyz[1], xyz[2]) * local_rotation(angles[0], angles[1], angles[2])
+}
 
 /// The peg tip's pose in the task frame, as measured.
 pub fn measured_rel(session: &Session<'_>, frame: &Isometry3<f64>) -> Isometry3<f64> {
@@ -64,98 +78,6 @@ pub fn descend_until_contact(
         }
     }
     Ok(false)
-}
-
-/// Parameters of the spiral search for a partial insertion.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct SearchParams {
-    /// Radial growth of the Archimedean spiral per turn.
-    pub pitch_mm: f64,
-    /// Speed along the spiral.
-    pub speed_mm_s: f64,
-    /// The spiral turns back inward here (and outward again at the centre) until
-    /// `max_time_s`.
-    pub max_radius_mm: f64,
-    /// Force pressing the peg onto the surface while searching.
-    pub press_force_n: f64,
-    /// Oscillation amplitudes of alpha, beta and gamma while searching; gamma's should
-    /// exceed the yaw uncertainty, so the sweep passes through the true yaw.
-    pub tilt_amplitude_deg: [f64; 3],
-    /// Frequencies of the alpha, beta, gamma oscillations.
-    pub tilt_frequency_hz: [f64; 3],
-    /// The search succeeds once the tip is this far below the mouth (task frame).
-    pub engage_depth_mm: f64,
-    pub max_time_s: f64,
-}
-
-impl Default for SearchParams {
-    fn default() -> Self {
-        Self {
-            pitch_mm: 1.0,
-            speed_mm_s: 15.0,
-            max_radius_mm: 8.0,
-            press_force_n: 5.0,
-            tilt_amplitude_deg: [2.0, 2.0, 6.5],
-            tilt_frequency_hz: [0.9, 1.3, 0.7],
-            engage_depth_mm: 1.0,
-            max_time_s: 20.0,
-        }
-    }
-}
-
-/// The spiral's radius after `unrolled` of outward growth: out to `max_radius`, back in to
-/// the centre, out again. A pass over the hole finds it only if the oscillating yaw and
-/// tilt line up as the tip crosses it, so later passes (at other phases) are new chances
-/// within the same time budget.
-fn spiral_radius(unrolled: f64, max_radius: f64) -> f64 {
-    if max_radius <= 0.0 {
-        return 0.0;
-    }
-    let r = unrolled.rem_euclid(2.0 * max_radius);
-    if r > max_radius {
-        2.0 * max_radius - r
-    } else {
-        r
-    }
-}
-
-/// Spiral in x, y (out and back, see [`spiral_radius`]) with oscillation in alpha, beta,
-/// gamma, pressing along -z, until the tip sinks below the engage depth or `max_time_s`
-/// passes. Returns whether a partial insertion was reached.
-pub fn spiral_search(
-    session: &mut Session<'_>,
-    frame: &Isometry3<f64>,
-    params: &SearchParams,
-    stiffness: [f64; 6],
-) -> Result<bool, Stop> {
-    let surface_z = measured_rel(session, frame).translation.z;
-    let press_z = surface_z - params.press_force_n / stiffness[2].max(1e-9);
-    let pitch = params.pitch_mm * 1e-3;
-    let speed = params.speed_mm_s * 1e-3;
-    let amp = params.tilt_amplitude_deg.map(f64::to_radians);
-    let f = params.tilt_frequency_hz;
-    let t0 = session.time_s();
-    let mut theta: f64 = 0.0;
-    loop {
-        let t = session.time_s() - t0;
-        if t > params.max_time_s {
-            return Ok(false);
-        }
-        let radius = spiral_radius(pitch * theta / TAU, params.max_radius_mm * 1e-3);
-        // Constant speed along the spiral; near the centre limit the angular rate.
-        theta += speed * session.control_period_s / radius.max(pitch / 2.0);
-        let rel = local_translation(radius * theta.cos(), radius * theta.sin(), press_z)
-            * local_rotation(
-                amp[0] * (TAU * f[0] * t).sin(),
-                amp[1] * (TAU * f[1] * t).sin(),
-                amp[2] * (TAU * f[2] * t).sin(),
-            );
-        session.impedance(frame * rel, stiffness)?;
-        if measured_rel(session, frame).translation.z < -params.engage_depth_mm * 1e-3 {
-            return Ok(true);
-        }
-    }
 }
 
 /// Parameters of the oscillating push that follows the search in the direct baseline.
@@ -280,29 +202,5 @@ pub fn push_along_axis(
         if t > params.max_time_s {
             return Ok(start - tip);
         }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::spiral_radius;
-
-    #[test]
-    fn the_spiral_goes_out_and_back() {
-        let max = 8.0;
-        for (unrolled, radius) in [
-            (0.0, 0.0),
-            (3.0, 3.0),
-            (8.0, 8.0),
-            (11.0, 5.0),
-            (16.0, 0.0),
-            (19.0, 3.0),
-        ] {
-            assert!(
-                (spiral_radius(unrolled, max) - radius).abs() < 1e-12,
-                "{unrolled}"
-            );
-        }
-        assert_eq!(spiral_radius(5.0, 0.0), 0.0);
     }
 }

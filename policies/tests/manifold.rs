@@ -6,8 +6,9 @@
 use policies::manifold::geometric::GeometricSampler;
 use policies::manifold::{Manifold, ManifoldMeta, ManifoldSpec, Pose6, Region, Sampler, store};
 use policies::part::{Part, PartKind, PartSpec};
+use policies::pose::offset_pose;
 use policies::projection::kdtree::KdProjection;
-use policies::projection::mlp::{MlpConfig, MlpProjection, offset_pose};
+use policies::projection::mlp::{MlpConfig, MlpProjection};
 use policies::projection::{MetricScale, Projection};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

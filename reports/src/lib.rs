@@ -9,4 +9,4 @@ pub mod summary;
 pub mod svg;
 pub mod table_one;
 
-pub use record::{Outcome, TrialRecord};
+pub use record::{Outcome, TrialIdentity, TrialRecord};

@@ -95,22 +95,36 @@ pub mod nullable {
     }
 }
 
-#[cfg(test)]
+/// Who a trial is: everything its record holds before it runs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrialIdentity {
+    pub scenario: String,
+    pub part: String,
+    pub clearance_mm: f64,
+    pub backend: String,
+    pub policy: String,
+    pub trial: u32,
+    pub seed: u64,
+    pub hole_error: [f64; 6],
+}
+
 impl TrialRecord {
-    /// A gear record with zero errors, for tests.
-    pub(crate) fn for_test(trial: u32, policy: &str, outcome: Outcome) -> Self {
+    /// The record of a trial before it runs: an `error` with no reason, the prior
+    /// estimate's error, nothing measured. A trial that never finishes keeps it (with a
+    /// reason); the one constructor of records.
+    pub fn unfinished(identity: TrialIdentity, estimate_error: [f64; 6]) -> Self {
         Self {
-            scenario: "s".into(),
-            part: "gear".into(),
-            clearance_mm: 0.3,
-            backend: "mujoco".into(),
-            policy: policy.into(),
-            trial,
-            seed: 0,
-            outcome,
+            scenario: identity.scenario,
+            part: identity.part,
+            clearance_mm: identity.clearance_mm,
+            backend: identity.backend,
+            policy: identity.policy,
+            trial: identity.trial,
+            seed: identity.seed,
+            outcome: Outcome::Error,
             reason: String::new(),
-            hole_error: [0.0; 6],
-            estimate_error: [0.0; 6],
+            hole_error: identity.hole_error,
+            estimate_error,
             depth_mm: 0.0,
             peak_force_n: 0.0,
             max_penetration_mm: 0.0,
@@ -118,6 +132,27 @@ impl TrialRecord {
             observations: 0,
             registration_iterations: 0,
             partial_insertion: false,
+        }
+    }
+}
+
+#[cfg(test)]
+impl TrialRecord {
+    /// A gear record with zero errors, for tests.
+    pub(crate) fn for_test(trial: u32, policy: &str, outcome: Outcome) -> Self {
+        let identity = TrialIdentity {
+            scenario: "s".into(),
+            part: "gear".into(),
+            clearance_mm: 0.3,
+            backend: "mujoco".into(),
+            policy: policy.into(),
+            trial,
+            seed: 0,
+            hole_error: [0.0; 6],
+        };
+        Self {
+            outcome,
+            ..Self::unfinished(identity, [0.0; 6])
         }
     }
 }

@@ -6,10 +6,10 @@
 use std::path::PathBuf;
 
 use reports::report::{Report, Run, TrialTiming};
-use reports::{Outcome, TrialRecord};
+use reports::{Outcome, TrialIdentity, TrialRecord};
 
 fn record(trial: u32, backend: &str, policy: &str, inserted: bool) -> TrialRecord {
-    TrialRecord {
+    let identity = TrialIdentity {
         scenario: "s".into(),
         part: "gear".into(),
         clearance_mm: 0.3,
@@ -17,14 +17,15 @@ fn record(trial: u32, backend: &str, policy: &str, inserted: bool) -> TrialRecor
         policy: policy.into(),
         trial,
         seed: u64::from(trial),
+        hole_error: [1.0, -2.0, 0.0, 0.5, -0.5, 1.0],
+    };
+    TrialRecord {
         outcome: if inserted {
             Outcome::Inserted
         } else {
             Outcome::Jammed
         },
         reason: "r <&> \"quoted\"".into(),
-        hole_error: [1.0, -2.0, 0.0, 0.5, -0.5, 1.0],
-        estimate_error: [0.1 * f64::from(trial), 0.2, 0.0, 0.3, -0.1, 0.2],
         depth_mm: 10.0,
         peak_force_n: 20.0,
         max_penetration_mm: 0.01,
@@ -32,6 +33,7 @@ fn record(trial: u32, backend: &str, policy: &str, inserted: bool) -> TrialRecor
         observations: 100,
         registration_iterations: 20,
         partial_insertion: true,
+        ..TrialRecord::unfinished(identity, [0.1 * f64::from(trial), 0.2, 0.0, 0.3, -0.1, 0.2])
     }
 }
 

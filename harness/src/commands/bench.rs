@@ -17,15 +17,17 @@ use anyhow::Context as _;
 
 use super::{Ctx, Failure, load};
 use crate::cli::BenchArgs;
+use crate::progress::OfflineBars;
+use harness::offline;
 use harness::python::{bootstrap, env::PyEnv};
 use harness::runner::{Task, TrialRunner, log_versions};
 use harness::scenario::{Backend, PolicyKind, Scenario};
 use harness::scene::scene_config;
 use policies::manifold::Pose6;
-use policies::pose::PoseVec;
+use policies::pose::{PoseVec, offset_pose};
 use policies::projection::Projection;
 use policies::projection::kdtree::KdProjection;
-use policies::projection::mlp::{MlpProjection, offset_pose};
+use policies::projection::mlp::MlpProjection;
 use policies::registration::{RegistrationParams, register};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -146,10 +148,10 @@ fn engine(
     trials: u32,
     tmp: &Path,
 ) -> Result<EngineFigures, Failure> {
-    let env = PyEnv::new(&scene_config(scenario, part).to_string())
+    let env = PyEnv::new(&scene_config(scenario, part).to_json())
         .map_err(|e| Failure::Runtime(e.into()))?;
     let mut runner = TrialRunner {
-        env,
+        cell: env,
         scenario: scenario.clone(),
         part: part.clone(),
         projection: None,
@@ -168,7 +170,7 @@ fn engine(
         wall += done.wall_time_s;
         sim += done.record.sim_time_s;
     }
-    let stats = runner.env.stats;
+    let stats = runner.cell.stats;
     Ok(EngineFigures {
         steps_per_s: stats.physics_steps as f64 / stats.inside_s.max(1e-9),
         real_time_factor: sim / wall.max(1e-9),
@@ -186,7 +188,14 @@ fn mean_ms(repeats: u32, mut f: impl FnMut() -> Result<(), Failure>) -> Result<f
 }
 
 fn projections(ctx: &Ctx, scenario: &Scenario, part: &policies::part::Part) -> Result<(), Failure> {
-    let built = super::manifold::build(ctx, scenario, part, &mut std::io::stderr())?;
+    let built = offline::built_manifold(
+        scenario,
+        part,
+        &ctx.cache_dir,
+        &mut OfflineBars::default(),
+        &mut std::io::stderr(),
+    )
+    .map_err(|e| Failure::Runtime(e.into()))?;
     let poses = built.manifold.poses;
     let kd = KdProjection::new(poses.clone(), scenario.projection.scale)
         .map_err(|e| Failure::Runtime(e.into()))?;

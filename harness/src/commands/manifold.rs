@@ -1,28 +1,33 @@
 //! `harness manifold build|train|eval SCENARIO`
 
-use std::io::Write;
-
-use harness::offline::{self, BuiltManifold, ErrorStats};
+use harness::offline::{self, ErrorStats};
 use harness::python::bootstrap;
 use harness::scenario::Scenario;
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use policies::manifold::SamplerKind;
 use policies::part::Part;
-use policies::projection::kdtree::KdProjection;
 
 use super::{Ctx, Failure, load};
 use crate::cli::{ManifoldArgs, ManifoldCommand};
+use crate::progress::OfflineBars;
 
 pub fn run(ctx: &Ctx, command: &ManifoldCommand) -> Result<(), Failure> {
     match command {
         ManifoldCommand::Build(args) => {
             let (scenario, part) = prepare(ctx, args)?;
-            build(ctx, &scenario, &part, &mut std::io::stdout())?;
+            let mut bars = OfflineBars::default();
+            offline::built_manifold(
+                &scenario,
+                &part,
+                &ctx.cache_dir,
+                &mut bars,
+                &mut std::io::stdout(),
+            )
+            .map_err(|e| Failure::Runtime(e.into()))?;
             Ok(())
         }
         ManifoldCommand::Train(args) => {
             let (scenario, part) = prepare(ctx, args)?;
-            train(ctx, &scenario, &part, &mut std::io::stdout())?;
+            train(ctx, &scenario, &part)?;
             Ok(())
         }
         ManifoldCommand::Eval(args) => eval(ctx, args),
@@ -52,100 +57,31 @@ fn prepare(ctx: &Ctx, args: &ManifoldArgs) -> Result<(Scenario, Part), Failure> 
     Ok((scenario, part))
 }
 
-fn bar(len: u64, template: &str) -> ProgressBar {
-    let bar = ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::stderr());
-    bar.set_style(
-        ProgressStyle::with_template(template).unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    bar
-}
-
-/// Builds or reuses the manifold; its one-line summary goes to `out`.
-pub fn build(
+/// Builds or reuses the manifold and the MLP; summaries go to stdout.
+fn train(
     ctx: &Ctx,
     scenario: &Scenario,
     part: &Part,
-    out: &mut dyn Write,
-) -> Result<BuiltManifold, Failure> {
-    let progress = bar(
-        scenario.manifold.count as u64,
-        "{bar:40} {pos}/{len} contact poses  {elapsed} (eta {eta})",
-    );
-    let built = offline::manifold(scenario, part, &ctx.cache_dir, &mut |n| {
-        progress.set_position(n as u64)
-    })
-    .map_err(|e| Failure::Runtime(e.into()))?;
-    progress.finish_and_clear();
-    let _ = writeln!(
-        out,
-        "manifold: {} poses ({} sampler, seed {}), {} in {:.1} s: {}",
-        built.manifold.poses.len(),
-        built.manifold.meta.sampler,
-        built.manifold.meta.seed,
-        if built.reused {
-            "reused from the cache"
-        } else {
-            "built"
-        },
-        built.build_time_s,
-        built.path.display()
-    );
-    Ok(built)
-}
-
-/// Builds or reuses the manifold and the MLP; summaries go to `out`.
-pub fn train(
-    ctx: &Ctx,
-    scenario: &Scenario,
-    part: &Part,
-    out: &mut dyn Write,
-) -> Result<(KdProjection, offline::TrainedMlp), Failure> {
-    let built = build(ctx, scenario, part, out)?;
-    let kd = KdProjection::new(built.manifold.poses, scenario.projection.scale)
-        .map_err(|e| Failure::Runtime(e.into()))?;
-    let cfg = &scenario.projection.mlp;
-    let progress = bar(
-        cfg.epochs as u64,
-        "{bar:40} epoch {pos}/{len}  {elapsed} (eta {eta})  {msg}",
-    );
-    let trained = offline::mlp(
+) -> Result<
+    (
+        policies::projection::kdtree::KdProjection,
+        offline::TrainedMlp,
+    ),
+    Failure,
+> {
+    offline::trained_mlp(
         scenario,
-        &kd,
-        &built.path,
+        part,
         &ctx.cache_dir,
-        &mut |epoch, loss| {
-            progress.set_position(epoch as u64);
-            progress.set_message(format!("loss {loss:.5}"));
-        },
+        &mut OfflineBars::default(),
+        &mut std::io::stdout(),
     )
-    .map_err(|e| Failure::Runtime(e.into()))?;
-    progress.finish_and_clear();
-    let _ = writeln!(
-        out,
-        "mlp: {} x {} {:?}, {} parameters, {} in {:.1} s{}: {}",
-        cfg.hidden_layers,
-        cfg.width,
-        cfg.activation,
-        cfg.parameters(),
-        if trained.reused {
-            "reused from the cache"
-        } else {
-            "trained"
-        },
-        trained.train_time_s,
-        trained
-            .report
-            .as_ref()
-            .map(|r| format!(" ({} steps, final loss {:.5})", r.steps, r.final_loss))
-            .unwrap_or_default(),
-        trained.path.display()
-    );
-    Ok((kd, trained))
+    .map_err(|e| Failure::Runtime(e.into()))
 }
 
 fn eval(ctx: &Ctx, args: &ManifoldArgs) -> Result<(), Failure> {
     let (scenario, part) = prepare(ctx, args)?;
-    let (kd, trained) = train(ctx, &scenario, &part, &mut std::io::stdout())?;
+    let (kd, trained) = train(ctx, &scenario, &part)?;
     let e = offline::evaluate(&scenario, &kd, &trained.mlp, args.queries)
         .map_err(|e| Failure::Runtime(e.into()))?;
     let row = |name: &str, s: &ErrorStats| {

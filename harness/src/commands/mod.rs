@@ -4,7 +4,6 @@
 pub mod bench;
 pub mod manifold;
 pub mod part;
-pub mod ray;
 pub mod report;
 pub mod run;
 pub mod worker;
@@ -53,4 +52,26 @@ pub fn load(
     let part = policies::part::Part::build(&scenario.part)
         .map_err(|e| Failure::Input(anyhow::anyhow!("{}: {e}", path.display())))?;
     Ok((scenario, part))
+}
+
+/// The manifold policy's projection when the scenario runs it (built, trained or taken
+/// from the cache; progress and summaries on stderr, as stdout is for results).
+pub fn projection_if_needed(
+    ctx: &Ctx,
+    scenario: &harness::scenario::Scenario,
+    part: &policies::part::Part,
+) -> Result<Option<Box<dyn policies::projection::Projection>>, Failure> {
+    use harness::scenario::PolicyKind;
+    if !scenario.policies.contains(&PolicyKind::Manifold) {
+        return Ok(None);
+    }
+    harness::offline::projection(
+        scenario,
+        part,
+        &ctx.cache_dir,
+        &mut crate::progress::OfflineBars::default(),
+        &mut std::io::stderr(),
+    )
+    .map(Some)
+    .map_err(|e| Failure::Runtime(e.into()))
 }

@@ -8,18 +8,16 @@ use anyhow::Context as _;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde_json::json;
 
-use super::{Ctx, Failure, load, ray};
+use super::{Ctx, Failure, load, projection_if_needed};
 use crate::cli::RunArgs;
 use harness::pool;
 use harness::python::{bootstrap, env::PyEnv};
+use harness::ray::{self, RayError};
 use harness::rundir::{RunDir, TrialTiming, utc_stamp};
-use harness::runner::{self, Finished, Shard, Task, TrialRunner, log_versions};
-use harness::scenario::Backend;
-use harness::scenario::{PolicyKind, ProjectionKind, Scenario};
+use harness::runner::{self, Finished, Task, TrialRunner, log_versions};
+use harness::scenario::Scenario;
 use harness::scene::scene_config;
-use policies::part::Part;
-use policies::projection::Projection;
-use policies::projection::kdtree::KdProjection;
+use harness::shard::{self, Shard};
 
 pub fn run(ctx: &Ctx, args: &RunArgs) -> Result<(), Failure> {
     let (scenario, part, resume) = match &args.resume {
@@ -32,7 +30,7 @@ pub fn run(ctx: &Ctx, args: &RunArgs) -> Result<(), Failure> {
                 Failure::Input(anyhow::anyhow!("name a scenario file, or --resume RUN_DIR"))
             })?;
             let (mut scenario, part) = load(path)?;
-            apply_overrides(&mut scenario, args)?;
+            apply_overrides(&mut scenario, args);
             scenario
                 .validate(path)
                 .map_err(|e| Failure::Input(e.into()))?;
@@ -42,12 +40,8 @@ pub fn run(ctx: &Ctx, args: &RunArgs) -> Result<(), Failure> {
 
     let python = bootstrap::prepare(&ctx.root).map_err(|e| Failure::Environment(e.into()))?;
     // Built (or trained) here even with workers, so they all find it in the cache.
-    let projection = if scenario.policies.contains(&PolicyKind::Manifold) {
-        Some(projection(ctx, &scenario, &part)?)
-    } else {
-        None
-    };
-    let config = scene_config(&scenario, &part).to_string();
+    let projection = projection_if_needed(ctx, &scenario, &part)?;
+    let config = scene_config(&scenario, &part).to_json();
     let versions = PyEnv::versions().map_err(|e| Failure::Runtime(e.into()))?;
     let effective = serde_saphyr::to_string(&scenario)
         .context("serialising the scenario")
@@ -137,8 +131,19 @@ pub fn run(ctx: &Ctx, args: &RunArgs) -> Result<(), Failure> {
         let exe = std::env::current_exe()
             .context("locating the harness binary for the Ray tasks")
             .map_err(Failure::Runtime)?;
-        ray::run(ctx, &python, &exe, &run_path, address, args.ray_shards)?;
-        for (task, done) in ray::collect(&run_path, &todo).map_err(Failure::Runtime)? {
+        ray::launch(
+            &ctx.root,
+            &python,
+            &exe,
+            &run_path,
+            address,
+            args.ray_shards,
+        )
+        .map_err(|e| match e {
+            RayError::MissingRay { .. } => Failure::Environment(e.into()),
+            RayError::Start { .. } | RayError::Failed { .. } => Failure::Runtime(e.into()),
+        })?;
+        for (task, done) in shard::merge(&run_path, &todo).map_err(Failure::Runtime)? {
             finish(task, done).map_err(Failure::Runtime)?;
         }
     } else if todo.is_empty() {
@@ -146,7 +151,7 @@ pub fn run(ctx: &Ctx, args: &RunArgs) -> Result<(), Failure> {
     } else if jobs <= 1 || todo.len() == 1 {
         let env = PyEnv::new(&config).map_err(|e| Failure::Runtime(e.into()))?;
         let mut runner = TrialRunner {
-            env,
+            cell: env,
             scenario: scenario.clone(),
             part,
             projection,
@@ -197,40 +202,22 @@ fn resumed_shard(dir: &std::path::Path) -> Result<Option<Shard>, Failure> {
     Ok(info["shard"].as_str().and_then(Shard::parse))
 }
 
-fn apply_overrides(scenario: &mut Scenario, args: &RunArgs) -> Result<(), Failure> {
+fn apply_overrides(scenario: &mut Scenario, args: &RunArgs) {
     if let Some(n) = args.trials {
         scenario.trials = n;
     }
     if let Some(seed) = args.seed {
         scenario.seed = seed;
     }
-    if let Some(name) = &args.backend {
-        scenario.backend = Backend::parse(name).ok_or_else(|| {
-            let valid: Vec<_> = Backend::ALL.iter().map(|b| b.name()).collect();
-            Failure::Input(anyhow::anyhow!(
-                "--backend {name}: unknown backend; valid: {}",
-                valid.join(", ")
-            ))
-        })?;
+    if let Some(backend) = args.backend {
+        scenario.backend = backend;
     }
-    if let Some(names) = &args.policies {
-        scenario.policies = names
-            .iter()
-            .map(|name| {
-                PolicyKind::parse(name).ok_or_else(|| {
-                    let valid: Vec<_> = PolicyKind::ALL.iter().map(|p| p.name()).collect();
-                    Failure::Input(anyhow::anyhow!(
-                        "--policies {name}: unknown policy; valid: {}",
-                        valid.join(", ")
-                    ))
-                })
-            })
-            .collect::<Result<_, _>>()?;
+    if let Some(policies) = &args.policies {
+        scenario.policies.clone_from(policies);
     }
     if let Some(out) = &args.out {
         scenario.out = out.clone();
     }
-    Ok(())
 }
 
 fn new_run_dir(
@@ -259,7 +246,7 @@ fn new_run_dir(
         "trials": scenario.trials,
         "backend": scenario.backend.name(),
         "shard": shard.map(|s| s.to_string()),
-        "harness_version": env!("CARGO_PKG_VERSION"),
+        "harness_version": harness::VERSION,
         "python": python,
         "packages": versions.iter().cloned().collect::<BTreeMap<_, _>>(),
     });
@@ -269,26 +256,4 @@ fn new_run_dir(
         .context("writing scene.json")
         .map_err(Failure::Runtime)?;
     Ok(run_dir)
-}
-
-/// The manifold policy's projection, built or taken from the cache (summaries on stderr:
-/// stdout is for the results table).
-pub(crate) fn projection(
-    ctx: &Ctx,
-    scenario: &Scenario,
-    part: &Part,
-) -> Result<Box<dyn Projection>, Failure> {
-    let mut log = std::io::stderr();
-    Ok(match scenario.projection.kind {
-        ProjectionKind::Kdtree => {
-            let built = super::manifold::build(ctx, scenario, part, &mut log)?;
-            Box::new(
-                KdProjection::new(built.manifold.poses, scenario.projection.scale)
-                    .map_err(|e| Failure::Runtime(e.into()))?,
-            )
-        }
-        ProjectionKind::Mlp => {
-            Box::new(super::manifold::train(ctx, scenario, part, &mut log)?.1.mlp)
-        }
-    })
 }

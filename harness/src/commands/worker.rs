@@ -3,29 +3,24 @@
 
 use std::io::{BufRead, Write};
 
-use super::{Ctx, Failure, load};
+use super::{Ctx, Failure, load, projection_if_needed};
 use crate::cli::WorkerArgs;
 use harness::pool::RESULT_PREFIX;
 use harness::python::{bootstrap, env::PyEnv};
 use harness::runner::{Finished, Task, TrialRunner, log_versions};
-use harness::scenario::PolicyKind;
 use harness::scene::scene_config;
 
 pub fn run(ctx: &Ctx, args: &WorkerArgs) -> Result<(), Failure> {
     let (scenario, part) = load(&args.run_dir.join("scenario.yaml"))?;
     bootstrap::prepare(&ctx.root).map_err(|e| Failure::Environment(e.into()))?;
-    let projection = if scenario.policies.contains(&PolicyKind::Manifold) {
-        Some(super::run::projection(ctx, &scenario, &part)?)
-    } else {
-        None
-    };
-    let env = PyEnv::new(&scene_config(&scenario, &part).to_string())
+    let projection = projection_if_needed(ctx, &scenario, &part)?;
+    let env = PyEnv::new(&scene_config(&scenario, &part).to_json())
         .map_err(|e| Failure::Runtime(e.into()))?;
     let versions = PyEnv::versions().map_err(|e| Failure::Runtime(e.into()))?;
     let scenario_text = std::fs::read_to_string(args.run_dir.join("scenario.yaml"))
         .map_err(|e| Failure::Runtime(e.into()))?;
     let mut runner = TrialRunner {
-        env,
+        cell: env,
         scenario,
         part,
         projection,

@@ -27,6 +27,9 @@ use serde_json::{Value, json};
 
 use schemas::*;
 
+/// The mcap crate's version (Cargo.toml pins 0.26), recorded in every log.
+pub const MCAP_CRATE_VERSION: &str = "0.26";
+
 #[derive(Debug, thiserror::Error)]
 pub enum LogError {
     #[error("{path}: {source}")]
@@ -170,10 +173,9 @@ impl TrialLog {
         let options = mcap::WriteOptions::new()
             .compression(compression.then_some(mcap::Compression::Zstd))
             .profile("")
-            .library(concat!(
-                "harness ",
-                env!("CARGO_PKG_VERSION"),
-                " (mcap 0.26)"
+            .library(format!(
+                "harness {} (mcap {MCAP_CRATE_VERSION})",
+                crate::VERSION
             ));
         let mut writer = options.create(BufWriter::new(file)).map_err(mc)?;
         let mut schema_ids = BTreeMap::new();

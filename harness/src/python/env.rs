@@ -119,6 +119,17 @@ impl PyEnv {
     }
 }
 
+impl crate::trial::TrialCell for PyEnv {
+    fn reset(
+        &mut self,
+        seed: u64,
+        hole: &Isometry3<f64>,
+        peg_start: &Isometry3<f64>,
+    ) -> Result<RobotState, RobotError> {
+        PyEnv::reset(self, seed, hole, peg_start)
+    }
+}
+
 impl Robot for PyEnv {
     fn command(&mut self, command: &Command) -> Result<RobotState, RobotError> {
         let started = std::time::Instant::now();

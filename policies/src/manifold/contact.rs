@@ -6,18 +6,18 @@
 //! in alpha, beta, gamma under low-stiffness impedance push it against the walls, with
 //! amplitudes that shrink with depth (the constrained space is smaller deeper in, and
 //! smaller motions protect the parts) and random perturbations of the setpoint (against
-//! sampling bias). Every control period whose sensed force exceeds the threshold
+//! sampling bias, uniform within `perturbation_mm` / `perturbation_deg`). Every control period whose sensed force exceeds the threshold
 //! contributes its hole-frame peg pose.
 
 use std::f64::consts::TAU;
 
 use nalgebra::Isometry3;
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::{ManifoldError, ManifoldSpec, Pose6, Sampler};
-use crate::pose::{PoseVec, local_rotation, local_translation};
+use crate::pose::{PoseVec, local_translation, uniform_symmetric};
 use crate::primitives;
 use crate::session::Session;
 
@@ -33,7 +33,7 @@ pub struct ContactSamplerParams {
     pub rotation_amplitude_deg: [f64; 2],
     pub rotation_frequency_hz: [f64; 3],
     pub spiral_period_s: f64,
-    /// Std of the random setpoint perturbation, mm and deg.
+    /// Half-width of the uniform random setpoint perturbation, mm and deg.
     pub perturbation_mm: f64,
     pub perturbation_deg: f64,
     /// Number of depths probed.
@@ -117,20 +117,15 @@ impl Sampler for ContactSampler<'_, '_> {
                     let phase = TAU * t / p.spiral_period_s;
                     // Radius breathes between 0 and the amplitude: both centre and walls.
                     let radius = amp_xy * (0.5 - 0.5 * (phase / 7.0).cos());
-                    let f = p.rotation_frequency_hz;
-                    let noise = |rng: &mut ChaCha8Rng, std: f64| rng.random_range(-std..=std);
-                    let rel = local_translation(
-                        radius * phase.cos() + noise(&mut rng, p.perturbation_mm * 1e-3),
-                        radius * phase.sin() + noise(&mut rng, p.perturbation_mm * 1e-3),
-                        -depth_mm * 1e-3,
-                    ) * local_rotation(
-                        amp_rot * (TAU * f[0] * t).sin()
-                            + noise(&mut rng, p.perturbation_deg.to_radians()),
-                        amp_rot * (TAU * f[1] * t).sin()
-                            + noise(&mut rng, p.perturbation_deg.to_radians()),
-                        amp_rot * (TAU * f[2] * t).sin()
-                            + noise(&mut rng, p.perturbation_deg.to_radians()),
-                    );
+                    let mut noise = |half: f64| uniform_symmetric(&mut rng, half);
+                    let xy = [
+                        radius * phase.cos() + noise(p.perturbation_mm * 1e-3),
+                        radius * phase.sin() + noise(p.perturbation_mm * 1e-3),
+                    ];
+                    let swing = primitives::oscillation([amp_rot; 3], p.rotation_frequency_hz, t);
+                    let tilt = p.perturbation_deg.to_radians();
+                    let angles = swing.map(|angle| angle + noise(tilt));
+                    let rel = primitives::setpoint([xy[0], xy[1], -depth_mm * 1e-3], angles);
                     let state = self.session.impedance(self.hole * rel, p.stiffness)?;
                     if state.force_norm() > p.force_threshold_n {
                         let h_t_p = self.hole.inverse() * state.peg;

@@ -5,7 +5,7 @@
 //! collide only convex shapes, so both are split exactly into convex prisms
 //! ([`decompose`]); the same prisms feed MuJoCo, PyBullet and parry3d ([`solid`]).
 //!
-//! Frames (see DESIGN.md): the peg frame has its origin at the centre of the peg tip,
+//! Frames (ARCHITECTURE.md, "Frames and units"): the peg frame has its origin at the centre of the peg tip,
 //! +z towards the flange; the hole frame has its origin at the centre of the hole
 //! mouth on the block's top face, +z out of the hole. Lengths here are millimetres.
 

@@ -1,6 +1,8 @@
-//! The paper's method online: search to a partial insertion, collect contact
-//! observations, register them to the manifold (Algorithm 1), align the peg with the
-//! estimated hole axis and insert along it.
+//! Observation collection (paper III-C), shared by the policies that estimate the hole
+//! from contact: from a partial insertion, two stages within `t_obs`. Stage 1 works the
+//! peg down to the target depth with a spiral in x, y and oscillation in alpha, beta,
+//! gamma; stage 2 holds that depth with smaller motions about [`Stage2Centre`]. Every
+//! control period whose contact flag is up contributes the measured peg pose.
 
 use std::f64::consts::TAU;
 use std::time::Instant;
@@ -8,9 +10,8 @@ use std::time::Instant;
 use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};
 
-use crate::direct::{self, DirectParams, Finish};
-use crate::pose::{local_rotation, local_translation};
-use crate::primitives::{self, PushParams};
+use crate::policy::Belief;
+use crate::primitives;
 use crate::projection::Projection;
 use crate::registration::{self, Registration, RegistrationParams};
 use crate::se3;
@@ -90,41 +91,6 @@ impl Default for CollectParams {
     }
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct ManifoldPolicyParams {
-    pub collect: CollectParams,
-    pub registration: RegistrationParams,
-    pub align_speed_mm_s: f64,
-    pub insert_stiffness: [f64; 6],
-    pub insert: PushParams,
-}
-
-impl Default for ManifoldPolicyParams {
-    fn default() -> Self {
-        Self {
-            collect: CollectParams::default(),
-            registration: RegistrationParams::default(),
-            align_speed_mm_s: 5.0,
-            insert_stiffness: [1000.0, 1000.0, 1000.0, 5.0, 5.0, 5.0],
-            insert: PushParams::default(),
-        }
-    }
-}
-
-/// What the policy came to believe, filled in as it goes (kept even if a limit stops it).
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct Belief {
-    pub observations: usize,
-    /// The downsampled contact poses that were registered (base frame).
-    pub observed: Vec<Isometry3<f64>>,
-    pub registration: Option<Registration>,
-    /// Wall time of the registrations (the stage-1 one included), s.
-    pub registration_time_s: f64,
-    /// Sim time at which the registration ran.
-    pub registered_at_s: f64,
-}
-
 /// Keeps `count` observations evenly spread in time (all of them if fewer).
 pub fn downsample<T: Clone>(items: &[T], count: usize) -> Vec<T> {
     if items.len() <= count || count == 0 {
@@ -178,12 +144,10 @@ fn collect_stage(
         let radius = amp_xy * (0.6 + 0.4 * (phase / 5.3).sin());
         let tip_z = primitives::measured_rel(session, frame).translation.z;
         let target_z = (-depth).max(tip_z - press);
-        let rel = local_translation(radius * phase.cos(), radius * phase.sin(), target_z)
-            * local_rotation(
-                amp_rot * (TAU * f[0] * t).sin(),
-                amp_rot * (TAU * f[1] * t).sin(),
-                amp_rot * (TAU * f[2] * t).sin(),
-            );
+        let rel = primitives::setpoint(
+            [radius * phase.cos(), radius * phase.sin(), target_z],
+            primitives::oscillation([amp_rot; 3], f, t),
+        );
         let state = session.impedance(frame * rel, stage.stiffness)?;
         if state.contact {
             contacts.push(state.peg);
@@ -195,7 +159,8 @@ fn collect_stage(
     Ok(StageRecord { contacts, late })
 }
 
-fn register_timed(
+/// Algorithm 1 on `observations` from `initial`, its wall time added to the belief.
+pub fn register_timed(
     observations: &[Isometry3<f64>],
     initial: &Isometry3<f64>,
     projection: &dyn Projection,
@@ -287,57 +252,4 @@ pub fn collect_observations(
         .contacts,
     );
     Ok((contacts, centre))
-}
-
-pub fn run(
-    session: &mut Session<'_>,
-    hole_estimate: &Isometry3<f64>,
-    search: &DirectParams,
-    params: &ManifoldPolicyParams,
-    projection: &dyn Projection,
-    belief: &mut Belief,
-) -> Result<Finish, Stop> {
-    if !direct::reach_partial_insertion(session, hole_estimate, search)? {
-        return Ok(Finish::SearchFailed);
-    }
-    let (contacts, centre) = collect_observations(
-        session,
-        hole_estimate,
-        &params.collect,
-        projection,
-        &params.registration,
-        belief,
-    )?;
-    let observations = downsample(&contacts, params.collect.observations);
-    belief.observations = observations.len();
-    belief.observed.clone_from(&observations);
-    belief.registered_at_s = session.time_s();
-    if observations.is_empty() {
-        return Ok(Finish::SearchFailed);
-    }
-    // From the frame stage 2 moved about: with `measured` or `registered` it is closer to
-    // the hole than the initial estimate, and Algorithm 1 only needs a starting point.
-    let registered = register_timed(
-        &observations,
-        &centre,
-        projection,
-        &params.registration,
-        belief,
-    )?;
-    let estimate = registered.estimate;
-    belief.registration = Some(registered);
-    // Align with the estimated axis at the current depth, then insert along it.
-    let depth = primitives::measured_rel(session, &estimate).translation.z;
-    let aligned = local_translation(0.0, 0.0, depth);
-    primitives::move_to(
-        session,
-        &estimate,
-        &aligned,
-        params.align_speed_mm_s * 1e-3,
-        0.3,
-        params.insert_stiffness,
-    )?;
-    let advanced_m =
-        primitives::push_along_axis(session, &estimate, &params.insert, params.insert_stiffness)?;
-    Ok(Finish::Pushed { advanced_m })
 }

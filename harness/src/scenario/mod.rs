@@ -1,0 +1,377 @@
+//! The scenario file: what to simulate, how many trials, and every physics and policy
+//! setting, with defaults. Unknown keys are errors that name the file, the line and
+//! the nearest valid key, so a typo never silently falls back to a default.
+
+mod physics;
+mod validate;
+mod yaml_error;
+
+use std::path::{Path, PathBuf};
+
+use policies::manifold::ManifoldSpec;
+use policies::part::PartSpec;
+use policies::policy::direct::DirectParams;
+use policies::policy::manifold::ManifoldPolicyParams;
+use policies::projection::MetricScale;
+use policies::projection::mlp::MlpConfig;
+use policies::search::SearchParams;
+use serde::{Deserialize, Serialize};
+
+pub use physics::{
+    ControllerSpec, PhysicsSpec, PybulletSpec, RobotSpec, SensorSpec, pybullet_jam_penetration_mm,
+    pybullet_max_timestep_s,
+};
+use yaml_error::parse_error;
+
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    #[error("{path}: cannot read the scenario file: {source}")]
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}:{line}:{column}: {message}")]
+    Parse {
+        path: PathBuf,
+        line: u64,
+        column: u64,
+        message: String,
+    },
+    #[error("{path}: {field}: {message}")]
+    Invalid {
+        path: PathBuf,
+        field: String,
+        message: String,
+    },
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Backend {
+    Mujoco,
+    Pybullet,
+}
+
+impl Backend {
+    pub const ALL: [Backend; 2] = [Backend::Mujoco, Backend::Pybullet];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Mujoco => "mujoco",
+            Self::Pybullet => "pybullet",
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum PolicyKind {
+    /// The paper's direct-insertion baseline.
+    Direct,
+    /// The paper's method: observations registered to the contact manifold.
+    Manifold,
+}
+
+impl PolicyKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Direct => "direct",
+            Self::Manifold => "manifold",
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Names the run directory and the report rows.
+    pub name: String,
+    #[serde(default)]
+    pub seed: u64,
+    #[serde(default = "default_trials")]
+    pub trials: u32,
+    #[serde(default = "default_backend")]
+    pub backend: Backend,
+    /// Parent directory of run directories.
+    #[serde(default = "default_out")]
+    pub out: PathBuf,
+    pub part: PartSpec,
+    #[serde(default)]
+    pub hole: HoleSpec,
+    #[serde(default)]
+    pub success: SuccessSpec,
+    #[serde(default = "default_policies")]
+    pub policies: Vec<PolicyKind>,
+    /// The search for a partial insertion, shared by every policy.
+    #[serde(default)]
+    pub search: SearchParams,
+    /// The direct baseline, after the search.
+    #[serde(default)]
+    pub direct: DirectParams,
+    /// The manifold policy, after the search.
+    #[serde(default)]
+    pub manifold_policy: ManifoldPolicyParams,
+    #[serde(default)]
+    pub manifold: ManifoldSpec,
+    #[serde(default)]
+    pub projection: ProjectionSpec,
+    #[serde(default)]
+    pub control: ControlSpec,
+    /// Settings every engine reads, and MuJoCo's own.
+    #[serde(default)]
+    pub physics: PhysicsSpec,
+    /// PyBullet's own settings (read only with `backend: pybullet`).
+    #[serde(default)]
+    pub pybullet: PybulletSpec,
+    #[serde(default)]
+    pub robot: RobotSpec,
+    #[serde(default)]
+    pub controller: ControllerSpec,
+    #[serde(default)]
+    pub sensor: SensorSpec,
+    #[serde(default)]
+    pub log: LogSpec,
+}
+
+fn default_trials() -> u32 {
+    30
+}
+fn default_backend() -> Backend {
+    Backend::Mujoco
+}
+fn default_out() -> PathBuf {
+    PathBuf::from("runs")
+}
+fn default_policies() -> Vec<PolicyKind> {
+    vec![PolicyKind::Direct]
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ProjectionKind {
+    Kdtree,
+    Mlp,
+}
+
+/// The projection onto the manifold used online.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ProjectionSpec {
+    pub kind: ProjectionKind,
+    /// Per-dimension metric weights on [x, y, z, alpha, beta, gamma] (1 mm = 1 deg).
+    pub scale: MetricScale,
+    pub mlp: MlpConfig,
+}
+
+impl Default for ProjectionSpec {
+    fn default() -> Self {
+        Self {
+            kind: ProjectionKind::Mlp,
+            scale: MetricScale::default(),
+            mlp: MlpConfig::default(),
+        }
+    }
+}
+
+/// Where the hole is and how wrong the robot's prior belief about it is.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct HoleSpec {
+    /// Nominal hole-mouth position in the robot base frame (the prior estimate), metres.
+    pub position_m: [f64; 3],
+    /// Per-trial error, uniform in `[-x, x]` for x and y (z is known, as in the paper).
+    pub error_xy_mm: f64,
+    /// Per-trial error, uniform in `[-r, r]` for alpha, beta and gamma.
+    pub error_rotation_deg: f64,
+}
+
+impl Default for HoleSpec {
+    fn default() -> Self {
+        Self {
+            position_m: [0.55, 0.0, 0.10],
+            error_xy_mm: 5.0,
+            error_rotation_deg: 5.0,
+        }
+    }
+}
+
+/// What counts as a successful insertion.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SuccessSpec {
+    /// The tip must reach `part.depth_mm - depth_tolerance_mm` in the true hole frame.
+    pub depth_tolerance_mm: f64,
+    /// Sim time allowed per trial.
+    pub time_limit_s: f64,
+    /// A sensed contact force above this (after the jam filter) is a jam; it ends the
+    /// trial.
+    pub jam_force_n: f64,
+    /// Time constant of the low-pass filter on the force for the jam check.
+    pub jam_filter_s: f64,
+}
+
+impl Default for SuccessSpec {
+    fn default() -> Self {
+        Self {
+            depth_tolerance_mm: 0.5,
+            time_limit_s: 60.0,
+            jam_force_n: 60.0,
+            jam_filter_s: 0.02,
+        }
+    }
+}
+
+/// The client side of the robot link.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControlSpec {
+    /// Sim time per setpoint (the control rate is its inverse).
+    pub period_s: f64,
+    pub damping_ratio: f64,
+}
+
+impl Default for ControlSpec {
+    fn default() -> Self {
+        Self {
+            period_s: 0.004,
+            damping_ratio: 1.0,
+        }
+    }
+}
+
+/// Per-trial MCAP logs (docs/logs.md).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LogSpec {
+    /// Write `mcap/trialNNNN-<policy>.mcap` in the run directory.
+    pub mcap: bool,
+    /// Sample rate of the high-rate topics (peg frame, wrench, contact, setpoint), Hz of
+    /// sim time; 0 logs every control period.
+    pub rate_hz: f64,
+    /// zstd-compressed chunks.
+    pub compression: bool,
+}
+
+impl Default for LogSpec {
+    fn default() -> Self {
+        Self {
+            mcap: true,
+            rate_hz: 50.0,
+            compression: true,
+        }
+    }
+}
+
+impl Scenario {
+    pub fn load(path: &Path) -> Result<Self, ScenarioError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read {
+            path: path.to_owned(),
+            source,
+        })?;
+        Self::parse(&text, path)
+    }
+
+    pub fn parse(text: &str, path: &Path) -> Result<Self, ScenarioError> {
+        let scenario: Scenario = serde_saphyr::from_str(text).map_err(|e| parse_error(&e, path))?;
+        scenario.validate(path)?;
+        Ok(scenario)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A scenario from text, as if read from `scenarios/test.yaml`.
+    pub(super) fn parse(text: &str) -> Result<Scenario, ScenarioError> {
+        Scenario::parse(text, Path::new("scenarios/test.yaml"))
+    }
+
+    #[test]
+    fn minimal_scenario_takes_defaults() {
+        let s = parse("name: t\npart: {kind: gear, clearance_mm: 0.3}\n").unwrap();
+        assert_eq!(s.trials, 30);
+        assert_eq!(s.backend, Backend::Mujoco);
+        assert_eq!(s.physics, PhysicsSpec::default());
+    }
+
+    #[test]
+    fn misspelt_key_names_file_line_and_nearest_key() {
+        let text = "name: t\npart:\n  kind: gear\n  clearence_mm: 0.3\n";
+        let err = parse(text).unwrap_err().to_string();
+        assert!(err.starts_with("scenarios/test.yaml:4:"), "{err}");
+        assert!(
+            err.contains("`clearence_mm`") && err.contains("did you mean `clearance_mm`"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn keys_of_the_search_say_where_they_moved() {
+        let base = "name: t\npart: {kind: gear, clearance_mm: 0.3}\n";
+        let err = parse(&format!("{base}direct:\n  search:\n    pitch_mm: 0.5\n"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains(":4:") && err.contains("`search` has moved") && err.contains("top-level"),
+            "{err}"
+        );
+        let err = parse(&format!(
+            "{base}direct: {{search_stiffness: [1, 1, 1, 1, 1, 1]}}\n"
+        ))
+        .unwrap_err()
+        .to_string();
+        assert!(err.contains("`search.stiffness`"), "{err}");
+        let moved = parse(&format!(
+            "{base}search: {{pitch_mm: 0.5, stiffness: [1, 1, 1, 1, 1, 1]}}\n"
+        ))
+        .unwrap();
+        assert_eq!(moved.search.pitch_mm, 0.5);
+        assert_eq!(moved.search.stiffness, [1.0; 6]);
+    }
+
+    #[test]
+    fn nested_typo_and_bad_variant_are_caught() {
+        let err =
+            parse("name: t\npart: {kind: gear, clearance_mm: 0.3}\nphysics:\n  timestep: 0.001\n")
+                .unwrap_err()
+                .to_string();
+        assert!(
+            err.contains(":4:") && err.contains("did you mean `timestep_s`"),
+            "{err}"
+        );
+        let err = parse("name: t\npart: {kind: gaer, clearance_mm: 0.3}\n")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("did you mean `gear`"), "{err}");
+    }
+
+    #[test]
+    fn documented_defaults_are_the_real_defaults() {
+        let doc = include_str!("../../../docs/scenario.md");
+        let yaml = doc
+            .split("```yaml\n")
+            .nth(1)
+            .and_then(|rest| rest.split("```").next())
+            .unwrap();
+        let documented = parse(yaml).unwrap();
+        let mut defaults = parse("name: gear\npart: {kind: gear, clearance_mm: 0.3}\n").unwrap();
+        // The doc lists every part section; only the one for the kind would be used.
+        defaults.part.cross = documented.part.cross.clone();
+        defaults.part.gear = documented.part.gear.clone();
+        defaults.part.extrusion = documented.part.extrusion.clone();
+        assert_eq!(documented, defaults);
+        assert_eq!(
+            documented.part.gear,
+            Some(policies::part::GearSpec::default())
+        );
+        assert_eq!(
+            documented.part.cross,
+            Some(policies::part::CrossSpec::default())
+        );
+        assert_eq!(
+            documented.part.extrusion,
+            Some(policies::part::ExtrusionSpec::default())
+        );
+    }
+}

@@ -1,0 +1,176 @@
+//! The simulator sections of a scenario (`physics`, `pybullet`, `robot`, `controller`,
+//! `sensor`), and the PyBullet step rule measured from its penetration under load.
+
+use serde::{Deserialize, Serialize};
+
+use super::Scenario;
+
+/// Simulator settings; docs/physics.md says why each default is what it is.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PhysicsSpec {
+    pub timestep_s: f64,
+    /// Contact softness: solref time constant and damping ratio.
+    pub solref_timeconst_s: f64,
+    pub solref_dampratio: f64,
+    pub solimp: [f64; 5],
+    /// Sliding, torsional and rolling friction.
+    pub friction: [f64; 3],
+    pub impratio: f64,
+    pub cone: String,
+    pub solver: String,
+    pub iterations: u32,
+    pub tolerance: f64,
+    pub noslip_iterations: u32,
+    pub multiccd: bool,
+    pub margin_mm: f64,
+    /// Penetration beyond this makes the trial a `sim_fault`.
+    pub max_penetration_mm: f64,
+    /// Density of the peg (aluminium by default), kg/m^3.
+    pub peg_density: f64,
+}
+
+impl Default for PhysicsSpec {
+    fn default() -> Self {
+        Self {
+            timestep_s: 0.001,
+            solref_timeconst_s: 0.002,
+            solref_dampratio: 1.0,
+            solimp: [0.95, 0.99, 0.0001, 0.5, 2.0],
+            friction: [0.3, 0.005, 0.0001],
+            impratio: 10.0,
+            cone: "elliptic".into(),
+            solver: "newton".into(),
+            iterations: 50,
+            tolerance: 1e-10,
+            noslip_iterations: 0,
+            multiccd: true,
+            margin_mm: 0.0,
+            max_penetration_mm: 2.0,
+            peg_density: 2700.0,
+        }
+    }
+}
+
+/// PyBullet's contact and solver settings; docs/physics.md has the measurements behind
+/// each default. The timestep, friction coefficient, peg density and penetration limit
+/// come from `physics`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PybulletSpec {
+    /// Bullet's margin around every convex piece; the pieces are shrunk by it, so the
+    /// surface stays where the part is and only convex edges round off by this radius.
+    pub collision_margin_mm: f64,
+    /// How far apart cached contact points survive.
+    pub contact_breaking_threshold_mm: f64,
+    pub solver_iterations: u32,
+    /// Error reduction for joints, contacts and friction (0..1).
+    pub erp: f64,
+    pub contact_erp: f64,
+    pub friction_erp: f64,
+    /// Cone (true) or two-direction pyramid friction.
+    pub cone_friction: bool,
+}
+
+impl Default for PybulletSpec {
+    fn default() -> Self {
+        Self {
+            collision_margin_mm: 0.01,
+            contact_breaking_threshold_mm: 0.1,
+            solver_iterations: 100,
+            erp: 0.2,
+            contact_erp: 0.2,
+            friction_erp: 0.2,
+            cone_friction: true,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RobotSpec {
+    /// Viscous joint damping, N m s/rad.
+    pub joint_damping: f64,
+    /// Reflected rotor inertia per joint, kg m^2.
+    pub armature: f64,
+}
+
+impl Default for RobotSpec {
+    fn default() -> Self {
+        Self {
+            joint_damping: 0.5,
+            armature: 0.1,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControllerSpec {
+    /// Null-space posture stiffness, N m/rad.
+    pub null_stiffness: f64,
+    pub null_damping_ratio: f64,
+    /// Joint-position mode gains, N m/rad.
+    pub joint_stiffness: [f64; 7],
+}
+
+impl Default for ControllerSpec {
+    fn default() -> Self {
+        Self {
+            null_stiffness: 20.0,
+            null_damping_ratio: 1.0,
+            joint_stiffness: [800.0, 800.0, 500.0, 500.0, 200.0, 100.0, 50.0],
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SensorSpec {
+    /// Gaussian noise on the sensed force, N, and torque, N m.
+    pub force_noise_std_n: f64,
+    pub torque_noise_std_nm: f64,
+    /// The contact flag is |F| above this.
+    pub contact_threshold_n: f64,
+}
+
+impl Default for SensorSpec {
+    fn default() -> Self {
+        Self {
+            force_noise_std_n: 0.2,
+            torque_noise_std_nm: 0.01,
+            contact_threshold_n: 2.0,
+        }
+    }
+}
+
+/// PyBullet's measured peak penetration while the peg is pressed with `force_n` against
+/// the block: 0.112 mm at 60 N with a 1 ms step, halving with the step (0.056 mm at
+/// 0.5 ms, 0.028 mm at 0.25 ms) and growing roughly as the square root of the force
+/// (0.049 / 0.092 / 0.112 mm at 10 / 30 / 60 N). Contact ERP, global ERP, CFM and solver
+/// iterations did not change it (docs/physics.md).
+pub fn pybullet_jam_penetration_mm(timestep_s: f64, force_n: f64) -> f64 {
+    0.112 * (timestep_s / 1e-3) * (force_n.max(0.0) / 60.0).sqrt()
+}
+
+/// The coarsest PyBullet step that keeps that penetration within half the clearance.
+pub fn pybullet_max_timestep_s(clearance_mm: f64, jam_force_n: f64) -> f64 {
+    let per_second = pybullet_jam_penetration_mm(1.0, jam_force_n);
+    if per_second > 0.0 {
+        0.5 * clearance_mm / per_second
+    } else {
+        f64::INFINITY
+    }
+}
+
+impl Scenario {
+    /// The largest PyBullet step, no coarser than `physics.timestep_s`, that this part's
+    /// clearance allows ([`pybullet_max_timestep_s`]) and that divides the control period.
+    pub fn pybullet_timestep_s(&self) -> f64 {
+        let max_dt = pybullet_max_timestep_s(self.part.clearance_mm, self.success.jam_force_n);
+        if self.physics.timestep_s <= max_dt {
+            return self.physics.timestep_s;
+        }
+        self.control.period_s / (self.control.period_s / max_dt).ceil()
+    }
+}

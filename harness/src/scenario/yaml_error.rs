@@ -1,0 +1,111 @@
+//! The YAML library's errors as the user needs them: file, line and column, and for an
+//! unknown key or value the nearest valid one (Levenshtein distance).
+
+use std::path::Path;
+
+use super::ScenarioError;
+
+pub(super) fn parse_error(error: &serde_saphyr::Error, path: &Path) -> ScenarioError {
+    let (line, column) = error
+        .location()
+        .map(|l| (l.line(), l.column()))
+        .unwrap_or((0, 0));
+    let message = match error.without_snippet() {
+        serde_saphyr::Error::SerdeUnknownField {
+            field, expected, ..
+        } => unknown_key_message("key", field, expected),
+        serde_saphyr::Error::SerdeUnknownVariant {
+            variant, expected, ..
+        } => unknown_key_message("value", variant, expected),
+        other => {
+            let text = first_line(&other.to_string());
+            parse_unknown_field(&text).unwrap_or(text)
+        }
+    };
+    ScenarioError::Parse {
+        path: path.to_owned(),
+        line,
+        column,
+        message,
+    }
+}
+
+/// Some errors reach us already rendered ("unknown field `x`, expected one of `a`, `b`").
+fn parse_unknown_field(text: &str) -> Option<String> {
+    let rest = &text[text.find("unknown field `")? + "unknown field `".len()..];
+    let (found, rest) = rest.split_once('`')?;
+    let expected: Vec<&str> = rest.split('`').skip(1).step_by(2).collect();
+    Some(unknown_key_message("key", found, &expected))
+}
+
+fn first_line(text: &str) -> String {
+    text.lines().next().unwrap_or_default().to_owned()
+}
+
+/// Keys that moved to another section: (old key, a key of the section it was in, where it
+/// is now). An older scenario file is told where each went instead of offered a near miss.
+const MOVED_KEYS: [(&str, &str, &str); 4] = [
+    (
+        "search",
+        "wiggle",
+        "`search:` (a top-level section now, its keys unchanged)",
+    ),
+    (
+        "approach_height_mm",
+        "wiggle",
+        "`search.approach_height_mm`",
+    ),
+    (
+        "approach_speed_mm_s",
+        "wiggle",
+        "`search.approach_speed_mm_s`",
+    ),
+    ("search_stiffness", "wiggle", "`search.stiffness`"),
+];
+
+fn unknown_key_message(what: &str, found: &str, expected: &[&str]) -> String {
+    if let Some((_, _, now)) = MOVED_KEYS
+        .iter()
+        .find(|(old, section, _)| *old == found && expected.contains(section))
+    {
+        return format!("`{found}` has moved: it is {now}");
+    }
+    let nearest = expected
+        .iter()
+        .min_by_key(|candidate| edit_distance(found, candidate));
+    match nearest {
+        Some(best) => format!(
+            "unknown {what} `{found}`; did you mean `{best}`? (valid: {})",
+            expected.join(", ")
+        ),
+        None => format!("unknown {what} `{found}`: none are allowed here"),
+    }
+}
+
+/// Levenshtein distance, for suggesting the key a typo meant.
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut diagonal = row[0];
+        row[0] = i + 1;
+        for (j, cb) in b.iter().enumerate() {
+            let substitute = diagonal + usize::from(ca != *cb);
+            diagonal = row[j + 1];
+            row[j + 1] = substitute.min(row[j] + 1).min(row[j + 1] + 1);
+        }
+    }
+    row[b.len()]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn edit_distance_counts_single_edits() {
+        assert_eq!(edit_distance("kitten", "sitting"), 3);
+        assert_eq!(edit_distance("", "abc"), 3);
+        assert_eq!(edit_distance("same", "same"), 0);
+    }
+}

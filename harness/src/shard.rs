@@ -1,0 +1,128 @@
+//! `--shard K/N`: a deterministic part of a run's trials, so any batch system (or Ray,
+//! `ray.rs`) can fan a run out; and the merge of shard directories back into one run.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use anyhow::Context as _;
+use reports::TrialRecord;
+use reports::report::{TrialTiming, read_jsonl};
+use serde::{Deserialize, Serialize};
+
+use crate::runner::{Finished, Task};
+use crate::scenario::Scenario;
+use crate::trial::{splitmix64, trial_spec};
+
+/// Mixed into the trial seed before the shard is chosen, so shard membership does not
+/// line up with anything else derived from the seed.
+const SHARD_SALT: u64 = 0x5348_4152_445f_4b4e;
+
+/// The trials whose hash of the trial seed falls in part K of N.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Shard {
+    /// 1-based.
+    pub index: u32,
+    pub count: u32,
+}
+
+impl Shard {
+    pub fn parse(text: &str) -> Option<Self> {
+        let (k, n) = text.split_once('/')?;
+        let (index, count) = (k.trim().parse().ok()?, n.trim().parse().ok()?);
+        (count >= 1 && (1..=count).contains(&index)).then_some(Self { index, count })
+    }
+
+    /// Whether trial `trial` of `scenario` is this shard's. Depends only on the trial's
+    /// seed (its own hash, not a cache key's, so other formats can change freely).
+    pub fn contains(&self, scenario: &Scenario, trial: u32) -> bool {
+        let hash = splitmix64(trial_spec(scenario, trial).seed ^ SHARD_SALT);
+        hash % u64::from(self.count) == u64::from(self.index - 1)
+    }
+}
+
+impl std::fmt::Display for Shard {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
+}
+
+/// Every shard's finished tasks under `run_dir/shards/*`, in the order of `tasks`; their
+/// logs moved to `run_dir/mcap/` and the shard directories removed.
+pub fn merge(run_dir: &Path, tasks: &[Task]) -> anyhow::Result<Vec<(Task, Finished)>> {
+    let shards = run_dir.join("shards");
+    let mut records: BTreeMap<(u32, String), TrialRecord> = BTreeMap::new();
+    let mut timings: BTreeMap<(u32, String), TrialTiming> = BTreeMap::new();
+    std::fs::create_dir_all(run_dir.join("mcap"))?;
+    for entry in
+        std::fs::read_dir(&shards).with_context(|| format!("reading {}", shards.display()))?
+    {
+        let dir = entry?.path();
+        for r in read_jsonl::<TrialRecord>(&dir.join("results.jsonl"))? {
+            records.insert((r.trial, r.policy.clone()), r);
+        }
+        for t in read_jsonl::<TrialTiming>(&dir.join("timing.jsonl"))? {
+            timings.insert((t.trial, t.policy.clone()), t);
+        }
+        if let Ok(logs) = std::fs::read_dir(dir.join("mcap")) {
+            for log in logs {
+                let log = log?.path();
+                if let Some(name) = log.file_name() {
+                    std::fs::rename(&log, run_dir.join("mcap").join(name))?;
+                }
+            }
+        }
+    }
+    let mut merged = Vec::with_capacity(tasks.len());
+    for &task in tasks {
+        let key = (task.trial, task.policy.name().to_owned());
+        let record = records.remove(&key).with_context(|| {
+            format!(
+                "no shard returned trial {} {}",
+                task.trial,
+                task.policy.name()
+            )
+        })?;
+        let timing = timings.remove(&key);
+        merged.push((
+            task,
+            Finished {
+                record,
+                wall_time_s: timing.as_ref().map_or(0.0, |t| t.wall_time_s),
+                registration_time_s: timing.and_then(|t| t.registration_time_s),
+            },
+        ));
+    }
+    std::fs::remove_dir_all(&shards).with_context(|| format!("removing {}", shards.display()))?;
+    Ok(merged)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shards_partition_the_trials_deterministically() {
+        let scenario = Scenario::parse(
+            "name: s\ntrials: 200\npart: {kind: gear, clearance_mm: 0.3}\n",
+            std::path::Path::new("s.yaml"),
+        )
+        .unwrap();
+        let shards: Vec<Shard> = (1..=3).map(|k| Shard { index: k, count: 3 }).collect();
+        let mut sizes = Vec::new();
+        for trial in 0..200 {
+            let owners: Vec<_> = shards
+                .iter()
+                .filter(|s| s.contains(&scenario, trial))
+                .collect();
+            assert_eq!(owners.len(), 1, "trial {trial} in {} shards", owners.len());
+        }
+        for s in &shards {
+            sizes.push((0..200).filter(|&t| s.contains(&scenario, t)).count());
+        }
+        assert!(sizes.iter().all(|&n| n > 40), "{sizes:?}");
+        assert_eq!(Shard::parse("2/3"), Some(shards[1]));
+        for bad in ["0/3", "4/3", "1/0", "x/2", "3"] {
+            assert_eq!(Shard::parse(bad), None, "{bad}");
+        }
+    }
+}

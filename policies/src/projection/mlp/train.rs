@@ -1,0 +1,126 @@
+//! Training on kd-tree targets: manifold poses with bounded random offsets as inputs,
+//! their exact nearest neighbours as targets, a metric-weighted squared error on the
+//! standardised correction, cosine learning-rate decay.
+
+use candle_core::{Tensor, Var};
+use candle_nn::{AdamW, Optimizer, ParamsAdamW, SGD};
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use rand_chacha::ChaCha8Rng;
+
+use super::{MlpConfig, MlpProjection, OptimizerKind};
+use crate::manifold::Pose6;
+use crate::pose::offset_pose;
+use crate::projection::kdtree::KdProjection;
+use crate::projection::{MetricScale, ProjectionError};
+
+/// Training statistics.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrainReport {
+    pub steps: usize,
+    /// Mean squared error (scaled metric units) of the last epoch.
+    pub final_loss: f64,
+}
+
+impl MlpProjection {
+    /// Standardised corrections `(target - input) / std`.
+    fn corrections(&self, inputs: &[Pose6], targets: &[Pose6]) -> Result<Tensor, ProjectionError> {
+        let flat: Vec<f32> = inputs
+            .iter()
+            .zip(targets)
+            .flat_map(|(i, t)| (0..6).map(move |k| ((t[k] - i[k]) / self.std[k]) as f32))
+            .collect();
+        Ok(Tensor::from_vec(flat, (inputs.len(), 6), &self.device)?)
+    }
+
+    /// Trains on `kd`'s manifold; `progress(epoch, loss)` after each epoch.
+    pub fn train(
+        config: MlpConfig,
+        kd: &KdProjection,
+        scale: &MetricScale,
+        progress: &mut dyn FnMut(usize, f64),
+    ) -> Result<(Self, TrainReport), ProjectionError> {
+        let poses = kd.poses();
+        let n = poses.len() as f64;
+        let mean: [f64; 6] = std::array::from_fn(|k| poses.iter().map(|p| p[k]).sum::<f64>() / n);
+        let std: [f64; 6] = std::array::from_fn(|k| {
+            let var = poses.iter().map(|p| (p[k] - mean[k]).powi(2)).sum::<f64>() / n;
+            var.sqrt().max(1e-3)
+        });
+        let model = Self::new(config.clone(), mean, std)?;
+        let vars: Vec<Var> = model
+            .layers
+            .iter()
+            .flat_map(|l| [l.weight.clone(), l.bias.clone()])
+            .collect();
+        let mut optimizer: Box<dyn FnMut(&Tensor, f64) -> candle_core::Result<()>> =
+            match config.optimizer {
+                OptimizerKind::Adam => {
+                    let mut opt = AdamW::new(
+                        vars,
+                        ParamsAdamW {
+                            lr: config.learning_rate,
+                            weight_decay: 0.0,
+                            ..ParamsAdamW::default()
+                        },
+                    )?;
+                    Box::new(move |loss, lr| {
+                        opt.set_learning_rate(lr);
+                        opt.backward_step(loss)
+                    })
+                }
+                OptimizerKind::Sgd => {
+                    let mut opt = SGD::new(vars, config.learning_rate)?;
+                    Box::new(move |loss, lr| {
+                        opt.set_learning_rate(lr);
+                        opt.backward_step(loss)
+                    })
+                }
+            };
+        // The loss weights each dimension by the metric scale, in standardised units.
+        let weight: Vec<f32> = (0..6)
+            .map(|k| (scale.0[k] * std[k]).powi(2) as f32)
+            .collect();
+        let weight = Tensor::from_vec(weight, (1, 6), &model.device)?;
+        let mut rng = ChaCha8Rng::seed_from_u64(config.seed.wrapping_add(1));
+        let batches_per_epoch = poses.len().div_ceil(config.batch_size);
+        let total_steps = (batches_per_epoch * config.epochs).max(1);
+        let mut step = 0;
+        let mut final_loss = f64::NAN;
+        for epoch in 0..config.epochs {
+            let inputs: Vec<Pose6> = poses
+                .iter()
+                .map(|p| offset_pose(&mut rng, p, config.offset_mm, config.offset_deg))
+                .collect();
+            let targets: Vec<Pose6> = inputs.iter().map(|q| kd.nearest(q)).collect();
+            let mut order: Vec<usize> = (0..inputs.len()).collect();
+            order.shuffle(&mut rng);
+            let (mut loss_sum, mut count) = (0.0, 0usize);
+            for chunk in order.chunks(config.batch_size) {
+                let batch_in: Vec<Pose6> = chunk.iter().map(|&i| inputs[i]).collect();
+                let batch_target: Vec<Pose6> = chunk.iter().map(|&i| targets[i]).collect();
+                let x = model.standardise(&batch_in)?;
+                let y = model.corrections(&batch_in, &batch_target)?;
+                let err = (model.forward(&x)? - y)?;
+                let loss = err.sqr()?.broadcast_mul(&weight)?.sum(1)?.mean_all()?;
+                // Cosine decay to a tenth of the initial rate.
+                let progress_frac = step as f64 / total_steps as f64;
+                let lr = config.learning_rate
+                    * (0.1 + 0.9 * 0.5 * (1.0 + (std::f64::consts::PI * progress_frac).cos()));
+                optimizer(&loss, lr)?;
+                loss_sum += f64::from(loss.to_scalar::<f32>()?) * chunk.len() as f64;
+                count += chunk.len();
+                step += 1;
+            }
+            final_loss = loss_sum / count.max(1) as f64;
+            progress(epoch + 1, final_loss);
+        }
+        Ok((
+            model,
+            TrainReport {
+                steps: step,
+                final_loss,
+            },
+        ))
+    }
+}
