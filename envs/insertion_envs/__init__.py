@@ -28,12 +28,11 @@ def make_env(config):
 
 
 def versions():
-    """Engine versions, recorded with every run."""
-    import mujoco
-    import numpy
-    import pybullet
+    """Engine versions, recorded with every run: the installed packages' own, read without
+    importing the engines (importing pybullet prints its build banner on every run)."""
+    from importlib.metadata import version
 
-    return {"mujoco": mujoco.__version__, "pybullet": str(pybullet.getAPIVersion()), "numpy": numpy.__version__}
+    return {name: version(name) for name in ("mujoco", "pybullet", "numpy")}
 
 
 __all__ = ["ConfigError", "Env", "SimulatorUnstable", "make_env", "versions", "BACKENDS"]

@@ -104,10 +104,10 @@ pub struct RunArgs {
     #[arg(required_unless_present = "resume")]
     pub scenario: Option<PathBuf>,
     /// Number of trials (overrides `trials`).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub trials: Option<u32>,
     /// Run seed (overrides `seed`).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub seed: Option<u64>,
     /// Physics engine (overrides `backend`).
     #[arg(long, value_enum)]
@@ -120,8 +120,9 @@ pub struct RunArgs {
     pub out: Option<PathBuf>,
     /// Worker processes, each with its own interpreter and engine (default: the
     /// number of cores). Results are identical to -j 1.
-    #[arg(short = 'j', long)]
-    pub jobs: Option<usize>,
+    #[arg(short = 'j', long, allow_negative_numbers = true,
+          value_parser = clap::value_parser!(u32).range(1..))]
+    pub jobs: Option<u32>,
     /// Run only part K of N of the trials (by a hash of scenario and trial seed), for
     /// batch systems; `harness report` merges the parts.
     #[arg(long, value_name = "K/N")]

@@ -27,13 +27,41 @@ pub struct TrialTiming<'a> {
     pub registration_time_s: Option<f64>,
 }
 
+/// Most `-2`, `-3`, ... suffixes tried for a name already taken.
+const MAX_SUFFIX: u32 = 1000;
+
 impl RunDir {
+    /// Creates `parent/base_name` (or `base_name-2`, `-3`, ... when that exists) as a new
+    /// directory: creation is exclusive, so two runs started together never share one.
+    /// `base_name` must be one path component (the scenario validates the name in it).
     pub fn create(
-        path: PathBuf,
+        parent: &Path,
+        base_name: &str,
         scenario_text: &str,
         run_info: &serde_json::Value,
     ) -> anyhow::Result<Self> {
-        std::fs::create_dir_all(&path).with_context(|| format!("creating {}", path.display()))?;
+        anyhow::ensure!(
+            Path::new(base_name).components().count() == 1
+                && !base_name.starts_with('.')
+                && !base_name.contains(['/', '\\']),
+            "run directory name {base_name:?} is not a single path component"
+        );
+        std::fs::create_dir_all(parent)
+            .with_context(|| format!("creating {}", parent.display()))?;
+        let mut path = parent.join(base_name);
+        let mut suffix = 1;
+        loop {
+            match std::fs::create_dir(&path) {
+                Ok(()) => break,
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists && suffix < MAX_SUFFIX => {
+                    suffix += 1;
+                    path = parent.join(format!("{base_name}-{suffix}"));
+                }
+                Err(e) => {
+                    return Err(e).with_context(|| format!("creating {}", path.display()));
+                }
+            }
+        }
         std::fs::write(path.join("scenario.yaml"), scenario_text)
             .with_context(|| format!("writing {}/scenario.yaml", path.display()))?;
         let info = serde_json::to_string_pretty(run_info)?;

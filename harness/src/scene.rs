@@ -12,7 +12,7 @@ use policies::part::{Part, Prism};
 use serde::Serialize;
 use serde_json::{Map, Value};
 
-use crate::scenario::{Backend, Scenario, ScenarioError};
+use crate::scenario::{Backend, Cone, Scenario, ScenarioError, Solver};
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SceneConfig {
@@ -40,8 +40,8 @@ pub struct ScenePhysics {
     pub solimp: [f64; 5],
     pub friction: [f64; 3],
     pub impratio: f64,
-    pub cone: String,
-    pub solver: String,
+    pub cone: Cone,
+    pub solver: Solver,
     pub iterations: u32,
     pub tolerance: f64,
     pub noslip_iterations: u32,
@@ -110,8 +110,8 @@ pub fn scene_config(scenario: &Scenario, part: &Part) -> SceneConfig {
             solimp: ph.solimp,
             friction: ph.friction,
             impratio: ph.impratio,
-            cone: ph.cone.clone(),
-            solver: ph.solver.clone(),
+            cone: ph.cone,
+            solver: ph.solver,
             iterations: ph.iterations,
             tolerance: ph.tolerance,
             noslip_iterations: ph.noslip_iterations,

@@ -20,6 +20,15 @@ use harness::scene::scene_config;
 use harness::shard::{self, Shard};
 
 pub fn run(ctx: &Ctx, args: &RunArgs) -> Result<(), Failure> {
+    // Every argument is checked before Python starts.
+    let requested_shard = match &args.shard {
+        Some(text) => Some(Shard::parse(text).ok_or_else(|| {
+            Failure::Input(anyhow::anyhow!(
+                "--shard {text}: expected K/N with 1 <= K <= N, such as 2/4"
+            ))
+        })?),
+        None => None,
+    };
     let (scenario, part, resume) = match &args.resume {
         Some(dir) => {
             let (scenario, part) = load(&dir.join("scenario.yaml"))?;
@@ -54,14 +63,7 @@ pub fn run(ctx: &Ctx, args: &RunArgs) -> Result<(), Failure> {
             (run_dir, records, shard)
         }
         None => {
-            let shard = match &args.shard {
-                Some(text) => Some(Shard::parse(text).ok_or_else(|| {
-                    Failure::Input(anyhow::anyhow!(
-                        "--shard {text}: expected K/N with 1 <= K <= N, such as 2/4"
-                    ))
-                })?),
-                None => None,
-            };
+            let shard = requested_shard;
             let dir = new_run_dir(
                 args, &scenario, shard, &effective, &config, &python, &versions,
             )?;
@@ -87,10 +89,11 @@ pub fn run(ctx: &Ctx, args: &RunArgs) -> Result<(), Failure> {
         .copied()
         .filter(|t| !finished.contains(&(t.trial, t.policy.name().to_owned())))
         .collect();
-    let jobs = args
-        .jobs
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
-        .max(1);
+    // clap refuses -j 0; the default is one worker per core.
+    let jobs = args.jobs.map_or_else(
+        || std::thread::available_parallelism().map_or(1, |n| n.get()),
+        |j| j as usize,
+    );
 
     let progress =
         ProgressBar::with_draw_target(Some(all.len() as u64), ProgressDrawTarget::stderr());
@@ -234,12 +237,13 @@ fn new_run_dir(
         .map(|d| d.as_secs())
         .unwrap_or(0);
     let suffix = shard.map_or(String::new(), |s| format!("-shard{}of{}", s.index, s.count));
-    let dir = scenario.out.join(format!(
-        "{}-{}-{}{suffix}",
+    let name = format!(
+        "{}-{}-seed{}-{}{suffix}",
         scenario.name,
         scenario.backend.name(),
+        scenario.seed,
         utc_stamp(now)
-    ));
+    );
     let info = json!({
         "scenario_file": args.scenario,
         "seed": scenario.seed,
@@ -250,7 +254,8 @@ fn new_run_dir(
         "python": python,
         "packages": versions.iter().cloned().collect::<BTreeMap<_, _>>(),
     });
-    let run_dir = RunDir::create(dir, effective, &info).map_err(Failure::Runtime)?;
+    let run_dir =
+        RunDir::create(&scenario.out, &name, effective, &info).map_err(Failure::Runtime)?;
     // The exact scene the engine got: rebuild it in Python with make_env(json.load(f)).
     std::fs::write(run_dir.path.join("scene.json"), config)
         .context("writing scene.json")

@@ -66,8 +66,9 @@ pub fn project_root() -> PathBuf {
 }
 
 enum Source {
-    /// `HARNESS_PYTHON` or an active venv: the user's; never modified.
-    User(PathBuf),
+    /// `HARNESS_PYTHON` or an active venv (named by the variable that chose it): the
+    /// user's; never modified.
+    User(PathBuf, &'static str),
     /// The project's `.venv`: created and filled by the harness.
     Managed(PathBuf),
 }
@@ -81,14 +82,14 @@ pub fn prepare(root: &Path) -> Result<PathBuf, BootstrapError> {
     }
     let requirements = envs.join("requirements.txt");
     let source = if let Some(p) = std::env::var_os("HARNESS_PYTHON") {
-        Source::User(PathBuf::from(p))
+        Source::User(PathBuf::from(p), "HARNESS_PYTHON")
     } else if let Some(venv) = std::env::var_os("VIRTUAL_ENV") {
-        Source::User(PathBuf::from(venv).join("bin/python"))
+        Source::User(PathBuf::from(venv).join("bin/python"), "VIRTUAL_ENV")
     } else {
         Source::Managed(root.join(".venv/bin/python"))
     };
     let python = match &source {
-        Source::User(python) => python.clone(),
+        Source::User(python, _) => python.clone(),
         Source::Managed(python) => {
             if !python.is_file() {
                 create_venv(root)?;
@@ -100,10 +101,30 @@ pub fn prepare(root: &Path) -> Result<PathBuf, BootstrapError> {
         let v = py.version_info();
         format!("{}.{}", v.major, v.minor)
     });
+    let chosen_by = match &source {
+        Source::User(_, variable) => *variable,
+        Source::Managed(_) => "the project's .venv",
+    };
     let found = query(
         &python,
         "import sys; print(f'{sys.version_info[0]}.{sys.version_info[1]}')",
-    )?;
+    )
+    .map_err(|e| match e {
+        BootstrapError::Spawn { python, source, .. } => BootstrapError::Spawn {
+            fix: match chosen_by {
+                "VIRTUAL_ENV" => format!(
+                    "VIRTUAL_ENV names a venv without {}; activate an existing venv, or \
+                     unset VIRTUAL_ENV to let the harness manage .venv",
+                    python.display()
+                ),
+                "HARNESS_PYTHON" => "point HARNESS_PYTHON at a Python executable".into(),
+                _ => "delete .venv and run again to recreate it".into(),
+            },
+            python,
+            source,
+        },
+        other => other,
+    })?;
     if found.trim() != embedded {
         return Err(BootstrapError::VersionMismatch {
             python,
@@ -123,7 +144,7 @@ pub fn prepare(root: &Path) -> Result<PathBuf, BootstrapError> {
                         .into(),
                 })?;
             }
-            Source::User(_) => {
+            Source::User(..) => {
                 return Err(BootstrapError::MissingPackages {
                     python: python.clone(),
                     detail,

@@ -3,6 +3,7 @@
 //! the nearest valid key, so a typo never silently falls back to a default.
 
 mod physics;
+mod ranges;
 mod validate;
 mod yaml_error;
 
@@ -18,8 +19,8 @@ use policies::search::SearchParams;
 use serde::{Deserialize, Serialize};
 
 pub use physics::{
-    ControllerSpec, PhysicsSpec, PybulletSpec, RobotSpec, SensorSpec, pybullet_jam_penetration_mm,
-    pybullet_max_timestep_s,
+    Cone, ControllerSpec, PhysicsSpec, PybulletSpec, RobotSpec, SensorSpec, Solver,
+    pybullet_jam_penetration_mm, pybullet_max_timestep_s,
 };
 use yaml_error::parse_error;
 
@@ -272,6 +273,19 @@ impl Scenario {
     }
 
     pub fn parse(text: &str, path: &Path) -> Result<Self, ScenarioError> {
+        let has_content = text
+            .lines()
+            .any(|l| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
+        if !has_content {
+            return Err(ScenarioError::Parse {
+                path: path.to_owned(),
+                line: 1,
+                column: 1,
+                message: "the file is empty: a scenario needs at least `name:` and `part:` \
+                          (with `kind` and `clearance_mm`); docs/scenario.md lists every key"
+                    .into(),
+            });
+        }
         let scenario: Scenario = serde_saphyr::from_str(text).map_err(|e| parse_error(&e, path))?;
         scenario.validate(path)?;
         Ok(scenario)

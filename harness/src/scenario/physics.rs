@@ -5,6 +5,23 @@ use serde::{Deserialize, Serialize};
 
 use super::Scenario;
 
+/// MuJoCo's friction cone.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Cone {
+    Elliptic,
+    Pyramidal,
+}
+
+/// MuJoCo's constraint solver.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Solver {
+    Newton,
+    Cg,
+    Pgs,
+}
+
 /// Simulator settings; docs/physics.md says why each default is what it is.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -17,8 +34,8 @@ pub struct PhysicsSpec {
     /// Sliding, torsional and rolling friction.
     pub friction: [f64; 3],
     pub impratio: f64,
-    pub cone: String,
-    pub solver: String,
+    pub cone: Cone,
+    pub solver: Solver,
     pub iterations: u32,
     pub tolerance: f64,
     pub noslip_iterations: u32,
@@ -39,8 +56,8 @@ impl Default for PhysicsSpec {
             solimp: [0.95, 0.99, 0.0001, 0.5, 2.0],
             friction: [0.3, 0.005, 0.0001],
             impratio: 10.0,
-            cone: "elliptic".into(),
-            solver: "newton".into(),
+            cone: Cone::Elliptic,
+            solver: Solver::Newton,
             iterations: 50,
             tolerance: 1e-10,
             noslip_iterations: 0,

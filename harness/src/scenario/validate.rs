@@ -3,7 +3,56 @@
 
 use std::path::Path;
 
+use super::ranges::{self, NumericField};
 use super::{Backend, PolicyKind, Scenario, ScenarioError, pybullet_jam_penetration_mm};
+
+/// Longest accepted polygon profile (see the check).
+const MAX_POLYGON_POINTS: usize = 200;
+/// Longest accepted scenario name: it names run directories.
+const MAX_NAME_CHARS: usize = 100;
+/// Farthest the iiwa 14's wrist centre reaches from its shoulder (0.42 m + 0.40 m), less a
+/// margin for the elbow, m.
+const WRIST_REACH_M: f64 = 0.80;
+/// Height of the shoulder (joint 2) above the base, and the wrist centre's distance above
+/// the flange face (0.126 m + 0.045 m), m.
+const SHOULDER_HEIGHT_M: f64 = 0.36;
+const WRIST_ABOVE_FLANGE_M: f64 = 0.171;
+
+type Invalid<'a> = dyn Fn(&str, String) -> ScenarioError + 'a;
+
+/// The first value outside its range, as an error naming field, value, rule and default.
+fn check_ranges(
+    fields: &[NumericField],
+    defaults: Option<&[NumericField]>,
+    invalid: &Invalid<'_>,
+) -> Result<(), ScenarioError> {
+    for (k, field) in fields.iter().enumerate() {
+        for (i, &value) in field.values.iter().enumerate() {
+            if field.range.holds(value) {
+                continue;
+            }
+            let name = if field.values.len() > 1 {
+                format!("{}[{i}]", field.path)
+            } else {
+                field.path.clone()
+            };
+            let default = defaults
+                .and_then(|d| d.get(k))
+                .filter(|d| d.path == field.path)
+                .and_then(|d| d.values.get(i))
+                .map(|d| format!("; the default is {d}"))
+                .unwrap_or_default();
+            return Err(invalid(
+                &name,
+                format!(
+                    "{value} is out of range: use {}{default}",
+                    field.range.describe()
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
 
 impl Scenario {
     /// Checks values serde cannot: ranges, and what each engine can resolve. Run again
@@ -14,29 +63,40 @@ impl Scenario {
             field: field.to_owned(),
             message,
         };
-        let positive = [
-            ("control.period_s", self.control.period_s),
-            ("physics.timestep_s", self.physics.timestep_s),
-            (
-                "physics.solref_timeconst_s",
-                self.physics.solref_timeconst_s,
-            ),
-            (
-                "physics.max_penetration_mm",
-                self.physics.max_penetration_mm,
-            ),
-            ("physics.peg_density", self.physics.peg_density),
-            ("success.time_limit_s", self.success.time_limit_s),
-            ("success.jam_force_n", self.success.jam_force_n),
-        ];
-        for (field, value) in positive {
-            if !(value.is_finite() && value > 0.0) {
+        // The part first: every other value is judged against it.
+        let part_fields = ranges::part_fields(self);
+        check_ranges(&part_fields, None, &invalid)?;
+        if let Some(points) = &self.part.polygon
+            && points.len() > MAX_POLYGON_POINTS
+        {
+            return Err(invalid(
+                "part.polygon",
+                format!(
+                    "{} points; at most {MAX_POLYGON_POINTS} are accepted (the exact convex \
+                     decomposition grows as the cube of the count: 125 points take 0.6 s, 250 \
+                     take 4.4 s, 1,000 over 100 s); resample the outline",
+                    points.len()
+                ),
+            ));
+        }
+        let defaults = self.defaults().map(|d| ranges::setting_fields(&d));
+        check_ranges(&ranges::setting_fields(self), defaults.as_deref(), &invalid)?;
+        self.check_name(&invalid)?;
+        let mut seen = Vec::new();
+        for policy in &self.policies {
+            if seen.contains(policy) {
                 return Err(invalid(
-                    field,
-                    format!("must be a positive number, got {value}"),
+                    "policies",
+                    format!(
+                        "`{}` is named twice; each policy runs once per trial (paired on the \
+                         same draws), list it once",
+                        policy.name()
+                    ),
                 ));
             }
+            seen.push(*policy);
         }
+        self.check_consistency(&invalid)?;
         if self.control.period_s < self.physics.timestep_s {
             return Err(invalid(
                 "control.period_s",
@@ -98,24 +158,6 @@ impl Scenario {
                 ));
             }
         }
-        for (field, value) in [
-            ("pybullet.erp", pb.erp),
-            ("pybullet.contact_erp", pb.contact_erp),
-            ("pybullet.friction_erp", pb.friction_erp),
-        ] {
-            if !(0.0..=1.0).contains(&value) {
-                return Err(invalid(field, format!("must lie in 0..1, got {value}")));
-            }
-        }
-        if !(self.log.rate_hz.is_finite() && self.log.rate_hz >= 0.0) {
-            return Err(invalid(
-                "log.rate_hz",
-                format!(
-                    "must be zero (every control period) or positive, got {}",
-                    self.log.rate_hz
-                ),
-            ));
-        }
         if self.policies.contains(&PolicyKind::Manifold) {
             // The deepest observations: the partial insertion plus stage 1's descent.
             let deepest =
@@ -145,13 +187,131 @@ impl Scenario {
                 ));
             }
         }
-        if self.trials == 0 {
-            return Err(invalid("trials", "must be at least 1".into()));
-        }
         if self.policies.is_empty() {
             return Err(invalid(
                 "policies",
                 "name at least one policy: [direct]".into(),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The same scenario with every setting at its default (name and part kept).
+    fn defaults(&self) -> Option<Scenario> {
+        let value = serde_json::json!({ "name": self.name, "part": self.part });
+        serde_json::from_value(value).ok()
+    }
+
+    /// The name becomes one path component of the run directory.
+    fn check_name(&self, invalid: &Invalid<'_>) -> Result<(), ScenarioError> {
+        let name = &self.name;
+        let bad = name
+            .chars()
+            .find(|c| !(c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.')));
+        let problem = if name.is_empty() {
+            Some("is empty".to_owned())
+        } else if name.chars().count() > MAX_NAME_CHARS {
+            Some(format!(
+                "has {} characters, more than {MAX_NAME_CHARS}",
+                name.chars().count()
+            ))
+        } else if let Some(c) = bad {
+            Some(format!("contains {c:?}"))
+        } else if name.starts_with('.') {
+            Some("starts with a dot".to_owned())
+        } else {
+            None
+        };
+        match problem {
+            Some(problem) => Err(invalid(
+                "name",
+                format!(
+                    "{name:?} {problem}; it names the run directory, so use 1 to \
+                     {MAX_NAME_CHARS} letters, digits, '-', '_' or '.' (not first), such as gear-run"
+                ),
+            )),
+            None => Ok(()),
+        }
+    }
+
+    /// Values that are each in range but contradict one another.
+    fn check_consistency(&self, invalid: &Invalid<'_>) -> Result<(), ScenarioError> {
+        let depth = self.part.depth_mm;
+        if self.success.depth_tolerance_mm >= depth {
+            return Err(invalid(
+                "success.depth_tolerance_mm",
+                format!(
+                    "{} mm is not less than the {depth} mm hole (part.depth_mm): every trial \
+                     would count as inserted before it starts; use a fraction of the depth, \
+                     such as 0.5",
+                    self.success.depth_tolerance_mm
+                ),
+            ));
+        }
+        if self.search.engage_depth_mm >= depth {
+            return Err(invalid(
+                "search.engage_depth_mm",
+                format!(
+                    "{} mm is not less than the {depth} mm hole (part.depth_mm): the search \
+                     could never reach it; use 1.0",
+                    self.search.engage_depth_mm
+                ),
+            ));
+        }
+        if self.physics.margin_mm >= self.part.clearance_mm {
+            return Err(invalid(
+                "physics.margin_mm",
+                format!(
+                    "{} mm is not less than the {} mm clearance (part.clearance_mm): contacts \
+                     would act across the whole gap; use 0",
+                    self.physics.margin_mm, self.part.clearance_mm
+                ),
+            ));
+        }
+        let region = &self.manifold.region;
+        if region.min_depth_mm <= -region.max_depth_mm {
+            return Err(invalid(
+                "manifold.region.min_depth_mm",
+                format!(
+                    "{} mm leaves no depth range above -max_depth_mm ({} mm); the region spans \
+                     tip heights from -max_depth_mm up to min_depth_mm, use 0",
+                    region.min_depth_mm, -region.max_depth_mm
+                ),
+            ));
+        }
+        let steps = self.control.period_s / self.physics.timestep_s;
+        if (steps - steps.round()).abs() > 1e-6 {
+            return Err(invalid(
+                "control.period_s",
+                format!(
+                    "{} s is not a whole number of physics steps of {} s; the engine would \
+                     round every control period. Use a multiple, such as {} s",
+                    self.control.period_s,
+                    self.physics.timestep_s,
+                    self.physics.timestep_s * steps.round().max(1.0)
+                ),
+            ));
+        }
+        self.check_reach(invalid)
+    }
+
+    /// The start pose (above the nominal hole, tool pointing down) must be within the
+    /// arm's reach; otherwise every trial would end as an IK `error`.
+    fn check_reach(&self, invalid: &Invalid<'_>) -> Result<(), ScenarioError> {
+        let [x, y, z] = self.hole.position_m;
+        let above = (self.search.approach_height_mm + self.part.peg_length_mm) * 1e-3
+            + WRIST_ABOVE_FLANGE_M;
+        let wrist = [x, y, z + above - SHOULDER_HEIGHT_M];
+        let reach = wrist.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if reach > WRIST_REACH_M {
+            return Err(invalid(
+                "hole.position_m",
+                format!(
+                    "{:?} m puts the start pose out of the iiwa's reach (its wrist centre would \
+                     be {reach:.3} m from the shoulder, at most {WRIST_REACH_M} m); move the \
+                     hole closer, such as the default [0.55, 0.0, 0.1]",
+                    self.hole.position_m
+                ),
             ));
         }
         Ok(())

@@ -18,8 +18,8 @@ pub(super) fn parse_error(error: &serde_saphyr::Error, path: &Path) -> ScenarioE
             variant, expected, ..
         } => unknown_key_message("value", variant, expected),
         other => {
-            let text = first_line(&other.to_string());
-            parse_unknown_field(&text).unwrap_or(text)
+            let text = strip_location(&first_line(&other.to_string()));
+            parse_unknown_field(&text).unwrap_or_else(|| plain_message(&text))
         }
     };
     ScenarioError::Parse {
@@ -36,6 +36,35 @@ fn parse_unknown_field(text: &str) -> Option<String> {
     let (found, rest) = rest.split_once('`')?;
     let expected: Vec<&str> = rest.split('`').skip(1).step_by(2).collect();
     Some(unknown_key_message("key", found, &expected))
+}
+
+/// The YAML library's wording where it speaks of itself rather than of the file.
+fn plain_message(text: &str) -> String {
+    if let Some(rest) = text.strip_prefix("duplicate mapping key: ") {
+        let key = rest.split(',').next().unwrap_or(rest).trim();
+        return format!("`{key}` appears twice in the same section; keep one of them");
+    }
+    if text.starts_with("expected mapping start") {
+        return "expected `key: value` lines here; check the indentation (a section's keys \
+                are indented under it, and the file's top level holds keys such as `name:` and \
+                `part:`)"
+            .into();
+    }
+    if text.starts_with("missing field `") {
+        return format!(
+            "{text}, which is required here; if the file has it, check its indentation (it \
+             must be indented under its section)"
+        );
+    }
+    text.to_owned()
+}
+
+/// "... at line 2, column 1": the location is already in the message's prefix.
+fn strip_location(text: &str) -> String {
+    match text.rfind(" at line ") {
+        Some(i) => text[..i].to_owned(),
+        None => text.to_owned(),
+    }
 }
 
 fn first_line(text: &str) -> String {

@@ -14,6 +14,24 @@ pub struct Profile {
 /// Relative tolerance for "zero" areas and collinearity, scaled by the profile size.
 const REL_EPS: f64 = 1e-12;
 
+/// Whether every point lies on the line through the first point and the one farthest
+/// from it.
+fn collinear(vertices: &[Point2], scale: f64) -> bool {
+    let p0 = vertices[0];
+    let far = vertices.iter().copied().fold(p0, |best, p| {
+        if dist(p0, p) > dist(p0, best) {
+            p
+        } else {
+            best
+        }
+    });
+    let d = [far[0] - p0[0], far[1] - p0[1]];
+    let length = dist(p0, far).max(f64::MIN_POSITIVE);
+    vertices
+        .iter()
+        .all(|p| ((p[0] - p0[0]) * d[1] - (p[1] - p0[1]) * d[0]).abs() / length <= scale * 1e-9)
+}
+
 impl Profile {
     /// Validates `vertices` as a simple polygon and orients it counter-clockwise.
     /// `field` names the scenario field the points came from, for error messages.
@@ -44,12 +62,16 @@ impl Profile {
             }
         }
         let area = signed_area(&vertices);
-        if area.abs() <= scale * scale * 1e-9 {
+        let crossing = first_self_intersection(&vertices);
+        // Zero area is either collinear points or a figure whose lobes cancel (a symmetric
+        // bow-tie): only the first is "collinear".
+        if area.abs() <= scale * scale * 1e-9 && (crossing.is_none() || collinear(&vertices, scale))
+        {
             return Err(PartError::Degenerate {
                 field: field.to_owned(),
             });
         }
-        if let Some((a, b)) = first_self_intersection(&vertices) {
+        if let Some((a, b)) = crossing {
             return Err(PartError::SelfIntersecting {
                 field: field.to_owned(),
                 edge_a: a,
