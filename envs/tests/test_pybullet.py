@@ -72,3 +72,16 @@ def test_a_block_of_many_pieces_keeps_every_piece():
     for _ in range(100):
         state = env.step("cartesian_impedance", above_hole(-0.02), [1000.0] * 3 + [30.0] * 3, 1.0, 0.01)
     assert HOLE[2] - state["peg_pose"][2] < 0.0151
+
+
+def test_without_engine_warnings_a_nan_state_is_still_unstable():
+    # Bullet has no warning channel (PybulletAdapter.warnings() is always empty, by
+    # decision): the env's own NaN check is what catches a blown-up state there.
+    from insertion_envs import SimulatorUnstable
+
+    env = make_env(square_scene("pybullet"))
+    env.reset(0, HOLE, above_hole(0.005))
+    assert env.adapter.warnings() == []
+    env.adapter.set_kinematic_state(np.full(7, np.nan))
+    with pytest.raises(SimulatorUnstable, match="NaN"):
+        env.step("cartesian_impedance", above_hole(0.005), [1000.0] * 3 + [30.0] * 3, 1.0, 0.004)

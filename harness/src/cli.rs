@@ -139,6 +139,10 @@ pub struct RunArgs {
     #[arg(long, value_name = "RUN_DIR",
           conflicts_with_all = ["scenario", "trials", "seed", "backend", "policies", "out", "shard", "ray"])]
     pub resume: Option<PathBuf>,
+    /// With --resume: run again the trials recorded as `error` (a Python exception, a
+    /// worker that died, a log that could not be written) instead of keeping them.
+    #[arg(long, requires = "resume")]
+    pub retry_errors: bool,
 }
 
 #[derive(Debug, Subcommand)]

@@ -112,8 +112,9 @@ fn lost_trial(scenario: &Scenario, task: Task, why: String) -> Finished {
     }
 }
 
-/// Runs `tasks` on `jobs` workers; `done` gets each finished task in canonical order (the
-/// order of `tasks`), as soon as every task before it has finished too.
+/// Runs `tasks` on `jobs` workers; `done` gets each finished task as soon as it finishes
+/// (in whatever order the workers finish them: the run directory puts the records in
+/// canonical order when the run ends).
 pub fn run(
     exe: &Path,
     run_dir: &Path,
@@ -128,7 +129,6 @@ pub fn run(
         workers.push(Some(spawn(exe, run_dir, id, &tx)?));
     }
     let mut next = 0; // next task to hand out
-    let mut results: Vec<Option<Finished>> = (0..tasks.len()).map(|_| None).collect();
     let mut flushed = 0; // tasks passed to `done`
     let mut consecutive_deaths = 0;
     let assign = |worker: &mut Worker, next: &mut usize| -> bool {
@@ -180,7 +180,8 @@ pub fn run(
                 let status = dead.child.wait().map(|s| s.to_string()).unwrap_or(why);
                 if let Some(task) = dead.busy {
                     let why = format!("worker process died during the trial: {status}");
-                    results[task] = Some(lost_trial(scenario, tasks[task], why));
+                    done(tasks[task], lost_trial(scenario, tasks[task], why))?;
+                    flushed += 1;
                     consecutive_deaths += 1;
                     if consecutive_deaths > 2 * jobs {
                         return Err(PoolError::AllFailed(status).into());
@@ -196,16 +197,10 @@ pub fn run(
         };
         if let (Some(finished), Some(worker)) = (finished, workers[id].as_mut()) {
             if let Some(task) = worker.busy.take() {
-                results[task] = Some(finished);
+                done(tasks[task], finished)?;
+                flushed += 1;
             }
             assign(worker, &mut next);
-        }
-        while flushed < tasks.len() {
-            let Some(result) = results[flushed].take() else {
-                break;
-            };
-            done(tasks[flushed], result)?;
-            flushed += 1;
         }
     }
     // Closing stdin ends each worker's loop.

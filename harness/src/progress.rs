@@ -47,4 +47,11 @@ impl Progress for OfflineBars {
             bar.finish_and_clear();
         }
     }
+
+    fn notice(&mut self, message: &str) {
+        match &self.current {
+            Some(bar) => bar.println(format!("harness: {message}")),
+            None => eprintln!("harness: {message}"),
+        }
+    }
 }

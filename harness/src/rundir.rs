@@ -1,5 +1,8 @@
 //! A run directory: the scenario as run, the run's metadata, and one JSON line per
-//! trial, flushed as each trial ends so an interrupted run keeps everything so far.
+//! trial, flushed as each trial ends (in the order trials end, whichever worker ran them)
+//! so an interrupted run keeps everything so far. When every trial has finished,
+//! [`RunDir::finish`] rewrites results.jsonl and timing.jsonl in canonical order, so a
+//! finished run's files are the same whatever the workers, shards or interruptions.
 
 use std::fs::{File, OpenOptions};
 use std::io::{BufWriter, Write};
@@ -120,6 +123,65 @@ impl RunDir {
                 .and_then(|()| writer.flush())
                 .with_context(|| format!("writing {}/{name}", self.path.display()))?;
         }
+        Ok(())
+    }
+}
+
+/// The (trial, policy) a results or timing line is about.
+fn line_key(line: &str) -> Option<(u64, String)> {
+    let value: serde_json::Value = serde_json::from_str(line).ok()?;
+    Some((
+        value["trial"].as_u64()?,
+        value["policy"].as_str()?.to_owned(),
+    ))
+}
+
+/// `path`'s lines sorted by `rank` of their (trial, policy), keeping only the last line
+/// of each, written to a temporary file and renamed over `path` (never half written).
+fn rewrite_canonical(path: &Path, rank: &dyn Fn(u32, &str) -> usize) -> anyhow::Result<()> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let mut lines: std::collections::BTreeMap<(usize, u64, String), &str> = Default::default();
+    for (n, line) in text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+    {
+        let (trial, policy) = line_key(line)
+            .with_context(|| format!("{}:{}: not a trial line", path.display(), n + 1))?;
+        let trial_u32 = u32::try_from(trial).unwrap_or(u32::MAX);
+        lines.insert((rank(trial_u32, &policy), trial, policy), line);
+    }
+    let mut out = String::with_capacity(text.len());
+    for line in lines.values() {
+        out.push_str(line);
+        out.push('\n');
+    }
+    let tmp = path.with_extension(format!("jsonl.tmp-{}", std::process::id()));
+    std::fs::write(&tmp, out).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("replacing {}", path.display()))
+}
+
+impl RunDir {
+    /// Every trial has finished: results.jsonl and timing.jsonl in canonical order, one
+    /// line per (trial, policy) (a retried trial's last), and no unfinished logs left
+    /// (`*.mcap.partial` of trials a dead worker or a kill interrupted).
+    pub fn finish(&mut self, rank: &dyn Fn(u32, &str) -> usize) -> anyhow::Result<()> {
+        self.results.flush()?;
+        self.timing.flush()?;
+        rewrite_canonical(&self.path.join("results.jsonl"), rank)?;
+        rewrite_canonical(&self.path.join("timing.jsonl"), rank)?;
+        if let Ok(logs) = std::fs::read_dir(self.path.join("mcap")) {
+            for log in logs.flatten() {
+                if log.path().extension().is_some_and(|e| e == "partial") {
+                    std::fs::remove_file(log.path())
+                        .with_context(|| format!("removing {}", log.path().display()))?;
+                }
+            }
+        }
+        // Reopen for appending: the files were replaced.
+        let reopened = Self::open(self.path.clone())?;
+        *self = reopened;
         Ok(())
     }
 }

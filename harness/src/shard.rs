@@ -47,8 +47,9 @@ impl std::fmt::Display for Shard {
 }
 
 /// Every shard's finished tasks under `run_dir/shards/*`, in the order of `tasks`; their
-/// logs moved to `run_dir/mcap/` and the shard directories removed.
-pub fn merge(run_dir: &Path, tasks: &[Task]) -> anyhow::Result<Vec<(Task, Finished)>> {
+/// logs moved to `run_dir/mcap/` and the shard directories removed. With `logs`, a
+/// shard without its `mcap/` directory is an error, as is a record without its timing.
+pub fn merge(run_dir: &Path, tasks: &[Task], logs: bool) -> anyhow::Result<Vec<(Task, Finished)>> {
     let shards = run_dir.join("shards");
     let mut records: BTreeMap<(u32, String), TrialRecord> = BTreeMap::new();
     let mut timings: BTreeMap<(u32, String), TrialTiming> = BTreeMap::new();
@@ -63,13 +64,22 @@ pub fn merge(run_dir: &Path, tasks: &[Task]) -> anyhow::Result<Vec<(Task, Finish
         for t in read_jsonl::<TrialTiming>(&dir.join("timing.jsonl"))? {
             timings.insert((t.trial, t.policy.clone()), t);
         }
-        if let Ok(logs) = std::fs::read_dir(dir.join("mcap")) {
-            for log in logs {
-                let log = log?.path();
-                if let Some(name) = log.file_name() {
-                    std::fs::rename(&log, run_dir.join("mcap").join(name))?;
+        match std::fs::read_dir(dir.join("mcap")) {
+            Ok(entries) => {
+                for log in entries {
+                    let log = log?.path();
+                    if let Some(name) = log.file_name() {
+                        std::fs::rename(&log, run_dir.join("mcap").join(name))?;
+                    }
                 }
             }
+            Err(e) if logs => {
+                return Err(anyhow::anyhow!(
+                    "{}: the shard wrote no trial logs ({e}); its run failed before its trials",
+                    dir.join("mcap").display()
+                ));
+            }
+            Err(_) => {} // logging off: no mcap/ expected
         }
     }
     let mut merged = Vec::with_capacity(tasks.len());
@@ -82,13 +92,19 @@ pub fn merge(run_dir: &Path, tasks: &[Task]) -> anyhow::Result<Vec<(Task, Finish
                 task.policy.name()
             )
         })?;
-        let timing = timings.remove(&key);
+        let timing = timings.remove(&key).with_context(|| {
+            format!(
+                "a shard returned trial {} {} without its timing.jsonl line",
+                task.trial,
+                task.policy.name()
+            )
+        })?;
         merged.push((
             task,
             Finished {
                 record,
-                wall_time_s: timing.as_ref().map_or(0.0, |t| t.wall_time_s),
-                registration_time_s: timing.and_then(|t| t.registration_time_s),
+                wall_time_s: timing.wall_time_s,
+                registration_time_s: timing.registration_time_s,
             },
         ));
     }

@@ -198,6 +198,12 @@ pub fn run_trial(
             Outcome::Timeout,
             "search found no partial insertion within its budget".into(),
         ),
+        Ok(Finish::NoObservations) => (
+            Outcome::Timeout,
+            "the observation collection sensed no contact above the threshold: nothing to \
+             register"
+                .into(),
+        ),
         Err(stop @ Stop::ForceLimit { .. }) => (Outcome::Jammed, stop.to_string()),
         Err(stop @ Stop::TimeLimit { .. }) => (Outcome::Timeout, stop.to_string()),
         Err(Stop::Robot(e)) => robot_failure(&e),

@@ -230,8 +230,10 @@ fn unstable_simulation_is_recorded_as_sim_fault_and_the_run_goes_on() {
 
 #[test]
 fn python_exception_is_recorded_as_error_with_its_traceback() {
-    // A hole beyond the iiwa's reach: the env's IK raises at reset.
-    let (o, records) = run_variant("hole:\n  position_m: [2.0, 0.0, 0.1]\n");
+    // A hole right beside the base: within the arm's radius (so the scenario passes), but
+    // no posture points the tool down there, and the env's IK raises at reset. (A hole
+    // beyond the radius is refused before the run: tests/bad_input.rs.)
+    let (o, records) = run_variant("hole:\n  position_m: [0.05, 0.0, 0.1]\n");
     assert!(o.status.success(), "{}", text(&o.stderr));
     assert_eq!(records.len(), 2);
     for r in &records {
@@ -302,6 +304,150 @@ fn manifold_build_caches_and_eval_reports_errors_and_times() {
     assert!(
         files.iter().any(|f| f.starts_with("mlp-cross-")),
         "{files:?}"
+    );
+}
+
+/// The cache's files: name and bytes.
+fn cache_files(cache: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut files: Vec<(String, Vec<u8>)> = std::fs::read_dir(cache)
+        .unwrap()
+        .map(|e| {
+            let path = e.unwrap().path();
+            let name = path.file_name().unwrap().to_string_lossy().into_owned();
+            (name, std::fs::read(&path).unwrap())
+        })
+        .collect();
+    files.sort();
+    files
+}
+
+#[test]
+fn a_corrupt_or_truncated_cache_entry_is_reported_and_rebuilt_to_the_same_bytes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cache = tmp.path().join("cache");
+    let scenario = write_scenario(
+        tmp.path(),
+        "name: m\npart: {kind: cross, clearance_mm: 0.1}\nmanifold: {count: 400}\n",
+    );
+    let s = scenario.to_str().unwrap();
+    let first = harness_with_cache(&["manifold", "build", s], &cache);
+    assert!(first.status.success(), "{}", text(&first.stderr));
+    let built = cache_files(&cache);
+    assert_eq!(built.len(), 1, "one entry, no temporary or lock file");
+    let entry = cache.join(&built[0].0);
+    let bytes = &built[0].1;
+    let mut flipped = bytes.clone();
+    let k = flipped.len() - 100;
+    flipped[k] ^= 0x01;
+    for (what, damaged) in [
+        ("flipped", flipped),
+        ("truncated", bytes[..bytes.len() / 3].to_vec()),
+    ] {
+        std::fs::write(&entry, damaged).unwrap();
+        let again = harness_with_cache(&["manifold", "build", s], &cache);
+        assert!(again.status.success(), "{what}: {}", text(&again.stderr));
+        assert!(
+            text(&again.stderr).contains("cache entry unusable, rebuilding it"),
+            "{what}: {}",
+            text(&again.stderr)
+        );
+        assert!(
+            text(&again.stdout).contains("built in"),
+            "{what}: {}",
+            text(&again.stdout)
+        );
+        assert_eq!(
+            cache_files(&cache),
+            built,
+            "{what}: the rebuilt entry differs"
+        );
+    }
+}
+
+#[test]
+fn concurrent_builds_of_one_entry_build_it_once() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cache = tmp.path().join("cache");
+    // Large enough (seconds) that the two processes overlap.
+    let scenario = write_scenario(
+        tmp.path(),
+        "name: m\npart: {kind: gear, clearance_mm: 0.3}\nmanifold: {count: 3000}\n",
+    );
+    let s = scenario.to_str().unwrap();
+    let spawn = || {
+        harness_command(&["manifold", "build", s])
+            .env("HARNESS_CACHE", &cache)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let (a, b) = (spawn(), spawn());
+    let outputs = [a.wait_with_output().unwrap(), b.wait_with_output().unwrap()];
+    let mut built = 0;
+    for o in &outputs {
+        assert!(o.status.success(), "{}", text(&o.stderr));
+        let stdout = text(&o.stdout);
+        assert!(stdout.contains("3000 poses"), "{stdout}");
+        built += usize::from(stdout.contains("built in"));
+    }
+    assert_eq!(
+        built, 1,
+        "exactly one process builds; the other waits and reuses"
+    );
+    let waited = outputs
+        .iter()
+        .any(|o| text(&o.stderr).contains("waiting for process"));
+    assert!(waited, "the second builder says what it waits for");
+    let files = cache_files(&cache);
+    assert_eq!(
+        files.len(),
+        1,
+        "no lock or temporary file left: {:?}",
+        files.iter().map(|f| &f.0).collect::<Vec<_>>()
+    );
+}
+
+#[test]
+fn runs_started_together_into_one_out_get_their_own_directories() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    let cache = tmp.path().join("cache");
+    let spawn = || {
+        harness_command(&[
+            "run",
+            "scenarios/smoke.yaml",
+            "--trials",
+            "1",
+            "-j",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .env("HARNESS_CACHE", &cache)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+    };
+    let (a, b) = (spawn(), spawn());
+    for o in [a.wait_with_output().unwrap(), b.wait_with_output().unwrap()] {
+        assert!(o.status.success(), "{}", text(&o.stderr));
+    }
+    let mut dirs: Vec<PathBuf> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    dirs.sort();
+    assert_eq!(dirs.len(), 2, "{dirs:?}");
+    let results: Vec<String> = dirs
+        .iter()
+        .map(|d| std::fs::read_to_string(d.join("results.jsonl")).unwrap())
+        .collect();
+    assert_eq!(results[0].lines().count(), 1);
+    assert_eq!(
+        results[0], results[1],
+        "same scenario and seed, same result"
     );
 }
 
@@ -682,6 +828,74 @@ fn a_worker_that_dies_costs_its_trial_only() {
         records.iter().map(|r| r.trial).collect::<Vec<_>>(),
         [0, 1, 2, 3]
     );
+    assert_eq!(
+        partial_logs(&out),
+        0,
+        "a finished run keeps no unfinished log"
+    );
+    // The lost trial was the machine's fault: --retry-errors runs it again, and the run is
+    // then exactly an undisturbed one.
+    let dir = run_dir(&out);
+    let retried = harness_command(&["run", "--resume", dir.to_str().unwrap(), "--retry-errors"])
+        .output()
+        .unwrap();
+    assert!(retried.status.success(), "{}", text(&retried.stderr));
+    assert!(
+        text(&retried.stderr).contains("3 finished trials are kept, 1 errors run again"),
+        "{}",
+        text(&retried.stderr)
+    );
+    let fresh_out = tmp.path().join("fresh");
+    run_smoke(&fresh_out, &["--trials", "4"]);
+    assert_eq!(
+        std::fs::read_to_string(dir.join("results.jsonl")).unwrap(),
+        std::fs::read_to_string(run_dir(&fresh_out).join("results.jsonl")).unwrap(),
+        "the retried run differs from an undisturbed one"
+    );
+}
+
+#[test]
+fn runs_killed_at_several_points_resume_to_the_same_bytes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let fresh_out = tmp.path().join("fresh");
+    run_smoke(&fresh_out, &["--trials", "4", "-j", "1"]);
+    let fresh = std::fs::read_to_string(run_dir(&fresh_out).join("results.jsonl")).unwrap();
+    // Killed while both workers run their first trials (nothing finished), and after
+    // two trials finished (possibly out of order): each resume completes the same run.
+    for finished_before_kill in [0, 2] {
+        let out = tmp.path().join(format!("killed{finished_before_kill}"));
+        let (mut child, _) = two_busy_workers(&out, "4");
+        let started = Instant::now();
+        loop {
+            let lines = std::fs::read_dir(&out)
+                .ok()
+                .and_then(|mut d| d.next())
+                .map(|e| e.unwrap().path().join("results.jsonl"))
+                .and_then(|p| std::fs::read_to_string(p).ok())
+                .map_or(0, |t| t.lines().count());
+            if lines >= finished_before_kill {
+                break;
+            }
+            assert!(
+                started.elapsed() < Duration::from_secs(180),
+                "trials never finished"
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        child.kill().unwrap();
+        child.wait().unwrap();
+        let dir = run_dir(&out);
+        let resumed = harness_command(&["run", "--resume", dir.to_str().unwrap(), "-j", "2"])
+            .output()
+            .unwrap();
+        assert!(resumed.status.success(), "{}", text(&resumed.stderr));
+        assert_eq!(
+            std::fs::read_to_string(dir.join("results.jsonl")).unwrap(),
+            fresh,
+            "killed after {finished_before_kill} trials: the resumed run differs"
+        );
+        assert_eq!(partial_logs(&out), 0);
+    }
 }
 
 #[test]

@@ -20,7 +20,7 @@ fn contact_sampler_keeps_poses_that_touch_the_walls() {
     scenario.manifold.contact.levels = 2;
     let (_, part) = common::cell(&scenario);
     let cache = tempfile::tempdir().unwrap();
-    let built = offline::manifold(&scenario, &part, cache.path(), &mut |_| {}).unwrap();
+    let built = offline::manifold(&scenario, &part, cache.path(), &mut offline::Silent).unwrap();
     assert!(!built.reused);
     assert_eq!(built.manifold.poses.len(), 300);
     assert_eq!(built.manifold.meta.sampler, "contact");
@@ -46,6 +46,6 @@ fn contact_sampler_keeps_poses_that_touch_the_walls() {
             .all(|z| *z < 0.5 && *z > -(scenario.manifold.region.max_depth_mm + 1.0)),
         "depths {depths:?}"
     );
-    let again = offline::manifold(&scenario, &part, cache.path(), &mut |_| {}).unwrap();
+    let again = offline::manifold(&scenario, &part, cache.path(), &mut offline::Silent).unwrap();
     assert!(again.reused && again.manifold == built.manifold);
 }

@@ -179,7 +179,7 @@ fn manifold_file_round_trips_with_metadata() {
     let manifold = Manifold {
         meta: ManifoldMeta {
             part: "cross".into(),
-            part_hash: store::fingerprint(&spec),
+            part_hash: store::fingerprint(&spec).unwrap(),
             clearance_mm: 0.1,
             sampler: "geometric".into(),
             seed: u64::MAX - 3,
@@ -188,13 +188,32 @@ fn manifold_file_round_trips_with_metadata() {
         poses,
     };
     let dir = tempfile::tempdir().unwrap();
-    let path = store::cache_path(dir.path(), &spec, &ManifoldSpec::default());
+    let path = store::cache_path(dir.path(), &spec, &ManifoldSpec::default()).unwrap();
     store::save(&path, &manifold).unwrap();
     assert_eq!(store::load(&path).unwrap(), manifold);
+    // The same content gives the same bytes (sorted header, no wall time in it).
+    let first = std::fs::read(&path).unwrap();
+    store::save(&path, &manifold).unwrap();
+    assert_eq!(std::fs::read(&path).unwrap(), first);
+    // Nothing but the entry is left behind (no temporary file).
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    // A flipped byte in the data is caught by the content hash ...
+    let mut flipped = first.clone();
+    let last = flipped.len() - 3;
+    flipped[last] ^= 0x10;
+    std::fs::write(&path, &flipped).unwrap();
+    let err = store::load(&path).unwrap_err().to_string();
+    assert!(
+        err.contains("corrupt") && err.contains("content hash"),
+        "{err}"
+    );
+    // ... and a truncated file does not read at all.
+    std::fs::write(&path, &first[..first.len() / 2]).unwrap();
+    assert!(store::load(&path).is_err());
     // Another spec, another cache entry.
     let other = ManifoldSpec {
         seed: 1,
         ..ManifoldSpec::default()
     };
-    assert_ne!(store::cache_path(dir.path(), &spec, &other), path);
+    assert_ne!(store::cache_path(dir.path(), &spec, &other).unwrap(), path);
 }

@@ -18,6 +18,7 @@ use harness::runner::{self, Finished, Task, TrialRunner, log_versions};
 use harness::scenario::Scenario;
 use harness::scene::scene_config;
 use harness::shard::{self, Shard};
+use reports::{Outcome, TrialRecord};
 
 pub fn run(ctx: &Ctx, args: &RunArgs) -> Result<(), Failure> {
     // Every argument is checked before Python starts.
@@ -71,13 +72,26 @@ pub fn run(ctx: &Ctx, args: &RunArgs) -> Result<(), Failure> {
         }
     };
     eprintln!("harness: run directory {}", run_dir.path.display());
+    // A trial retried in an interrupted run has two lines: the later one counts.
+    let mut latest: BTreeMap<(u32, String), TrialRecord> = BTreeMap::new();
+    for record in records.drain(..) {
+        latest.insert((record.trial, record.policy.clone()), record);
+    }
+    let retried = if args.retry_errors {
+        let before = latest.len();
+        latest.retain(|_, r| r.outcome != Outcome::Error);
+        before - latest.len()
+    } else {
+        0
+    };
+    records.extend(latest.into_values());
     let finished: BTreeSet<(u32, String)> = records
         .iter()
         .map(|r| (r.trial, r.policy.clone()))
         .collect();
-    if !finished.is_empty() {
+    if !finished.is_empty() || retried > 0 {
         eprintln!(
-            "harness: resuming: {} finished trials are kept",
+            "harness: resuming: {} finished trials are kept, {retried} errors run again",
             finished.len()
         );
     }
@@ -146,7 +160,9 @@ pub fn run(ctx: &Ctx, args: &RunArgs) -> Result<(), Failure> {
             RayError::MissingRay { .. } => Failure::Environment(e.into()),
             RayError::Start { .. } | RayError::Failed { .. } => Failure::Runtime(e.into()),
         })?;
-        for (task, done) in shard::merge(&run_path, &todo).map_err(Failure::Runtime)? {
+        for (task, done) in
+            shard::merge(&run_path, &todo, scenario.log.mcap).map_err(Failure::Runtime)?
+        {
             finish(task, done).map_err(Failure::Runtime)?;
         }
     } else if todo.is_empty() {
@@ -178,6 +194,11 @@ pub fn run(ctx: &Ctx, args: &RunArgs) -> Result<(), Failure> {
             .map_err(Failure::Runtime)?;
     }
     progress.finish_and_clear();
+    let rank = |trial: u32, policy: &str| {
+        let position = scenario.policies.iter().position(|p| p.name() == policy);
+        trial as usize * (scenario.policies.len() + 1) + position.unwrap_or(scenario.policies.len())
+    };
+    run_dir.finish(&rank).map_err(Failure::Runtime)?;
     records.sort_by_key(|r| {
         (
             r.trial,
@@ -202,7 +223,19 @@ fn resumed_shard(dir: &std::path::Path) -> Result<Option<Shard>, Failure> {
     let info: serde_json::Value = serde_json::from_str(&text)
         .with_context(|| format!("{}: not JSON", path.display()))
         .map_err(Failure::Input)?;
-    Ok(info["shard"].as_str().and_then(Shard::parse))
+    match &info["shard"] {
+        serde_json::Value::Null => Ok(None),
+        serde_json::Value::String(text) => Shard::parse(text).map(Some).ok_or_else(|| {
+            Failure::Input(anyhow::anyhow!(
+                "{}: shard {text:?} is not K/N; the run cannot be resumed as a shard",
+                path.display()
+            ))
+        }),
+        other => Err(Failure::Input(anyhow::anyhow!(
+            "{}: shard {other} is not a K/N string",
+            path.display()
+        ))),
+    }
 }
 
 fn apply_overrides(scenario: &mut Scenario, args: &RunArgs) {

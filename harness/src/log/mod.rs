@@ -47,6 +47,8 @@ pub enum LogError {
         path: PathBuf,
         source: serde_json::Error,
     },
+    #[error("{path}: no channel for topic {topic} (not in log::TOPICS)")]
+    UnknownTopic { path: PathBuf, topic: String },
 }
 
 /// What a trial's log says about where it came from (MCAP metadata records).
@@ -240,8 +242,16 @@ impl TrialLog {
         if self.error.is_some() {
             return;
         }
-        let (Some(writer), Some(&channel_id)) = (self.writer.as_mut(), self.channels.get(topic))
-        else {
+        let Some(writer) = self.writer.as_mut() else {
+            return; // finished: nothing more belongs in the file
+        };
+        let Some(&channel_id) = self.channels.get(topic) else {
+            // A topic missing from TOPICS is a bug here, not a message to drop quietly:
+            // the log's `finish` reports it and the trial's log counts as failed.
+            self.error = Some(LogError::UnknownTopic {
+                path: self.partial.clone(),
+                topic: topic.to_owned(),
+            });
             return;
         };
         let data = match serde_json::to_vec(message) {
@@ -393,5 +403,43 @@ impl TrialLog {
             source,
         })?;
         Ok(self.path.clone())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_message_for_an_unknown_topic_fails_the_log_instead_of_vanishing() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("trial0000-direct.mcap");
+        let meta = LogMeta {
+            scenario_text: String::new(),
+            scenario_name: "s".into(),
+            trial: 0,
+            seed: 1,
+            policy: "direct".into(),
+            backend: "mujoco".into(),
+            versions: BTreeMap::new(),
+        };
+        let mut log = TrialLog::create(&path, &meta, 0.0, false).unwrap();
+        log.write("/no_such_topic", 0.0, &json!({}));
+        let record = reports::TrialRecord::unfinished(
+            reports::TrialIdentity {
+                scenario: "s".into(),
+                part: "gear".into(),
+                clearance_mm: 0.3,
+                backend: "mujoco".into(),
+                policy: "direct".into(),
+                trial: 0,
+                seed: 1,
+                hole_error: [0.0; 6],
+            },
+            [0.0; 6],
+        );
+        let err = log.finish(0.0, &record).unwrap_err().to_string();
+        assert!(err.contains("/no_such_topic"), "{err}");
+        assert!(!path.exists(), "a failed log is not renamed into place");
     }
 }

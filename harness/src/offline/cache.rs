@@ -14,7 +14,8 @@ use policies::projection::kdtree::KdProjection;
 use policies::projection::mlp::{MlpProjection, TrainReport};
 use policies::session::{Limits, Session};
 
-use super::OfflineError;
+use super::lock::{self, EntryLock};
+use super::{OfflineError, Progress};
 use crate::python::env::PyEnv;
 use crate::scenario::Scenario;
 use crate::scene::scene_config;
@@ -30,23 +31,70 @@ pub struct BuiltManifold {
     pub build_time_s: f64,
 }
 
+/// How often an entry that fails to load (corrupt, truncated) is rebuilt before giving up.
+const REBUILDS: usize = 2;
+
+/// `load(path)` when the cache holds a sound entry; otherwise the lock for building it.
+/// A corrupt or truncated entry is reported through `progress`, removed and rebuilt;
+/// another process building the same entry is waited for.
+fn reuse_or_lock<T>(
+    path: &Path,
+    load: impl Fn(&Path) -> Result<T, OfflineError>,
+    progress: &mut dyn Progress,
+) -> Result<Result<T, EntryLock>, OfflineError> {
+    for _ in 0..=REBUILDS {
+        if path.is_file() {
+            match load(path) {
+                Ok(value) => return Ok(Ok(value)),
+                Err(e) => {
+                    progress.notice(&format!("cache entry unusable, rebuilding it: {e}"));
+                    std::fs::remove_file(path).map_err(|e| OfflineError::Cache {
+                        path: path.to_owned(),
+                        source: e,
+                    })?;
+                }
+            }
+        }
+        let lock =
+            lock::acquire(path, &mut |m| progress.notice(m)).map_err(|e| OfflineError::Cache {
+                path: path.to_owned(),
+                source: e,
+            })?;
+        if let Some(lock) = lock {
+            return Ok(Err(lock));
+        }
+    }
+    Err(OfflineError::Cache {
+        path: path.to_owned(),
+        source: std::io::Error::other(format!(
+            "rebuilt {REBUILDS} times and still unreadable; remove it and the .cache directory's \
+             other entries for this part, then run again"
+        )),
+    })
+}
+
 pub fn manifold(
     scenario: &Scenario,
     part: &Part,
     cache_dir: &Path,
-    progress: &mut dyn FnMut(usize),
+    progress: &mut dyn Progress,
 ) -> Result<BuiltManifold, OfflineError> {
     let spec = &scenario.manifold;
-    let path = store::cache_path(cache_dir, &part.spec, spec);
-    if path.is_file() {
-        return Ok(BuiltManifold {
-            manifold: store::load(&path)?,
-            path,
-            reused: true,
-            build_time_s: 0.0,
-        });
-    }
+    let path = store::cache_path(cache_dir, &part.spec, spec)?;
+    let _lock = match reuse_or_lock(&path, |p| Ok(store::load(p)?), progress)? {
+        Ok(manifold) => {
+            return Ok(BuiltManifold {
+                manifold,
+                path,
+                reused: true,
+                build_time_s: 0.0,
+            });
+        }
+        Err(lock) => lock,
+    };
     let started = Instant::now();
+    let total = spec.count;
+    let progress = &mut |n| progress.poses(n, total);
     let poses = match spec.sampler {
         SamplerKind::Geometric => GeometricSampler::new(part)?.sample(spec, progress)?,
         SamplerKind::Contact => contact_sample(scenario, part, progress)?,
@@ -54,7 +102,8 @@ pub fn manifold(
     let manifold = Manifold {
         meta: ManifoldMeta {
             part: part.spec.kind.name().into(),
-            part_hash: store::fingerprint(&part.spec),
+            part_hash: store::fingerprint(&part.spec)
+                .map_err(|e| policies::manifold::ManifoldError::Store(e.to_string()))?,
             clearance_mm: part.spec.clearance_mm,
             sampler: spec.sampler.name().into(),
             seed: spec.seed,
@@ -101,18 +150,28 @@ fn contact_sample(
     Ok(sampler.sample(&scenario.manifold, progress)?)
 }
 
-pub fn mlp_cache_path(cache_dir: &Path, scenario: &Scenario, manifold_path: &Path) -> PathBuf {
+/// Bumped whenever training or the file layout changes, so old weights are not reused.
+/// 1: entries carry a content hash.
+const MLP_FORMAT_VERSION: u32 = 1;
+
+pub fn mlp_cache_path(
+    cache_dir: &Path,
+    scenario: &Scenario,
+    manifold_path: &Path,
+) -> Result<PathBuf, OfflineError> {
     let key = store::fingerprint(&(
         manifold_path
             .file_name()
             .map(|n| n.to_string_lossy().into_owned()),
         &scenario.projection.mlp,
         &scenario.projection.scale,
-    ));
-    cache_dir.join(format!(
+        MLP_FORMAT_VERSION,
+    ))
+    .map_err(|e| policies::manifold::ManifoldError::Store(e.to_string()))?;
+    Ok(cache_dir.join(format!(
         "mlp-{}-{key}.safetensors",
         scenario.part.kind.name()
-    ))
+    )))
 }
 
 #[derive(Debug)]
@@ -129,25 +188,28 @@ pub fn mlp(
     kd: &KdProjection,
     manifold_path: &Path,
     cache_dir: &Path,
-    progress: &mut dyn FnMut(usize, f64),
+    progress: &mut dyn Progress,
 ) -> Result<TrainedMlp, OfflineError> {
-    let path = mlp_cache_path(cache_dir, scenario, manifold_path);
-    if path.is_file() {
-        let (mlp, _) = MlpProjection::load(&path)?;
-        return Ok(TrainedMlp {
-            mlp,
-            path,
-            reused: true,
-            report: None,
-            train_time_s: 0.0,
-        });
-    }
+    let path = mlp_cache_path(cache_dir, scenario, manifold_path)?;
+    let _lock = match reuse_or_lock(&path, |p| Ok(MlpProjection::load(p)?.0), progress)? {
+        Ok(mlp) => {
+            return Ok(TrainedMlp {
+                mlp,
+                path,
+                reused: true,
+                report: None,
+                train_time_s: 0.0,
+            });
+        }
+        Err(lock) => lock,
+    };
     let started = Instant::now();
+    let epochs = scenario.projection.mlp.epochs;
     let (mlp, report) = MlpProjection::train(
         scenario.projection.mlp.clone(),
         kd,
         &scenario.projection.scale,
-        progress,
+        &mut |epoch, loss| progress.epoch(epoch, epochs, loss),
     )?;
     let train_time_s = started.elapsed().as_secs_f64();
     let meta = BTreeMap::from([
@@ -158,8 +220,8 @@ pub fn mlp(
                 .map(|n| n.to_string_lossy().into_owned())
                 .unwrap_or_default(),
         ),
+        // No wall time here: the same training gives the same bytes.
         ("part".to_owned(), scenario.part.kind.name().to_owned()),
-        ("train_time_s".to_owned(), format!("{train_time_s:.3}")),
     ]);
     mlp.save(&path, &meta)?;
     Ok(TrainedMlp {

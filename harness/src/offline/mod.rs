@@ -6,6 +6,7 @@
 
 mod cache;
 mod eval;
+mod lock;
 
 use std::io::Write;
 use std::path::Path;
@@ -29,6 +30,11 @@ pub enum OfflineError {
     Env(#[from] crate::python::env::EnvError),
     #[error("the contact sampler's robot: {0}")]
     Robot(#[from] policies::robot::RobotError),
+    #[error("cache entry {path}: {source}")]
+    Cache {
+        path: std::path::PathBuf,
+        source: std::io::Error,
+    },
 }
 
 /// Where the offline phase reports how far it got (the CLI draws progress lines).
@@ -39,6 +45,8 @@ pub trait Progress {
     fn epoch(&mut self, epoch: usize, total: usize, loss: f64);
     /// The phase in progress ended.
     fn finish(&mut self);
+    /// Something the user should know (a cache entry rebuilt, a wait for another build).
+    fn notice(&mut self, message: &str);
 }
 
 /// Reports nothing.
@@ -49,6 +57,7 @@ impl Progress for Silent {
     fn poses(&mut self, _: usize, _: usize) {}
     fn epoch(&mut self, _: usize, _: usize, _: f64) {}
     fn finish(&mut self) {}
+    fn notice(&mut self, _: &str) {}
 }
 
 /// Builds or reuses the manifold; its one-line summary goes to `summary`.
@@ -59,8 +68,7 @@ pub fn built_manifold(
     progress: &mut dyn Progress,
     summary: &mut dyn Write,
 ) -> Result<BuiltManifold, OfflineError> {
-    let total = scenario.manifold.count;
-    let built = manifold(scenario, part, cache_dir, &mut |n| progress.poses(n, total));
+    let built = manifold(scenario, part, cache_dir, progress);
     progress.finish();
     let built = built?;
     let _ = writeln!(
@@ -91,9 +99,7 @@ pub fn trained_mlp(
     let built = built_manifold(scenario, part, cache_dir, progress, summary)?;
     let kd = KdProjection::new(built.manifold.poses, scenario.projection.scale)?;
     let cfg = &scenario.projection.mlp;
-    let trained = mlp(scenario, &kd, &built.path, cache_dir, &mut |epoch, loss| {
-        progress.epoch(epoch, cfg.epochs, loss)
-    });
+    let trained = mlp(scenario, &kd, &built.path, cache_dir, progress);
     progress.finish();
     let trained = trained?;
     let _ = writeln!(

@@ -39,14 +39,24 @@ pub fn parry_pose(pose: &Pose6) -> Pose {
 }
 
 impl GeometricSampler {
+    /// Both parts as parry compounds, after one query of each kind: parry answers
+    /// `Unsupported` only for a pair of shape types it has no algorithm for, which depends
+    /// on the types alone, so if these succeed every later query does.
     pub fn new(part: &Part) -> Result<Self, ManifoldError> {
-        Ok(Self {
+        let sampler = Self {
             peg: part.peg_compound()?,
             hole: part.hole_compound()?,
-        })
+        };
+        let (peg, hole, at) = (&sampler.peg, &sampler.hole, Pose::IDENTITY);
+        query::intersection_test(&at, peg, &at, hole)
+            .and_then(|_| query::distance(&at, peg, &at, hole))
+            .map_err(|e| ManifoldError::Sampling(format!("parry cannot query these parts: {e}")))?;
+        Ok(sampler)
     }
 
     pub fn collides(&self, pose: &Pose6) -> bool {
+        // Unreachable `Err` (checked in `new`); counting it as a collision keeps the
+        // bisection conservative.
         query::intersection_test(&parry_pose(pose), &self.peg, &Pose::IDENTITY, &self.hole)
             .map(|hit| hit.intersecting)
             .unwrap_or(true)
@@ -54,6 +64,7 @@ impl GeometricSampler {
 
     /// Distance between peg and hole at `pose`, mm (0 when touching or overlapping).
     pub fn distance(&self, pose: &Pose6) -> f64 {
+        // Unreachable `Err`, as in `collides`.
         query::distance(&parry_pose(pose), &self.peg, &Pose::IDENTITY, &self.hole)
             .map(|d| d.distance)
             .unwrap_or(0.0)

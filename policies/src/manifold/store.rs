@@ -10,13 +10,19 @@ use crate::store::{self, Tensor, TensorData};
 pub use crate::store::fingerprint;
 
 /// Where the manifold made from `part` and `spec` is cached under `cache_dir`.
-pub fn cache_path(cache_dir: &Path, part: &PartSpec, spec: &ManifoldSpec) -> PathBuf {
-    let key = fingerprint(&(part, spec, FORMAT_VERSION));
-    cache_dir.join(format!("manifold-{}-{key}.safetensors", part.kind.name()))
+pub fn cache_path(
+    cache_dir: &Path,
+    part: &PartSpec,
+    spec: &ManifoldSpec,
+) -> Result<PathBuf, ManifoldError> {
+    let key = fingerprint(&(part, spec, FORMAT_VERSION))
+        .map_err(|e| ManifoldError::Store(e.to_string()))?;
+    Ok(cache_dir.join(format!("manifold-{}-{key}.safetensors", part.kind.name())))
 }
 
-/// Bumped whenever a sampler changes what it produces, so old caches are not reused.
-const FORMAT_VERSION: u32 = 1;
+/// Bumped whenever a sampler changes what it produces or the file's layout changes, so
+/// old caches are not reused. 2: entries carry a content hash.
+const FORMAT_VERSION: u32 = 2;
 
 pub fn save(path: &Path, manifold: &Manifold) -> Result<(), ManifoldError> {
     let flat: Vec<f64> = manifold.poses.iter().flatten().copied().collect();

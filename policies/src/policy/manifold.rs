@@ -76,7 +76,7 @@ impl Policy for ManifoldPolicy<'_> {
         belief.observed.clone_from(&observations);
         belief.registered_at_s = session.time_s();
         if observations.is_empty() {
-            return Ok(Finish::SearchFailed);
+            return Ok(Finish::NoObservations);
         }
         // From the frame stage 2 moved about: with `measured` or `registered` it is closer to
         // the hole than the initial estimate, and Algorithm 1 only needs a starting point.

@@ -32,6 +32,8 @@ pub enum Finish {
     Pushed { advanced_m: f64 },
     /// The search found no partial insertion within its budget.
     SearchFailed,
+    /// A partial insertion, but the observation collection sensed no contact to register.
+    NoObservations,
 }
 
 /// What the policy came to believe, filled in as it goes (kept even if a limit stops it).
