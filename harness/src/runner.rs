@@ -160,67 +160,13 @@ impl<C: TrialCell> std::fmt::Debug for TrialRunner<C> {
 
 #[cfg(test)]
 mod tests {
-    use nalgebra::Isometry3;
-    use policies::robot::{Command, ControlMode, Robot, RobotError, RobotState};
     use reports::Outcome;
 
     use super::*;
+    use crate::trial::standin_cell::StandInCell;
 
-    /// A stand-in cell without a simulator: the peg tip goes exactly where it is commanded
-    /// and nothing is ever touched (or, with `fail_reset`, the cell cannot be reset).
-    struct FreeSpace {
-        state: RobotState,
-        fail_reset: bool,
-    }
-
-    impl FreeSpace {
-        fn new(fail_reset: bool) -> Self {
-            let pose = Isometry3::identity();
-            Self {
-                state: RobotState {
-                    time_s: 0.0,
-                    q: [0.0; 7],
-                    flange: pose,
-                    peg: pose,
-                    wrench: [0.0; 6],
-                    contact: false,
-                    penetration_m: 0.0,
-                },
-                fail_reset,
-            }
-        }
-    }
-
-    impl Robot for FreeSpace {
-        fn command(&mut self, command: &Command) -> Result<RobotState, RobotError> {
-            self.state.time_s += command.duration_s;
-            if let ControlMode::CartesianImpedance { target, .. } = &command.mode {
-                self.state.peg = *target;
-                self.state.flange = *target;
-            }
-            Ok(self.state.clone())
-        }
-    }
-
-    impl TrialCell for FreeSpace {
-        fn reset(
-            &mut self,
-            _seed: u64,
-            _hole: &Isometry3<f64>,
-            peg_start: &Isometry3<f64>,
-        ) -> Result<RobotState, RobotError> {
-            if self.fail_reset {
-                return Err(RobotError::Backend("no scene".into()));
-            }
-            self.state.time_s = 0.0;
-            self.state.peg = *peg_start;
-            Ok(self.state.clone())
-        }
-    }
-
-    fn runner(cell: FreeSpace, run_dir: &std::path::Path) -> TrialRunner<FreeSpace> {
-        // No hole error: the believed hole is the true one, so a peg that follows its
-        // setpoints reaches full depth.
+    fn runner(cell: StandInCell, run_dir: &std::path::Path) -> TrialRunner<StandInCell> {
+        // No hole error: the believed hole is the true one.
         let scenario = Scenario::parse(
             "name: stand-in\npart: {kind: gear, clearance_mm: 0.3}\n\
              hole: {error_xy_mm: 0, error_rotation_deg: 0}\n",
@@ -242,7 +188,7 @@ mod tests {
     #[test]
     fn the_runner_runs_a_trial_and_its_log_in_any_cell() {
         let dir = tempfile::tempdir().unwrap();
-        let mut runner = runner(FreeSpace::new(false), dir.path());
+        let mut runner = runner(StandInCell::new(15.0), dir.path());
         let task = Task {
             trial: 0,
             policy: PolicyKind::Direct,
@@ -251,28 +197,26 @@ mod tests {
         let r = &done.record;
         assert_eq!(r.outcome, Outcome::Inserted, "{}", r.reason);
         assert!(r.partial_insertion);
-        assert!(r.depth_mm >= 15.0 - 0.5, "{}", r.depth_mm);
-        // Descent, the 10 s wiggle and a push that never stalls (nothing resists).
-        assert!(
-            r.sim_time_s > 20.0 && r.sim_time_s < 25.0,
-            "{}",
-            r.sim_time_s
-        );
         assert!(runner.log_path(task).is_file());
+        assert!(done.wall_time_s > 0.0);
     }
 
     #[test]
-    fn a_cell_that_cannot_reset_gives_an_error_record() {
+    fn a_cell_that_cannot_reset_gives_an_error_record_and_a_log() {
         let dir = tempfile::tempdir().unwrap();
-        let mut runner = runner(FreeSpace::new(true), dir.path());
-        let done = runner
-            .run(Task {
-                trial: 1,
-                policy: PolicyKind::Direct,
-            })
-            .unwrap();
+        let mut cell = StandInCell::new(15.0);
+        cell.fail_reset = Some("no scene".into());
+        let mut runner = runner(cell, dir.path());
+        let task = Task {
+            trial: 1,
+            policy: PolicyKind::Direct,
+        };
+        let done = runner.run(task).unwrap();
         assert_eq!(done.record.outcome, Outcome::Error);
         assert_eq!(done.record.reason, "no scene");
-        assert_eq!(done.record.sim_time_s, 0.0);
+        assert!(
+            runner.log_path(task).is_file(),
+            "the log holds the failed result"
+        );
     }
 }

@@ -225,10 +225,139 @@ fn robot_failure(error: &RobotError) -> (Outcome, String) {
     }
 }
 
+/// A trial cell around the stand-in robot (no simulator), for the harness's own tests.
+#[cfg(test)]
+pub(crate) mod standin_cell {
+    use nalgebra::Isometry3;
+    use policies::robot::{Command, Robot, RobotError, RobotState};
+    use policies::standin::{StandInHole, StandInRobot};
+
+    use super::TrialCell;
+
+    #[derive(Debug)]
+    pub struct StandInCell {
+        pub robot: StandInRobot,
+        /// The hole's depth, mm (may differ from the scenario's, to make a peg stall).
+        pub depth_mm: f64,
+        /// `reset` fails with this backend error.
+        pub fail_reset: Option<String>,
+    }
+
+    impl StandInCell {
+        pub fn new(depth_mm: f64) -> Self {
+            let hole = StandInHole {
+                pose: Isometry3::identity(),
+                depth_mm,
+                capture_mm: 0.3,
+                clearance_mm: 0.3,
+            };
+            Self {
+                robot: StandInRobot::new(hole, Isometry3::identity()),
+                depth_mm,
+                fail_reset: None,
+            }
+        }
+    }
+
+    impl Robot for StandInCell {
+        fn command(&mut self, command: &Command) -> Result<RobotState, RobotError> {
+            self.robot.command(command)
+        }
+    }
+
+    impl TrialCell for StandInCell {
+        fn reset(
+            &mut self,
+            _seed: u64,
+            hole: &Isometry3<f64>,
+            peg_start: &Isometry3<f64>,
+        ) -> Result<RobotState, RobotError> {
+            if let Some(message) = &self.fail_reset {
+                return Err(RobotError::Backend(message.clone()));
+            }
+            self.robot.hole.pose = *hole;
+            self.robot.hole.depth_mm = self.depth_mm;
+            Ok(self.robot.reset(*peg_start))
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
+    use super::standin_cell::StandInCell;
     use super::*;
     use std::path::Path;
+
+    /// Runs the direct policy on the stand-in with the true hole at `hole_error` from the
+    /// nominal one.
+    fn outcome(cell: &mut StandInCell, extra: &str, hole_error: [f64; 6]) -> TrialRecord {
+        let text = format!("name: t\npart: {{kind: gear, clearance_mm: 0.3}}\n{extra}");
+        let scenario = Scenario::parse(&text, Path::new("t.yaml")).unwrap();
+        let part = Part::build(&scenario.part).unwrap();
+        let spec = TrialSpec {
+            index: 0,
+            seed: 1,
+            hole_error: PoseVec(hole_error),
+        };
+        run_trial(cell, &scenario, &part, &spec, PolicyKind::Direct, None).record
+    }
+
+    #[test]
+    fn each_way_a_trial_ends_is_classified_with_its_reason() {
+        let on_spiral = [2.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let r = outcome(&mut StandInCell::new(15.0), "", on_spiral);
+        assert_eq!(r.outcome, Outcome::Inserted, "{}", r.reason);
+        assert_eq!(r.reason, "reached 15.00 mm of 15.00 mm");
+        assert!(r.partial_insertion);
+        assert!((r.hole_error[0] - 2.0).abs() < 1e-12);
+
+        // A floor at 10 mm in a 15 mm part: the push stalls short of it.
+        let r = outcome(&mut StandInCell::new(10.0), "", on_spiral);
+        assert_eq!(r.outcome, Outcome::Jammed, "{}", r.reason);
+        assert_eq!(r.reason, "peg stopped advancing at 10.00 mm of 15.00 mm");
+
+        // The 10 N wiggle push against an 8 N limit.
+        let r = outcome(
+            &mut StandInCell::new(15.0),
+            "success: {jam_force_n: 8}\n",
+            on_spiral,
+        );
+        assert_eq!(r.outcome, Outcome::Jammed, "{}", r.reason);
+        assert!(r.reason.contains("exceeded the jam limit"), "{}", r.reason);
+        assert!(r.peak_force_n > 8.0);
+
+        // Beyond the spiral's 8 mm.
+        let far = [9.5, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let r = outcome(&mut StandInCell::new(15.0), "", far);
+        assert_eq!(r.outcome, Outcome::Timeout, "{}", r.reason);
+        assert_eq!(
+            r.reason,
+            "search found no partial insertion within its budget"
+        );
+        assert!(!r.partial_insertion);
+
+        // The trial's own time limit, in the middle of the wiggle.
+        let r = outcome(
+            &mut StandInCell::new(15.0),
+            "success: {time_limit_s: 5}\n",
+            on_spiral,
+        );
+        assert_eq!(r.outcome, Outcome::Timeout, "{}", r.reason);
+        assert!(r.reason.starts_with("time limit reached"), "{}", r.reason);
+
+        let mut unstable = StandInCell::new(15.0);
+        unstable.robot.unstable_from_s = Some(1.0);
+        let r = outcome(&mut unstable, "", on_spiral);
+        assert_eq!(r.outcome, Outcome::SimFault, "{}", r.reason);
+        assert!(r.reason.contains("unstable at t=1.000"), "{}", r.reason);
+
+        let mut broken = StandInCell::new(15.0);
+        broken.fail_reset = Some("Traceback: no scene".into());
+        let r = outcome(&mut broken, "", on_spiral);
+        assert_eq!(r.outcome, Outcome::Error);
+        assert_eq!(r.reason, "Traceback: no scene");
+        assert_eq!(r.sim_time_s, 0.0);
+    }
 
     fn scenario(seed: u64) -> Scenario {
         let text = format!("name: t\nseed: {seed}\npart: {{kind: gear, clearance_mm: 0.3}}\n");

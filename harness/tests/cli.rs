@@ -291,6 +291,35 @@ fn manifold_build_caches_and_eval_reports_errors_and_times() {
         out.contains("held-out queries: 200") && out.contains("time per 100 poses: kd-tree"),
         "{out}"
     );
+    // The figures: finite, non-negative errors; positive times.
+    let figures = |prefix: &str| -> Vec<f64> {
+        let line = out.lines().find(|l| l.starts_with(prefix)).unwrap();
+        line[prefix.len()..]
+            .split(|c: char| c.is_whitespace() || c == ',')
+            .filter_map(|w| w.parse::<f64>().ok())
+            .collect()
+    };
+    for row in ["mlp", "no projection"] {
+        let errors = figures(row);
+        assert_eq!(errors.len(), 4, "{row}: {out}");
+        assert!(
+            errors.iter().all(|e| e.is_finite() && *e >= 0.0),
+            "{row}: {out}"
+        );
+        assert!(
+            errors[0] > 0.0,
+            "{row}: no translation error at all is not an error: {out}"
+        );
+    }
+    // Held-out inputs are 1 mm / 1 deg offsets: their error before projection is of
+    // that order.
+    let unprojected = figures("no projection");
+    assert!(unprojected[0] > 0.05 && unprojected[0] < 1.0, "{out}");
+    let times = figures("time per 100 poses: kd-tree");
+    assert!(
+        times.len() == 2 && times.iter().all(|t| *t > 0.0 && *t < 1000.0),
+        "{out}"
+    );
     let files: Vec<String> = std::fs::read_dir(&cache)
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
@@ -494,28 +523,48 @@ fn manifold_policy_runs_paired_with_the_baseline_and_prints_table_one() {
             .find(|r| r.policy == "direct" && r.trial == m.trial)
             .unwrap();
         assert_eq!(d.hole_error, m.hole_error);
+        assert_eq!(d.partial_insertion, m.partial_insertion, "the same search");
         let log = read_mcap(&dir.join(format!("mcap/trial{:04}-manifold.mcap", m.trial)));
         assert_eq!(log["problems"], Value::Array(vec![]));
-        if m.observations > 0 {
-            assert!(m.registration_iterations >= 1);
-            assert_ne!(
-                m.estimate_error, d.estimate_error,
-                "registration changed the estimate"
-            );
-            // Every iteration's estimate is logged, as a transform and as a message.
-            assert_eq!(log["topics"]["/registration"], m.registration_iterations);
-            assert_eq!(log["estimates"], m.registration_iterations);
-            assert_eq!(log["schemas"]["/tf_estimate"], "foxglove.FrameTransform");
-            assert_eq!(log["topics"]["/observations"], 1);
-        }
     }
-    let timing = std::fs::read_to_string(dir.join("timing.jsonl")).unwrap();
+    // Seed 3's trial 1 reaches a partial insertion (trial 0's search does not): from
+    // there the policy must collect, register and log it.
+    let registered: Vec<_> = manifold.iter().filter(|m| m.partial_insertion).collect();
     assert!(
-        timing
-            .lines()
-            .any(|l| l.contains("\"registration_time_s\":") && !l.contains("null"))
-            || manifold.iter().all(|m| m.observations == 0)
+        !registered.is_empty(),
+        "no manifold trial reached a partial insertion: {manifold:?}"
     );
+    for m in &registered {
+        let d = records
+            .iter()
+            .find(|r| r.policy == "direct" && r.trial == m.trial)
+            .unwrap();
+        assert!(m.observations >= 10, "{} observations", m.observations);
+        assert!(m.registration_iterations >= 1);
+        assert_ne!(
+            m.estimate_error, d.estimate_error,
+            "registration changed the estimate"
+        );
+        let log = read_mcap(&dir.join(format!("mcap/trial{:04}-manifold.mcap", m.trial)));
+        // Every iteration's estimate is logged, as a transform and as a message.
+        assert_eq!(log["topics"]["/registration"], m.registration_iterations);
+        assert_eq!(log["estimates"], m.registration_iterations);
+        assert_eq!(log["schemas"]["/tf_estimate"], "foxglove.FrameTransform");
+        assert_eq!(log["topics"]["/observations"], 1);
+    }
+    let timing: Vec<Value> = std::fs::read_to_string(dir.join("timing.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    for m in &registered {
+        let t = timing
+            .iter()
+            .find(|t| t["trial"] == m.trial && t["policy"] == "manifold")
+            .unwrap();
+        let seconds = t["registration_time_s"].as_f64().unwrap();
+        assert!(seconds > 0.0 && seconds < 10.0, "{seconds}");
+    }
 }
 
 /// The summary `read_mcap.py` prints for one file.
@@ -704,7 +753,35 @@ fn pybullet_backend_runs_end_to_end_from_the_flag() {
     let records = harness::rundir::read_records(&dir.join("results.jsonl")).unwrap();
     assert_eq!(records.len(), 1);
     assert_eq!(records[0].backend, "pybullet");
-    assert!(records[0].sim_time_s > 0.0 && records[0].reason.len() > 3);
+    // The engine ran the trial to one of the policy's own ends, not to a fault.
+    let r = &records[0];
+    assert!(
+        !matches!(
+            r.outcome,
+            reports::Outcome::Error | reports::Outcome::SimFault
+        ),
+        "{:?}: {}",
+        r.outcome,
+        r.reason
+    );
+    let known = [
+        "reached ",
+        "peg stopped advancing",
+        "search found no",
+        "contact force",
+        "time limit",
+    ];
+    assert!(
+        known.iter().any(|k| r.reason.starts_with(k)),
+        "{}",
+        r.reason
+    );
+    assert!(r.sim_time_s > 1.0, "{}", r.sim_time_s);
+    assert!(
+        r.max_penetration_mm.is_finite() && r.max_penetration_mm < 0.3,
+        "{}",
+        r.max_penetration_mm
+    );
     let log = read_mcap(&dir.join("mcap/trial0000-direct.mcap"));
     assert_eq!(log["metadata"]["trial"]["backend"], "pybullet");
     assert_eq!(log["problems"], Value::Array(vec![]));
@@ -1004,6 +1081,39 @@ fn bench_prints_every_figure_as_a_ratio() {
         "ratio mlp / kd-tree",
     ] {
         assert!(out.contains(needle), "{needle} missing:\n{out}");
+    }
+    // The figures themselves: finite, positive and plausible (a NaN or 0 fails).
+    let numbers = |prefix: &str| -> Vec<f64> {
+        let line = out
+            .lines()
+            .find(|l| l.starts_with(prefix))
+            .unwrap_or_else(|| panic!("no line starting {prefix:?}:\n{out}"));
+        line[prefix.len()..]
+            .split(|c: char| c.is_whitespace() || c == ',' || c == ':' || c == '(' || c == ')')
+            .filter_map(|w| w.parse::<f64>().ok())
+            .collect()
+    };
+    let within = |v: f64, lo: f64, hi: f64, what: &str| {
+        assert!(v.is_finite() && v > lo && v < hi, "{what} = {v}:\n{out}");
+    };
+    for backend in ["mujoco", "pybullet"] {
+        let [steps, real_time, boundary, wall] = numbers(backend)[..] else {
+            panic!("{backend}: four figures wanted:\n{out}");
+        };
+        within(steps, 100.0, 1e6, "physics steps/s");
+        within(real_time, 0.01, 1000.0, "real-time factor");
+        within(boundary, 0.0, 100.0, "Python boundary %");
+        within(wall, 0.0, 600.0, "wall s/trial");
+    }
+    for jobs in ["-j 1:", "-j 2:"] {
+        within(numbers(jobs)[0], 0.1, 10_000.0, "trials per minute");
+    }
+    within(numbers("ratio -j 2 / -j 1:")[0], 0.2, 4.0, "-j 2 / -j 1");
+    for row in ["kd-tree (2000 poses)", "mlp 4 x 256"] {
+        let figures = numbers(row);
+        assert_eq!(figures.len(), 2, "{row}: {figures:?}");
+        within(figures[0], 0.0, 1000.0, "projection ms");
+        within(figures[1], 0.0, 60_000.0, "registration ms");
     }
 }
 

@@ -14,4 +14,5 @@ pub mod robot;
 pub mod se3;
 pub mod search;
 pub mod session;
+pub mod standin;
 pub mod store;

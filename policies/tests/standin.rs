@@ -1,0 +1,279 @@
+//! The policy logic against the stand-in robot (no simulator): the session's limits and
+//! peaks, the primitives, the shared search and both policies, each asserting what the
+//! logic must do with a robot that behaves exactly as modelled.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+use policies::collect::CollectParams;
+use policies::manifold::Pose6;
+use policies::policy::direct::{DirectParams, DirectPolicy};
+use policies::policy::manifold::{ManifoldPolicy, ManifoldPolicyParams};
+use policies::policy::{Belief, Finish, Policy};
+use policies::pose::local_translation;
+use policies::primitives::{self, PushParams};
+use policies::projection::{Projection, ProjectionError};
+use policies::search::{self, SearchParams};
+use policies::session::{Limits, Session, Stop};
+use policies::standin::{StandInHole, StandInRobot};
+
+const PERIOD_S: f64 = 0.004;
+
+fn hole_at(x_mm: f64, y_mm: f64) -> StandInHole {
+    StandInHole {
+        pose: Isometry3::from_parts(
+            Translation3::new(0.55 + x_mm * 1e-3, y_mm * 1e-3, 0.1),
+            UnitQuaternion::identity(),
+        ),
+        depth_mm: 15.0,
+        capture_mm: 0.3,
+        clearance_mm: 0.3,
+    }
+}
+
+/// The robot's belief: the hole at its nominal pose.
+fn nominal() -> Isometry3<f64> {
+    Isometry3::translation(0.55, 0.0, 0.1)
+}
+
+fn limits(jam_force_n: f64, time_limit_s: f64) -> Limits {
+    Limits {
+        jam_force_n,
+        time_limit_s,
+        jam_filter_s: 0.02,
+    }
+}
+
+/// A robot over `hole`, its tip 5 mm above the nominal mouth.
+fn robot(hole: StandInHole) -> StandInRobot {
+    StandInRobot::new(hole, SearchParams::default().start_pose(&nominal()))
+}
+
+fn session(robot: &mut StandInRobot, limits: Limits) -> Session<'_> {
+    let initial = robot.state.clone();
+    Session::new(robot, limits, PERIOD_S, 1.0, initial)
+}
+
+fn depth_mm(session: &Session<'_>, hole: &StandInHole) -> f64 {
+    -(hole.pose.inverse() * session.state.peg).translation.z * 1e3
+}
+
+#[test]
+fn the_session_stops_at_the_jam_force_and_tracks_the_peak() {
+    let hole = hole_at(3.0, 0.0); // not under the peg: it lands on the block top
+    let mut r = robot(hole);
+    let mut s = session(&mut r, limits(20.0, 60.0));
+    let stiffness = [1000.0; 6];
+    // Press ever harder on the top face: 1 mm below it is 1 N at k = 1000 N/m.
+    let mut stop = None;
+    for k in 0..2000 {
+        let target = nominal() * local_translation(0.0, 0.0, -(k as f64) * 0.05e-3);
+        if let Err(e) = s.impedance(target, stiffness) {
+            stop = Some(e);
+            break;
+        }
+    }
+    match stop {
+        Some(Stop::ForceLimit { force_n, .. }) => assert!(force_n > 20.0 && force_n < 22.0),
+        other => panic!("wanted the jam force to stop it, got {other:?}"),
+    }
+    assert!(s.peak_force_n > 20.0, "{}", s.peak_force_n);
+}
+
+#[test]
+fn the_session_stops_at_the_time_limit() {
+    let mut r = robot(hole_at(0.0, 0.0));
+    let mut s = session(&mut r, limits(60.0, 0.1));
+    let held = s.state.peg;
+    let stop = loop {
+        if let Err(e) = s.impedance(held, [1000.0; 6]) {
+            break e;
+        }
+    };
+    assert!(matches!(stop, Stop::TimeLimit { .. }), "{stop:?}");
+    // The first control period that ends past the limit stops it.
+    assert!(
+        s.time_s() > 0.1 && s.time_s() <= 0.1 + PERIOD_S + 1e-12,
+        "{}",
+        s.time_s()
+    );
+}
+
+#[test]
+fn descending_onto_the_block_reports_contact_and_into_the_hole_does_not() {
+    let start = local_translation(0.0, 0.0, 5e-3);
+    let mut r = robot(hole_at(3.0, 0.0));
+    let mut s = session(&mut r, limits(60.0, 60.0));
+    let touched =
+        primitives::descend_until_contact(&mut s, &nominal(), &start, 0.01, 8e-3, [1000.0; 6])
+            .unwrap();
+    assert!(touched);
+    let z = primitives::measured_rel(&s, &nominal()).translation.z;
+    assert!(z.abs() < 1e-9, "stopped on the top face, got {z}");
+
+    let hole = hole_at(0.0, 0.0);
+    let mut r = robot(hole.clone());
+    let mut s = session(&mut r, limits(60.0, 60.0));
+    let touched =
+        primitives::descend_until_contact(&mut s, &nominal(), &start, 0.01, 8e-3, [1000.0; 6])
+            .unwrap();
+    assert!(!touched, "aligned: the peg slides in without touching");
+    assert!(
+        (depth_mm(&s, &hole) - 3.0).abs() < 0.05,
+        "{}",
+        depth_mm(&s, &hole)
+    );
+}
+
+#[test]
+fn the_search_finds_an_offset_hole_and_records_when() {
+    for (x, y) in [(0.0, 0.0), (3.0, 0.0), (-2.0, 1.5)] {
+        let hole = hole_at(x, y);
+        let mut r = robot(hole.clone());
+        let mut s = session(&mut r, limits(60.0, 60.0));
+        let found =
+            search::reach_partial_insertion(&mut s, &nominal(), &SearchParams::default()).unwrap();
+        assert!(found, "hole at ({x}, {y}) mm");
+        let at = s.partial_insertion_at_s.unwrap();
+        assert_eq!(at, s.time_s());
+        assert!(depth_mm(&s, &hole) > 1.0, "{}", depth_mm(&s, &hole));
+    }
+}
+
+#[test]
+fn the_search_gives_up_on_a_hole_beyond_its_radius_within_its_budget() {
+    let hole = hole_at(9.5, 0.0); // spiral turns back at 8 mm
+    let mut r = robot(hole.clone());
+    let mut s = session(&mut r, limits(60.0, 60.0));
+    let params = SearchParams::default();
+    let found = search::reach_partial_insertion(&mut s, &nominal(), &params).unwrap();
+    assert!(!found);
+    assert_eq!(s.partial_insertion_at_s, None);
+    // Descent (about 0.5 s) plus the spiral's budget.
+    assert!(s.time_s() > params.max_time_s && s.time_s() < params.max_time_s + 1.5);
+    assert!(depth_mm(&s, &hole) <= 0.0);
+}
+
+#[test]
+fn the_push_stops_when_the_peg_stalls_on_the_floor() {
+    let hole = hole_at(0.0, 0.0);
+    let mut r = robot(hole.clone());
+    let mut s = session(&mut r, limits(60.0, 60.0));
+    let axis = s.state.peg;
+    let advanced =
+        primitives::push_along_axis(&mut s, &axis, &PushParams::default(), [1000.0; 6]).unwrap();
+    // From 5 mm above the mouth to the 15 mm floor.
+    assert!((advanced * 1e3 - 20.0).abs() < 0.01, "{}", advanced * 1e3);
+    assert!((depth_mm(&s, &hole) - 15.0).abs() < 1e-6);
+    assert!(
+        s.time_s() < 5.0,
+        "stall detection ended it, not the push's time budget"
+    );
+}
+
+#[test]
+fn the_direct_policy_inserts_an_offset_hole_and_jams_on_a_low_limit() {
+    // On the spiral's path (its radius is 2 mm at angle 0): the search finds it.
+    let hole = hole_at(2.0, 0.0);
+    let search = SearchParams::default();
+    let params = DirectParams::default();
+    let policy = DirectPolicy {
+        search: &search,
+        params: &params,
+    };
+    let mut r = robot(hole.clone());
+    let mut s = session(&mut r, limits(60.0, 60.0));
+    let finish = policy
+        .run(&mut s, &nominal(), &mut Belief::default())
+        .unwrap();
+    assert!(matches!(finish, Finish::Pushed { .. }), "{finish:?}");
+    assert!((depth_mm(&s, &hole) - 15.0).abs() < 1e-6);
+    // Its 10 N wiggle push trips an 8 N jam limit once the floor holds the peg.
+    let mut r = robot(hole);
+    let mut s = session(&mut r, limits(8.0, 60.0));
+    let stop = policy
+        .run(&mut s, &nominal(), &mut Belief::default())
+        .unwrap_err();
+    assert!(matches!(stop, Stop::ForceLimit { .. }), "{stop:?}");
+}
+
+/// Projects every pose onto itself: registration then keeps its starting estimate.
+struct Identity;
+
+impl Projection for Identity {
+    fn project(&self, queries: &[Pose6]) -> Result<Vec<Pose6>, ProjectionError> {
+        Ok(queries.to_vec())
+    }
+    fn name(&self) -> &'static str {
+        "identity"
+    }
+}
+
+#[test]
+fn the_manifold_policy_collects_registers_and_inserts() {
+    let hole = hole_at(1.0, 1.0);
+    let search = SearchParams::default();
+    let params = ManifoldPolicyParams::default();
+    let policy = ManifoldPolicy {
+        search: &search,
+        params: &params,
+        projection: &Identity,
+    };
+    let mut r = robot(hole.clone());
+    // The stand-in's walls push back with the commanded lateral stiffness only (500 N/m
+    // in stage 1: 0.35 N at the spiral's 0.7 mm over-travel; it has no tilt torques), so
+    // its contact flag is set lower than the simulator's 2 N.
+    r.contact_threshold_n = 0.1;
+    let mut s = session(&mut r, limits(60.0, 60.0));
+    let mut belief = Belief::default();
+    let finish = policy.run(&mut s, &nominal(), &mut belief).unwrap();
+    assert!(matches!(finish, Finish::Pushed { .. }), "{finish:?}");
+    // The walls are touched all through the collection: a full set.
+    assert_eq!(belief.observations, CollectParams::default().observations);
+    assert_eq!(belief.observed.len(), belief.observations);
+    let registration = belief.registration.as_ref().unwrap();
+    assert!(registration.iterations >= 1);
+    assert!(belief.registered_at_s > s.partial_insertion_at_s.unwrap());
+    assert!((depth_mm(&s, &hole) - 15.0).abs() < 1e-6);
+}
+
+#[test]
+fn a_manifold_policy_that_senses_nothing_says_so() {
+    let hole = hole_at(0.0, 0.0);
+    let search = SearchParams::default();
+    // A contact flag that never rises: nothing is observed.
+    let params = ManifoldPolicyParams::default();
+    let policy = ManifoldPolicy {
+        search: &search,
+        params: &params,
+        projection: &Identity,
+    };
+    let mut r = robot(hole);
+    r.contact_threshold_n = f64::INFINITY;
+    let mut s = session(&mut r, limits(60.0, 60.0));
+    let mut belief = Belief::default();
+    let finish = policy.run(&mut s, &nominal(), &mut belief).unwrap();
+    assert_eq!(finish, Finish::NoObservations);
+    assert!(s.partial_insertion_at_s.is_some());
+    assert_eq!(belief.observations, 0);
+}
+
+#[test]
+fn an_unstable_robot_ends_the_policy_with_its_error() {
+    let mut r = robot(hole_at(0.0, 0.0));
+    r.unstable_from_s = Some(0.2);
+    let search = SearchParams::default();
+    let params = DirectParams::default();
+    let policy = DirectPolicy {
+        search: &search,
+        params: &params,
+    };
+    let mut s = session(&mut r, limits(60.0, 60.0));
+    let stop = policy
+        .run(&mut s, &nominal(), &mut Belief::default())
+        .unwrap_err();
+    assert!(
+        matches!(&stop, Stop::Robot(policies::robot::RobotError::Unstable(m)) if m.contains("0.20")),
+        "{stop:?}"
+    );
+}
