@@ -438,16 +438,22 @@ fn concurrent_builds_of_one_entry_build_it_once() {
 }
 
 #[test]
-fn runs_started_together_into_one_out_get_their_own_directories() {
+fn runs_started_together_share_a_cache_and_an_out_without_collisions() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("out");
     let cache = tmp.path().join("cache");
+    // The manifold policy on a kd-tree: both runs need the same cache entry at once.
+    let scenario = write_scenario(
+        tmp.path(),
+        "name: together\nseed: 3\ntrials: 1\npart: {kind: gear, clearance_mm: 0.3, depth_mm: 8}\n\
+         hole: {error_xy_mm: 1.0, error_rotation_deg: 0.5}\npolicies: [manifold]\n\
+         manifold_policy: {collect: {target_depth_mm: 4}}\n\
+         manifold: {count: 3000}\nprojection: {kind: kdtree}\nsuccess: {time_limit_s: 30}\n",
+    );
     let spawn = || {
         harness_command(&[
             "run",
-            "scenarios/smoke.yaml",
-            "--trials",
-            "1",
+            scenario.to_str().unwrap(),
             "-j",
             "1",
             "--out",
@@ -460,9 +466,23 @@ fn runs_started_together_into_one_out_get_their_own_directories() {
         .unwrap()
     };
     let (a, b) = (spawn(), spawn());
-    for o in [a.wait_with_output().unwrap(), b.wait_with_output().unwrap()] {
+    let outputs = [a.wait_with_output().unwrap(), b.wait_with_output().unwrap()];
+    for o in &outputs {
         assert!(o.status.success(), "{}", text(&o.stderr));
     }
+    let built = outputs
+        .iter()
+        .filter(|o| text(&o.stderr).contains("), built in"))
+        .count();
+    assert_eq!(
+        built, 1,
+        "one run builds the manifold, the other waits for it"
+    );
+    assert_eq!(
+        cache_files(&cache).len(),
+        1,
+        "one entry, no lock or temporary file"
+    );
     let mut dirs: Vec<PathBuf> = std::fs::read_dir(&out)
         .unwrap()
         .map(|e| e.unwrap().path())
