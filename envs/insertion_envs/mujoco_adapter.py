@@ -91,10 +91,11 @@ class MujocoAdapter:
         self.flange = m.site("flange").id
         self.hole_mocap = m.body("hole").mocapid[0]
         self.peg_geoms = {m.geom(f"peg_{k}").id for k in range(len(config["peg_pieces"]))}
+        self.peg_body = m.body(robot.FLANGE_LINK).id
+        self.peg_root = m.body_rootid[self.peg_body]
         self._jacp = np.zeros((3, m.nv))
         self._jacr = np.zeros((3, m.nv))
         self._mass = np.zeros((m.nv, m.nv))
-        self._force = np.zeros(6)
 
     # --- state -----------------------------------------------------------------
     def q(self):
@@ -164,23 +165,20 @@ class MujocoAdapter:
 
     def contact_wrench(self):
         """Force and torque that the hole exerts on the peg: world frame, torque about the
-        flange origin."""
+        flange origin.
+
+        MuJoCo's own sum (``mj_rnePostConstraint``'s ``cfrc_ext``) of the constraint forces
+        on link 7: only the peg's geoms collide on that body, so it is the peg's contact
+        wrench, in C rather than a Python loop over contacts (equal to the per-contact sum
+        to rounding: envs/tests/test_env.py)."""
         d = self.data
-        origin = d.site_xpos[self.flange]
-        wrench = np.zeros(6)
-        for i in range(d.ncon):
-            c = d.contact[i]
-            if c.geom1 in self.peg_geoms:
-                sign = -1.0  # the force in the contact frame acts on geom2
-            elif c.geom2 in self.peg_geoms:
-                sign = 1.0
-            else:
-                continue
-            mujoco.mj_contactForce(self.model, d, i, self._force)
-            f = sign * (c.frame.reshape(3, 3).T @ self._force[:3])
-            wrench[:3] += f
-            wrench[3:] += np.cross(c.pos - origin, f)
-        return wrench
+        if d.ncon == 0:
+            return np.zeros(6)
+        mujoco.mj_rnePostConstraint(self.model, d)
+        torque_at_com, force = d.cfrc_ext[self.peg_body, :3], d.cfrc_ext[self.peg_body, 3:]
+        # cfrc_ext is a spatial force about the subtree centre of mass of the robot's root.
+        lever = d.subtree_com[self.peg_root] - d.site_xpos[self.flange]
+        return np.concatenate([force, torque_at_com + np.cross(lever, force)])
 
     def warnings(self):
         """Names of the MuJoCo warnings raised since the last call (then cleared)."""

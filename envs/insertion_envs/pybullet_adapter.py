@@ -238,8 +238,9 @@ class PybulletAdapter:
         )
         pybullet.stepSimulation(physicsClientId=c)
         self._time += self.dt
-        # Only peg links carry shapes on the robot, so every robot contact is the peg's.
-        self._contacts = [pt for hole in self.holes for pt in pybullet.getContactPoints(self.body, hole, physicsClientId=c)]
+        # Only peg links carry shapes on the robot and only the block's bodies can touch
+        # them, so every contact of the robot is a peg/hole contact: one call for all.
+        self._contacts = pybullet.getContactPoints(bodyA=self.body, physicsClientId=c)
         self._read_joints()
 
     # --- contact ----------------------------------------------------------------
@@ -249,23 +250,22 @@ class PybulletAdapter:
     def penetration(self):
         if not self._contacts:
             return 0.0
-        return max(0.0, -min(c[8] for c in self._contacts))
+        return max(0.0, -min(pt[8] for pt in self._contacts))
 
     def contact_wrench(self):
         """Force and torque that the hole exerts on the peg: world frame, torque about the
-        flange origin."""
+        flange origin (one array expression over the step's contact points)."""
+        if not self._contacts:
+            return np.zeros(6)
         origin, _ = self.flange_pose()
-        wrench = np.zeros(6)
-        for c in self._contacts:
-            # Body A is the robot (the peg link); the normal points from B (hole) to A.
-            f = (
-                np.asarray(c[7]) * c[9]
-                + np.asarray(c[11]) * c[10]
-                + np.asarray(c[13]) * c[12]
-            )
-            wrench[:3] += f
-            wrench[3:] += np.cross(np.asarray(c[5]) - origin, f)
-        return wrench
+        # Fields: 5 position on A, 7 normal (B to A, so it pushes the peg), 9 normal force,
+        # 10/11 and 12/13 the two lateral frictions and their directions.
+        points = np.array([pt[5] for pt in self._contacts])
+        magnitudes = np.array([(pt[9], pt[10], pt[12]) for pt in self._contacts])
+        directions = np.array([(pt[7], pt[11], pt[13]) for pt in self._contacts])
+        forces = np.einsum("ck,ckj->cj", magnitudes, directions)
+        torques = np.cross(points - origin, forces)
+        return np.concatenate([forces.sum(axis=0), torques.sum(axis=0)])
 
     def warnings(self):
         return []  # Bullet reports nothing; Env's NaN and penetration checks still apply

@@ -133,3 +133,55 @@ def test_unreachable_start_pose_is_a_config_error(backend):
     env = make_env(square_scene(backend))
     with pytest.raises(ConfigError, match="reach"):
         env.reset(0, HOLE, [2.0, 0.0, 0.1, 1.0, 0.0, 0.0, 0.0])
+
+
+def _per_contact_wrench(env):
+    """The reference the adapters' vectorised wrench must equal: each contact's force
+    summed in Python, with its torque about the flange."""
+    a = env.adapter
+    wrench = np.zeros(6)
+    if hasattr(a, "data"):  # MuJoCo
+        import mujoco
+
+        d, force = a.data, np.zeros(6)
+        origin = d.site_xpos[a.flange]
+        for i in range(d.ncon):
+            c = d.contact[i]
+            sign = -1.0 if c.geom1 in a.peg_geoms else 1.0
+            if c.geom1 not in a.peg_geoms and c.geom2 not in a.peg_geoms:
+                continue
+            mujoco.mj_contactForce(a.model, d, i, force)
+            f = sign * (c.frame.reshape(3, 3).T @ force[:3])
+            wrench[:3] += f
+            wrench[3:] += np.cross(c.pos - origin, f)
+        return wrench
+    import pybullet
+
+    origin, _ = a.flange_pose()
+    for hole in a.holes:
+        for c in pybullet.getContactPoints(a.body, hole, physicsClientId=a.client):
+            f = np.asarray(c[7]) * c[9] + np.asarray(c[11]) * c[10] + np.asarray(c[13]) * c[12]
+            wrench[:3] += f
+            wrench[3:] += np.cross(np.asarray(c[5]) - origin, f)
+    return wrench
+
+
+def test_the_vectorised_contact_wrench_equals_the_per_contact_sum(backend):
+    env = make_env(square_scene(backend))
+    a = env.adapter
+    compared = pressing = 0
+    # Pressed on the top face beside the hole, then tilted and pressed into the hole.
+    for start, target in [
+        (above_hole(0.002, dx=0.025), above_hole(-0.01, dx=0.025)),
+        (above_hole(-0.005), [HOLE[0] + 0.0004, HOLE[1], HOLE[2] - 0.03, 0.9998, 0.02, 0.0, 0.0]),
+    ]:
+        env.reset(0, HOLE, start)
+        for _ in range(60):
+            env.step("cartesian_impedance", target, [1000.0] * 3 + [30.0] * 3, 1.0, 0.004)
+            if not a.in_contact():
+                continue
+            reference = _per_contact_wrench(env)
+            assert np.abs(a.contact_wrench() - reference).max() < 1e-9, (a.contact_wrench(), reference)
+            compared += 1
+            pressing += int(np.linalg.norm(reference[:3]) > 1.0)
+    assert compared > 60 and pressing > 40, (compared, pressing)
