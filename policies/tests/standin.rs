@@ -209,52 +209,52 @@ impl Projection for Identity {
     }
 }
 
-#[test]
-fn the_manifold_policy_collects_registers_and_inserts() {
-    let hole = hole_at(1.0, 1.0);
-    let search = SearchParams::default();
-    let params = ManifoldPolicyParams::default();
+/// The manifold policy (defaults, identity projection) on `robot`: its end, what it came
+/// to believe, when it reached a partial insertion and the depth it left the tip at.
+fn run_manifold(
+    mut robot: StandInRobot,
+    hole: &StandInHole,
+) -> (Result<Finish, Stop>, Belief, Option<f64>, f64) {
+    let (search, params) = (SearchParams::default(), ManifoldPolicyParams::default());
     let policy = ManifoldPolicy {
         search: &search,
         params: &params,
         projection: &Identity,
     };
+    let mut s = session(&mut robot, limits(60.0, 60.0));
+    let mut belief = Belief::default();
+    let finish = policy.run(&mut s, &nominal(), &mut belief);
+    (finish, belief, s.partial_insertion_at_s, depth_mm(&s, hole))
+}
+
+#[test]
+fn the_manifold_policy_collects_registers_and_inserts() {
+    let hole = hole_at(1.0, 1.0);
     let mut r = robot(hole.clone());
     // The stand-in's walls push back with the commanded lateral stiffness only (500 N/m
     // in stage 1: 0.35 N at the spiral's 0.7 mm over-travel; it has no tilt torques), so
     // its contact flag is set lower than the simulator's 2 N.
     r.contact_threshold_n = 0.1;
-    let mut s = session(&mut r, limits(60.0, 60.0));
-    let mut belief = Belief::default();
-    let finish = policy.run(&mut s, &nominal(), &mut belief).unwrap();
-    assert!(matches!(finish, Finish::Pushed { .. }), "{finish:?}");
+    let (finish, belief, reached_at, depth) = run_manifold(r, &hole);
+    assert!(matches!(finish, Ok(Finish::Pushed { .. })), "{finish:?}");
     // The walls are touched all through the collection: a full set.
     assert_eq!(belief.observations, CollectParams::default().observations);
     assert_eq!(belief.observed.len(), belief.observations);
     let registration = belief.registration.as_ref().unwrap();
     assert!(registration.iterations >= 1);
-    assert!(belief.registered_at_s > s.partial_insertion_at_s.unwrap());
-    assert!((depth_mm(&s, &hole) - 15.0).abs() < 1e-6);
+    assert!(belief.registered_at_s > reached_at.unwrap());
+    assert!((depth - 15.0).abs() < 1e-6);
 }
 
 #[test]
 fn a_manifold_policy_that_senses_nothing_says_so() {
     let hole = hole_at(0.0, 0.0);
-    let search = SearchParams::default();
+    let mut r = robot(hole.clone());
     // A contact flag that never rises: nothing is observed.
-    let params = ManifoldPolicyParams::default();
-    let policy = ManifoldPolicy {
-        search: &search,
-        params: &params,
-        projection: &Identity,
-    };
-    let mut r = robot(hole);
     r.contact_threshold_n = f64::INFINITY;
-    let mut s = session(&mut r, limits(60.0, 60.0));
-    let mut belief = Belief::default();
-    let finish = policy.run(&mut s, &nominal(), &mut belief).unwrap();
-    assert_eq!(finish, Finish::NoObservations);
-    assert!(s.partial_insertion_at_s.is_some());
+    let (finish, belief, reached_at, _) = run_manifold(r, &hole);
+    assert_eq!(finish, Ok(Finish::NoObservations));
+    assert!(reached_at.is_some());
     assert_eq!(belief.observations, 0);
 }
 
