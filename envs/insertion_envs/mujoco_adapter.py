@@ -153,9 +153,18 @@ class MujocoAdapter:
         self.data.qfrc_applied[:] = tau
         mujoco.mj_step2(self.model, self.data)
 
+    def raw_steps(self, tau, n):
+        """``n`` engine steps holding torques ``tau``, nothing else (harness bench)."""
+        self.data.qfrc_applied[:] = tau
+        for _ in range(n):
+            mujoco.mj_step(self.model, self.data)
+
     # --- contact ----------------------------------------------------------------
     def in_contact(self):
         return self.data.ncon > 0
+
+    def contact_count(self):
+        return int(self.data.ncon)
 
     def penetration(self):
         n = self.data.ncon

@@ -243,9 +243,21 @@ class PybulletAdapter:
         self._contacts = pybullet.getContactPoints(bodyA=self.body, physicsClientId=c)
         self._read_joints()
 
+    def raw_steps(self, tau, n):
+        """``n`` engine steps holding torques ``tau``, nothing else (harness bench)."""
+        c = self.client
+        pybullet.setJointMotorControlArray(
+            self.body, self.joints, pybullet.TORQUE_CONTROL, forces=[float(t) for t in tau], physicsClientId=c
+        )
+        for _ in range(n):
+            pybullet.stepSimulation(physicsClientId=c)
+
     # --- contact ----------------------------------------------------------------
     def in_contact(self):
         return len(self._contacts) > 0
+
+    def contact_count(self):
+        return len(self._contacts)
 
     def penetration(self):
         if not self._contacts:

@@ -1129,6 +1129,29 @@ fn bench_prints_every_figure_as_a_ratio() {
         within(numbers(jobs)[0], 0.1, 10_000.0, "trials per minute");
     }
     within(numbers("ratio -j 2 / -j 1:")[0], 0.2, 4.0, "-j 2 / -j 1");
+    for backend in ["mujoco", "pybullet"] {
+        for state in [
+            "free motion above the block",
+            "aligned in the hole, pressed on the floor",
+            "peg face pressed on the block top, off the hole",
+        ] {
+            let figures = numbers(&format!("{backend:<28} {state}"));
+            let [contacts, env_rate, raw_rate, ratio] = figures[..] else {
+                panic!("{backend} {state}: four figures wanted:\n{out}");
+            };
+            if state.starts_with("free") {
+                assert_eq!(contacts, 0.0, "{backend} {state}");
+            } else {
+                within(contacts, 0.5, 10_000.0, "contacts");
+            }
+            within(env_rate, 10.0, 1e7, "env steps/s");
+            within(raw_rate, 10.0, 1e8, "raw steps/s");
+            assert!(
+                (ratio - raw_rate / env_rate).abs() < 0.01 * ratio + 0.01,
+                "{out}"
+            );
+        }
+    }
     for row in ["kd-tree (2000 poses)", "mlp 4 x 256"] {
         let figures = numbers(row);
         assert_eq!(figures.len(), 2, "{row}: {figures:?}");

@@ -5,6 +5,9 @@
 //!    physics steps per second, real-time factor, and the share of trial wall time spent
 //!    crossing the Python boundary (call time seen from Rust minus time inside
 //!    `Env.step`).
+//!    Then, per engine, physics steps per second of `Env.step` against the engine alone
+//!    (the same torques, the same state) in three canonical states: free motion, aligned
+//!    in the hole on its floor, the peg face pressed on the block top.
 //! 2. Trials per minute at -j 1 and -j 2 (M trials each, through the binary itself).
 //! 3. Projection of 100 poses and registration (100 observations x 50 iterations) with
 //!    the kd-tree over the scenario's manifold and with the MLP at the scenario's size.
@@ -55,6 +58,7 @@ pub fn run(ctx: &Ctx, args: &BenchArgs) -> Result<(), Failure> {
         "backend", "physics st/s", "real time x", "Python boundary %", "wall s/trial"
     );
     let mut figures = Vec::new();
+    let mut state_rates = Vec::new();
     for backend in Backend::ALL {
         let mut on = scenario.clone();
         on.backend = backend;
@@ -71,7 +75,8 @@ pub fn run(ctx: &Ctx, args: &BenchArgs) -> Result<(), Failure> {
             println!("{label:<28} refused: {e}");
             continue;
         }
-        let f = engine(&on, &part, args.trials, &tmp)?;
+        let (f, rates) = engine(&on, &part, args.trials, &tmp)?;
+        state_rates.push((label.clone(), rates));
         println!(
             "{:<28} {:>14.0} {:>12.2} {:>18.2} {:>14.2}",
             label,
@@ -81,6 +86,23 @@ pub fn run(ctx: &Ctx, args: &BenchArgs) -> Result<(), Failure> {
             f.wall_per_trial_s
         );
         figures.push((backend, f));
+    }
+    println!(
+        "\n   physics steps/s in three canonical states: Env.step against the engine alone \
+         (the same torques), so the Python side's cost shows"
+    );
+    println!(
+        "{:<28} {:<48} {:>8} {:>12} {:>12} {:>9}",
+        "backend", "state", "contacts", "env st/s", "raw st/s", "raw / env"
+    );
+    for (backend, rows) in &state_rates {
+        for (state, contacts, env_rate, raw_rate) in rows {
+            println!(
+                "{:<28} {state:<48} {contacts:>8} {env_rate:>12.0} {raw_rate:>12.0} {:>9.2}",
+                backend,
+                raw_rate / env_rate
+            );
+        }
     }
     if let [(a, fa), (b, fb)] = figures.as_slice() {
         println!(
@@ -142,12 +164,15 @@ pub fn run(ctx: &Ctx, args: &BenchArgs) -> Result<(), Failure> {
     Ok(())
 }
 
+/// (state, contacts, env steps/s, raw engine steps/s) per canonical state.
+type StateRates = Vec<(String, u32, f64, f64)>;
+
 fn engine(
     scenario: &Scenario,
     part: &policies::part::Part,
     trials: u32,
     tmp: &Path,
-) -> Result<EngineFigures, Failure> {
+) -> Result<(EngineFigures, StateRates), Failure> {
     let env = PyEnv::new(&scene_config(scenario, part).to_json())
         .map_err(|e| Failure::Runtime(e.into()))?;
     let mut runner = TrialRunner {
@@ -171,12 +196,21 @@ fn engine(
         sim += done.record.sim_time_s;
     }
     let stats = runner.cell.stats;
-    Ok(EngineFigures {
-        steps_per_s: stats.physics_steps as f64 / stats.inside_s.max(1e-9),
-        real_time_factor: sim / wall.max(1e-9),
-        boundary_share: (stats.call_s - stats.inside_s).max(0.0) / wall.max(1e-9),
-        wall_per_trial_s: wall / f64::from(trials.max(1)),
-    })
+    let (lo, hi) = part.hole_outline.bounds();
+    let mouth_half_width_m = 0.5 * (hi[0] - lo[0]) * 1e-3;
+    let rates = runner
+        .cell
+        .state_rates(part.spec.depth_mm * 1e-3, mouth_half_width_m)
+        .map_err(|e| Failure::Runtime(e.into()))?;
+    Ok((
+        EngineFigures {
+            steps_per_s: stats.physics_steps as f64 / stats.inside_s.max(1e-9),
+            real_time_factor: sim / wall.max(1e-9),
+            boundary_share: (stats.call_s - stats.inside_s).max(0.0) / wall.max(1e-9),
+            wall_per_trial_s: wall / f64::from(trials.max(1)),
+        },
+        rates,
+    ))
 }
 
 fn mean_ms(repeats: u32, mut f: impl FnMut() -> Result<(), Failure>) -> Result<f64, Failure> {

@@ -88,6 +88,26 @@ impl PyEnv {
         })
     }
 
+    /// Physics steps per second of `Env.step` and of the engine alone in the canonical
+    /// states (`insertion_envs.bench`): (state, contacts, env, raw) per state.
+    pub fn state_rates(
+        &self,
+        depth_m: f64,
+        mouth_half_width_m: f64,
+    ) -> Result<Vec<(String, u32, f64, f64)>, EnvError> {
+        Python::attach(|py| {
+            let rates = || -> PyResult<Vec<(String, u32, f64, f64)>> {
+                py.import("insertion_envs.bench")?
+                    .call_method1(
+                        "state_rates",
+                        (self.env.bind(py), depth_m, mouth_half_width_m),
+                    )?
+                    .extract()
+            };
+            rates().map_err(|e| EnvError::Build(describe(py, &e)))
+        })
+    }
+
     fn state_from(
         &self,
         py: Python<'_>,
