@@ -112,9 +112,9 @@ fn lost_trial(scenario: &Scenario, task: Task, why: String) -> Finished {
     }
 }
 
-/// Runs `tasks` on `jobs` workers; `done` gets each finished task as soon as it finishes
-/// (in whatever order the workers finish them: the run directory puts the records in
-/// canonical order when the run ends).
+/// Runs `tasks` on `jobs` workers; `done` gets each finished task as soon as it finishes,
+/// in whatever order the workers finish them (the run directory journals it at once and
+/// keeps results.jsonl in canonical order).
 pub fn run(
     exe: &Path,
     run_dir: &Path,

@@ -1,8 +1,11 @@
 //! A run directory: the scenario as run, the run's metadata, and one JSON line per
-//! trial, flushed as each trial ends (in the order trials end, whichever worker ran them)
-//! so an interrupted run keeps everything so far. When every trial has finished,
-//! [`RunDir::finish`] rewrites results.jsonl and timing.jsonl in canonical order, so a
-//! finished run's files are the same whatever the workers, shards or interruptions.
+//! trial. Every trial is on disk the moment it ends: its lines go first to
+//! `journal.jsonl` (in the order trials end, whichever worker ran them), and on to
+//! results.jsonl and timing.jsonl in canonical order as soon as every earlier trial is
+//! there too, so results.jsonl is always canonical and an interrupted run loses nothing.
+//! [`RunDir::finish`] folds what is left of the journal in (a retried trial's newer line
+//! replaces its old one) and removes it, so a finished run's files are the same whatever
+//! the workers, shards, interruptions or retries.
 
 use std::fs::{File, OpenOptions};
 use std::io::{BufWriter, Write};
@@ -12,12 +15,26 @@ use anyhow::Context as _;
 use reports::TrialRecord;
 use serde::Serialize;
 
+/// A trial's (trial, policy).
+type Key = (u32, String);
+
 #[derive(Debug)]
 pub struct RunDir {
     pub path: PathBuf,
     results: BufWriter<File>,
     timing: BufWriter<File>,
+    journal: BufWriter<File>,
+    /// The run's trials in canonical order ([`RunDir::plan`]), and the first of them
+    /// results.jsonl still waits for.
+    order: Vec<Key>,
+    next: usize,
+    /// In results.jsonl already.
+    written: std::collections::BTreeSet<Key>,
+    /// Finished and in the journal, not yet in results.jsonl: (record line, timing line).
+    pending: std::collections::BTreeMap<Key, (String, String)>,
 }
+
+const JOURNAL: &str = "journal.jsonl";
 
 /// Wall-clock facts about a trial: not reproducible, so kept out of results.jsonl.
 #[derive(Debug, Serialize)]
@@ -85,18 +102,76 @@ impl RunDir {
         Ok(Self {
             results: open("results.jsonl")?,
             timing: open("timing.jsonl")?,
+            journal: open(JOURNAL)?,
             path,
+            order: Vec::new(),
+            next: 0,
+            written: Default::default(),
+            pending: Default::default(),
         })
     }
 
-    /// Reopens an interrupted run for appending, with the records it already holds. A
-    /// line cut short by the interruption is removed (that trial runs again).
+    /// Reopens an interrupted run for appending, with the records it already holds
+    /// (results.jsonl's, then the journal's: a later line for a trial replaces an
+    /// earlier one). A line cut short by the interruption is removed (that trial runs
+    /// again).
     pub fn reopen(path: PathBuf) -> anyhow::Result<(Self, Vec<TrialRecord>)> {
         let results = path.join("results.jsonl");
-        drop_partial_line(&results)?;
-        drop_partial_line(&path.join("timing.jsonl"))?;
-        let records = read_records(&results)?;
-        Ok((Self::open(path)?, records))
+        for name in ["results.jsonl", "timing.jsonl", JOURNAL] {
+            drop_partial_line(&path.join(name))?;
+        }
+        let mut records = read_records(&results)?;
+        let mut run = Self::open(path)?;
+        run.written = records
+            .iter()
+            .map(|r| (r.trial, r.policy.clone()))
+            .collect();
+        let journal = run.path.join(JOURNAL);
+        let text = std::fs::read_to_string(&journal).unwrap_or_default();
+        for (n, line) in text.lines().enumerate().filter(|(_, l)| !l.is_empty()) {
+            let bad = || format!("{}:{}: not a journal line", journal.display(), n + 1);
+            let (record_line, timing_line) = line.split_once('\t').with_context(bad)?;
+            let record: TrialRecord = serde_json::from_str(record_line).with_context(bad)?;
+            let key = (record.trial, record.policy.clone());
+            run.pending
+                .insert(key, (record_line.to_owned(), timing_line.to_owned()));
+            records.push(record);
+        }
+        Ok((run, records))
+    }
+
+    /// The run's trials in canonical order: results.jsonl takes them in this order.
+    /// Journal lines an interrupted run left are moved on at once where they can be.
+    pub fn plan(&mut self, order: Vec<(u32, String)>) -> anyhow::Result<()> {
+        self.order = order;
+        self.next = 0;
+        self.advance()
+    }
+
+    /// Writes pending lines to results.jsonl and timing.jsonl while the next trial in
+    /// canonical order has finished.
+    fn advance(&mut self) -> anyhow::Result<()> {
+        while let Some(key) = self.order.get(self.next) {
+            if self.written.contains(key) {
+                // Already there (a retried trial's newer line waits for `finish`).
+                self.next += 1;
+                continue;
+            }
+            let Some((record_line, timing_line)) = self.pending.remove(key) else {
+                break;
+            };
+            for (writer, line, name) in [
+                (&mut self.results, record_line, "results.jsonl"),
+                (&mut self.timing, timing_line, "timing.jsonl"),
+            ] {
+                writeln!(writer, "{line}")
+                    .and_then(|()| writer.flush())
+                    .with_context(|| format!("writing {}/{name}", self.path.display()))?;
+            }
+            self.written.insert(key.clone());
+            self.next += 1;
+        }
+        Ok(())
     }
 
     /// The directory's own copy of the `.mcap` log of a trial.
@@ -106,24 +181,20 @@ impl RunDir {
             .join(format!("trial{trial:04}-{policy}.mcap"))
     }
 
+    /// A finished trial: in the journal at once (flushed), in results.jsonl as soon as
+    /// every earlier trial is.
     pub fn append(&mut self, record: &TrialRecord, timing: &TrialTiming<'_>) -> anyhow::Result<()> {
-        for (writer, line, name) in [
-            (
-                &mut self.results,
-                serde_json::to_string(record)?,
-                "results.jsonl",
-            ),
-            (
-                &mut self.timing,
-                serde_json::to_string(timing)?,
-                "timing.jsonl",
-            ),
-        ] {
-            writeln!(writer, "{line}")
-                .and_then(|()| writer.flush())
-                .with_context(|| format!("writing {}/{name}", self.path.display()))?;
-        }
-        Ok(())
+        let record_line = serde_json::to_string(record)?;
+        let timing_line = serde_json::to_string(timing)?;
+        // Neither line can hold a raw tab (JSON escapes it), so it separates them.
+        writeln!(self.journal, "{record_line}\t{timing_line}")
+            .and_then(|()| self.journal.flush())
+            .with_context(|| format!("writing {}/{JOURNAL}", self.path.display()))?;
+        self.pending.insert(
+            (record.trial, record.policy.clone()),
+            (record_line, timing_line),
+        );
+        self.advance()
     }
 }
 
@@ -136,19 +207,21 @@ fn line_key(line: &str) -> Option<(u64, String)> {
     ))
 }
 
-/// `path`'s lines sorted by `rank` of their (trial, policy), keeping only the last line
-/// of each, written to a temporary file and renamed over `path` (never half written).
-fn rewrite_canonical(path: &Path, rank: &dyn Fn(u32, &str) -> usize) -> anyhow::Result<()> {
+/// `path`'s lines and then `later` sorted by `rank` of their (trial, policy), keeping
+/// only the last line of each, written to a temporary file and renamed over `path`
+/// (never half written).
+fn rewrite_canonical(
+    path: &Path,
+    later: &[&str],
+    rank: &dyn Fn(u32, &str) -> usize,
+) -> anyhow::Result<()> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     let mut lines: std::collections::BTreeMap<(usize, u64, String), &str> = Default::default();
-    for (n, line) in text
-        .lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty())
-    {
+    let all = text.lines().chain(later.iter().copied());
+    for (n, line) in all.enumerate().filter(|(_, l)| !l.trim().is_empty()) {
         let (trial, policy) = line_key(line)
-            .with_context(|| format!("{}:{}: not a trial line", path.display(), n + 1))?;
+            .with_context(|| format!("{}: line {}: not a trial line", path.display(), n + 1))?;
         let trial_u32 = u32::try_from(trial).unwrap_or(u32::MAX);
         lines.insert((rank(trial_u32, &policy), trial, policy), line);
     }
@@ -164,13 +237,20 @@ fn rewrite_canonical(path: &Path, rank: &dyn Fn(u32, &str) -> usize) -> anyhow::
 
 impl RunDir {
     /// Every trial has finished: results.jsonl and timing.jsonl in canonical order, one
-    /// line per (trial, policy) (a retried trial's last), and no unfinished logs left
-    /// (`*.mcap.partial` of trials a dead worker or a kill interrupted).
-    pub fn finish(&mut self, rank: &dyn Fn(u32, &str) -> usize) -> anyhow::Result<()> {
+    /// line per (trial, policy) (a retried trial's last), the journal folded in and
+    /// removed, and no unfinished logs left (`*.mcap.partial` of trials a dead worker or
+    /// a kill interrupted).
+    /// Consumes the run directory: nothing is appended after this.
+    pub fn finish(mut self, rank: &dyn Fn(u32, &str) -> usize) -> anyhow::Result<PathBuf> {
         self.results.flush()?;
         self.timing.flush()?;
-        rewrite_canonical(&self.path.join("results.jsonl"), rank)?;
-        rewrite_canonical(&self.path.join("timing.jsonl"), rank)?;
+        let journal = std::fs::read_to_string(self.path.join(JOURNAL)).unwrap_or_default();
+        let (records, timings): (Vec<&str>, Vec<&str>) =
+            journal.lines().filter_map(|l| l.split_once('\t')).unzip();
+        rewrite_canonical(&self.path.join("results.jsonl"), &records, rank)?;
+        rewrite_canonical(&self.path.join("timing.jsonl"), &timings, rank)?;
+        std::fs::remove_file(self.path.join(JOURNAL))
+            .with_context(|| format!("removing {}/{JOURNAL}", self.path.display()))?;
         if let Ok(logs) = std::fs::read_dir(self.path.join("mcap")) {
             for log in logs.flatten() {
                 if log.path().extension().is_some_and(|e| e == "partial") {
@@ -179,10 +259,7 @@ impl RunDir {
                 }
             }
         }
-        // Reopen for appending: the files were replaced.
-        let reopened = Self::open(self.path.clone())?;
-        *self = reopened;
-        Ok(())
+        Ok(self.path)
     }
 }
 
@@ -231,6 +308,109 @@ pub fn utc_stamp(secs: u64) -> String {
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+    use reports::{Outcome, TrialIdentity};
+
+    fn record(trial: u32, policy: &str, outcome: Outcome) -> TrialRecord {
+        let identity = TrialIdentity {
+            scenario: "s".into(),
+            part: "gear".into(),
+            clearance_mm: 0.3,
+            backend: "mujoco".into(),
+            policy: policy.into(),
+            trial,
+            seed: u64::from(trial),
+            hole_error: [0.0; 6],
+        };
+        TrialRecord {
+            outcome,
+            ..TrialRecord::unfinished(identity, [0.0; 6])
+        }
+    }
+
+    fn append(run: &mut RunDir, trial: u32, policy: &str, outcome: Outcome) {
+        let timing = TrialTiming {
+            trial,
+            policy,
+            wall_time_s: 1.0,
+            sim_time_s: 2.0,
+            registration_time_s: None,
+        };
+        run.append(&record(trial, policy, outcome), &timing)
+            .unwrap();
+    }
+
+    fn trials_in(path: &Path) -> Vec<(u32, String)> {
+        read_records(path)
+            .unwrap()
+            .into_iter()
+            .map(|r| (r.trial, r.policy))
+            .collect()
+    }
+
+    fn key(trial: u32, policy: &str) -> (u32, String) {
+        (trial, policy.to_owned())
+    }
+
+    #[test]
+    fn results_stay_canonical_while_the_journal_keeps_every_finished_trial() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut run = RunDir::create(dir.path(), "r", "", &serde_json::json!({})).unwrap();
+        let results = run.path.join("results.jsonl");
+        let order = vec![
+            key(0, "direct"),
+            key(0, "manifold"),
+            key(1, "direct"),
+            key(1, "manifold"),
+        ];
+        run.plan(order.clone()).unwrap();
+        // Trials end out of order (workers): results.jsonl holds only a canonical prefix.
+        append(&mut run, 1, "direct", Outcome::Inserted);
+        append(&mut run, 0, "manifold", Outcome::Jammed);
+        assert!(trials_in(&results).is_empty());
+        append(&mut run, 0, "direct", Outcome::Inserted);
+        assert_eq!(trials_in(&results), order[..3]);
+        // Killed here: a reopened run has all three, from results and journal alike.
+        let path = run.path.clone();
+        drop(run);
+        let (mut run, records) = RunDir::reopen(path).unwrap();
+        assert_eq!(
+            records.len(),
+            3 + 3,
+            "results.jsonl's three and the journal's three"
+        );
+        run.plan(order.clone()).unwrap();
+        append(&mut run, 1, "manifold", Outcome::Error);
+        assert_eq!(trials_in(&results), order);
+        // A retried trial's newer line replaces its old one when the run finishes.
+        append(&mut run, 1, "manifold", Outcome::Inserted);
+        let rank =
+            |trial: u32, policy: &str| trial as usize * 2 + usize::from(policy == "manifold");
+        let path = run.finish(&rank).unwrap();
+        let finished = read_records(&results).unwrap();
+        assert_eq!(finished.len(), 4);
+        assert_eq!(finished[3].outcome, Outcome::Inserted);
+        assert!(!path.join(JOURNAL).exists());
+        let timing = std::fs::read_to_string(path.join("timing.jsonl")).unwrap();
+        assert_eq!(timing.lines().count(), 4);
+    }
+
+    #[test]
+    fn run_directories_are_created_exclusively() {
+        let dir = tempfile::tempdir().unwrap();
+        let a = RunDir::create(dir.path(), "same", "", &serde_json::json!({})).unwrap();
+        let b = RunDir::create(dir.path(), "same", "", &serde_json::json!({})).unwrap();
+        assert_ne!(a.path, b.path);
+        assert_eq!(b.path.file_name().unwrap(), "same-2");
+        for bad in ["../escaped", ".hidden", "a/b", ""] {
+            assert!(
+                RunDir::create(dir.path(), bad, "", &serde_json::json!({})).is_err(),
+                "{bad}"
+            );
+        }
+        assert!(!dir.path().parent().unwrap().join("escaped").exists());
+    }
+
     #[test]
     fn utc_stamp_matches_known_dates() {
         assert_eq!(super::utc_stamp(0), "19700101T000000Z");

@@ -103,6 +103,13 @@ pub fn run(ctx: &Ctx, args: &RunArgs) -> Result<(), Failure> {
         .copied()
         .filter(|t| !finished.contains(&(t.trial, t.policy.name().to_owned())))
         .collect();
+    run_dir
+        .plan(
+            all.iter()
+                .map(|t| (t.trial, t.policy.name().to_owned()))
+                .collect(),
+        )
+        .map_err(Failure::Runtime)?;
     // clap refuses -j 0; the default is one worker per core.
     let jobs = args.jobs.map_or_else(
         || std::thread::available_parallelism().map_or(1, |n| n.get()),
@@ -198,7 +205,7 @@ pub fn run(ctx: &Ctx, args: &RunArgs) -> Result<(), Failure> {
         let position = scenario.policies.iter().position(|p| p.name() == policy);
         trial as usize * (scenario.policies.len() + 1) + position.unwrap_or(scenario.policies.len())
     };
-    run_dir.finish(&rank).map_err(Failure::Runtime)?;
+    let finished_dir = run_dir.finish(&rank).map_err(Failure::Runtime)?;
     records.sort_by_key(|r| {
         (
             r.trial,
@@ -209,7 +216,7 @@ pub fn run(ctx: &Ctx, args: &RunArgs) -> Result<(), Failure> {
     print!("{}", reports::table_one::table(&records, &registration_s));
     eprintln!(
         "harness: results in {}/results.jsonl",
-        run_dir.path.display()
+        finished_dir.display()
     );
     Ok(())
 }
