@@ -312,19 +312,9 @@ mod tests {
     use reports::{Outcome, TrialIdentity};
 
     fn record(trial: u32, policy: &str, outcome: Outcome) -> TrialRecord {
-        let identity = TrialIdentity {
-            scenario: "s".into(),
-            part: "gear".into(),
-            clearance_mm: 0.3,
-            backend: "mujoco".into(),
-            policy: policy.into(),
-            trial,
-            seed: u64::from(trial),
-            hole_error: [0.0; 6],
-        };
         TrialRecord {
             outcome,
-            ..TrialRecord::unfinished(identity, [0.0; 6])
+            ..TrialRecord::unfinished(TrialIdentity::example(trial, policy), [0.0; 6])
         }
     }
 

@@ -108,6 +108,23 @@ pub struct TrialIdentity {
     pub hole_error: [f64; 6],
 }
 
+impl TrialIdentity {
+    /// A gear trial (0.3 mm) on MuJoCo with no hole error, scenario `s`, seeded by its
+    /// index: for tests and examples.
+    pub fn example(trial: u32, policy: &str) -> Self {
+        Self {
+            scenario: "s".into(),
+            part: "gear".into(),
+            clearance_mm: 0.3,
+            backend: "mujoco".into(),
+            policy: policy.into(),
+            trial,
+            seed: u64::from(trial),
+            hole_error: [0.0; 6],
+        }
+    }
+}
+
 impl TrialRecord {
     /// The record of a trial before it runs: an `error` with no reason, the prior
     /// estimate's error, nothing measured. A trial that never finishes keeps it (with a
@@ -140,19 +157,10 @@ impl TrialRecord {
 impl TrialRecord {
     /// A gear record with zero errors, for tests.
     pub(crate) fn for_test(trial: u32, policy: &str, outcome: Outcome) -> Self {
-        let identity = TrialIdentity {
-            scenario: "s".into(),
-            part: "gear".into(),
-            clearance_mm: 0.3,
-            backend: "mujoco".into(),
-            policy: policy.into(),
-            trial,
-            seed: 0,
-            hole_error: [0.0; 6],
-        };
         Self {
             outcome,
-            ..Self::unfinished(identity, [0.0; 6])
+            seed: 0,
+            ..Self::unfinished(TrialIdentity::example(trial, policy), [0.0; 6])
         }
     }
 }

@@ -10,14 +10,9 @@ use reports::{Outcome, TrialIdentity, TrialRecord};
 
 fn record(trial: u32, backend: &str, policy: &str, inserted: bool) -> TrialRecord {
     let identity = TrialIdentity {
-        scenario: "s".into(),
-        part: "gear".into(),
-        clearance_mm: 0.3,
         backend: backend.into(),
-        policy: policy.into(),
-        trial,
-        seed: u64::from(trial),
         hole_error: [1.0, -2.0, 0.0, 0.5, -0.5, 1.0],
+        ..TrialIdentity::example(trial, policy)
     };
     TrialRecord {
         outcome: if inserted {

@@ -426,16 +426,7 @@ mod tests {
         let mut log = TrialLog::create(&path, &meta, 0.0, false).unwrap();
         log.write("/no_such_topic", 0.0, &json!({}));
         let record = reports::TrialRecord::unfinished(
-            reports::TrialIdentity {
-                scenario: "s".into(),
-                part: "gear".into(),
-                clearance_mm: 0.3,
-                backend: "mujoco".into(),
-                policy: "direct".into(),
-                trial: 0,
-                seed: 1,
-                hole_error: [0.0; 6],
-            },
+            reports::TrialIdentity::example(0, "direct"),
             [0.0; 6],
         );
         let err = log.finish(0.0, &record).unwrap_err().to_string();
