@@ -10,7 +10,6 @@ use std::time::Instant;
 use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};
 
-use crate::policy::Belief;
 use crate::primitives;
 use crate::projection::Projection;
 use crate::registration::{self, Registration, RegistrationParams};
@@ -159,13 +158,14 @@ fn collect_stage(
     Ok(StageRecord { contacts, late })
 }
 
-/// Algorithm 1 on `observations` from `initial`, its wall time added to the belief.
+/// Algorithm 1 on `observations` from `initial`, its wall time added to
+/// `registration_time_s`.
 pub fn register_timed(
     observations: &[Isometry3<f64>],
     initial: &Isometry3<f64>,
     projection: &dyn Projection,
     params: &RegistrationParams,
-    belief: &mut Belief,
+    registration_time_s: &mut f64,
 ) -> Result<Registration, Stop> {
     let started = Instant::now();
     let registered =
@@ -174,20 +174,21 @@ pub fn register_timed(
                 "registration: {e}"
             )))
         })?;
-    belief.registration_time_s += started.elapsed().as_secs_f64();
+    *registration_time_s += started.elapsed().as_secs_f64();
     Ok(registered)
 }
 
 /// Observation collection (paper III-C) from a partial insertion: stage 1 works down to
 /// the target depth with the large amplitudes, stage 2 stays there with the small ones,
-/// about `stage2_centre`. Returns all contact poses and the frame stage 2 moved about.
+/// about `stage2_centre`. Returns all contact poses and the frame stage 2 moved about; a
+/// registration for the stage-2 centre adds its wall time to `registration_time_s`.
 pub fn collect_observations(
     session: &mut Session<'_>,
     hole_estimate: &Isometry3<f64>,
     params: &CollectParams,
     projection: &dyn Projection,
     registration_params: &RegistrationParams,
-    belief: &mut Belief,
+    registration_time_s: &mut f64,
 ) -> Result<(Vec<Isometry3<f64>>, Isometry3<f64>), Stop> {
     let start_depth = -primitives::measured_rel(session, hole_estimate)
         .translation
@@ -216,7 +217,7 @@ pub fn collect_observations(
                 hole_estimate,
                 projection,
                 registration_params,
-                belief,
+                registration_time_s,
             )?
             .estimate
         }

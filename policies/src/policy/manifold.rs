@@ -69,7 +69,7 @@ impl Policy for ManifoldPolicy<'_> {
             &self.params.collect,
             self.projection,
             &self.params.registration,
-            belief,
+            &mut belief.registration_time_s,
         )?;
         let observations = collect::downsample(&contacts, self.params.collect.observations);
         belief.observations = observations.len();
@@ -85,7 +85,7 @@ impl Policy for ManifoldPolicy<'_> {
             &centre,
             self.projection,
             &self.params.registration,
-            belief,
+            &mut belief.registration_time_s,
         )?;
         let estimate = registered.estimate;
         belief.registration = Some(registered);
