@@ -25,8 +25,9 @@ fn lock_path(entry: &Path) -> PathBuf {
     PathBuf::from(name)
 }
 
-/// Whether the lock's writer is gone: its pid is not a live process, or it never wrote
-/// one within a few seconds of creating the file.
+/// Whether the lock's writer is gone: its pid is not a live process (looked up in
+/// `/proc`: Linux, like the rest of the harness's process handling), or it never wrote one
+/// within a few seconds of creating the file.
 fn stale(lock: &Path) -> bool {
     let Ok(text) = std::fs::read_to_string(lock) else {
         return false; // removed meanwhile: the next attempt will see
