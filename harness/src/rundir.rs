@@ -111,21 +111,21 @@ impl RunDir {
         })
     }
 
-    /// Reopens an interrupted run for appending, with the records it already holds
-    /// (results.jsonl's, then the journal's: a later line for a trial replaces an
-    /// earlier one). A line cut short by the interruption is removed (that trial runs
+    /// Reopens an interrupted run for appending, with the records it already holds: one
+    /// per (trial, policy), results.jsonl's unless the journal has a later line for it (a
+    /// retried trial). A line cut short by the interruption is removed (that trial runs
     /// again).
     pub fn reopen(path: PathBuf) -> anyhow::Result<(Self, Vec<TrialRecord>)> {
-        let results = path.join("results.jsonl");
         for name in ["results.jsonl", "timing.jsonl", JOURNAL] {
             drop_partial_line(&path.join(name))?;
         }
-        let mut records = read_records(&results)?;
+        let mut latest: std::collections::BTreeMap<Key, TrialRecord> =
+            read_records(&path.join("results.jsonl"))?
+                .into_iter()
+                .map(|r| ((r.trial, r.policy.clone()), r))
+                .collect();
         let mut run = Self::open(path)?;
-        run.written = records
-            .iter()
-            .map(|r| (r.trial, r.policy.clone()))
-            .collect();
+        run.written = latest.keys().cloned().collect();
         let journal = run.path.join(JOURNAL);
         let text = std::fs::read_to_string(&journal).unwrap_or_default();
         for (n, line) in text.lines().enumerate().filter(|(_, l)| !l.is_empty()) {
@@ -133,11 +133,13 @@ impl RunDir {
             let (record_line, timing_line) = line.split_once('\t').with_context(bad)?;
             let record: TrialRecord = serde_json::from_str(record_line).with_context(bad)?;
             let key = (record.trial, record.policy.clone());
-            run.pending
-                .insert(key, (record_line.to_owned(), timing_line.to_owned()));
-            records.push(record);
+            run.pending.insert(
+                key.clone(),
+                (record_line.to_owned(), timing_line.to_owned()),
+            );
+            latest.insert(key, record);
         }
-        Ok((run, records))
+        Ok((run, latest.into_values().collect()))
     }
 
     /// The run's trials in canonical order: results.jsonl takes them in this order.
@@ -366,8 +368,8 @@ mod tests {
         let (mut run, records) = RunDir::reopen(path).unwrap();
         assert_eq!(
             records.len(),
-            3 + 3,
-            "results.jsonl's three and the journal's three"
+            3,
+            "one record per trial, from results and journal alike"
         );
         run.plan(order.clone()).unwrap();
         append(&mut run, 1, "manifold", Outcome::Error);

@@ -3,6 +3,10 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+mod common;
+
+use common::root;
+
 use std::path::Path;
 
 use harness::scenario::{Backend, Scenario};
@@ -10,10 +14,6 @@ use harness::scene::{scene_config, schema};
 use policies::part::Part;
 
 const SCHEMA: &str = "envs/insertion_envs/scene_schema.json";
-
-fn root() -> std::path::PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
-}
 
 /// `HARNESS_BLESS=1 cargo test -p harness --test scene_contract` rewrites the file after
 /// a deliberate change to the scene config.
@@ -35,47 +35,49 @@ fn the_python_package_ships_the_current_schema() {
     );
 }
 
-/// Every leaf of `value` as (dotted path, value).
-fn leaves(value: &serde_json::Value, prefix: &str, out: &mut Vec<(String, serde_json::Value)>) {
-    match value {
-        serde_json::Value::Object(map) => {
-            for (k, v) in map {
-                leaves(v, &format!("{prefix}{k}."), out);
-            }
-        }
-        other => out.push((prefix.trim_end_matches('.').to_owned(), other.clone())),
-    }
+/// The largest |x| of any vertex of a config's pieces.
+fn max_abs_x(pieces: &serde_json::Value) -> f64 {
+    pieces
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|p| p.as_array().unwrap())
+        .map(|v| v[0].as_f64().unwrap().abs())
+        .fold(0.0, f64::max)
 }
 
 #[test]
-fn every_part_and_backend_sends_exactly_the_schema_fields() {
-    let schema = schema().unwrap();
-    let mut fields = Vec::new();
-    leaves(&schema["fields"], "", &mut fields);
-    let field_names: Vec<&str> = fields.iter().map(|(k, _)| k.as_str()).collect();
+fn every_part_and_backend_crosses_in_si_units() {
     for (kind, clearance) in [("cross", 0.1), ("gear", 0.3), ("extrusion", 1.0)] {
         for backend in Backend::ALL {
             let text = format!(
                 "name: t\nbackend: {}\npart: {{kind: {kind}, clearance_mm: {clearance}}}\n\
-                 physics: {{timestep_s: 0.0004}}\n",
+                 physics: {{timestep_s: 0.0004, margin_mm: 0.05}}\n",
                 backend.name()
             );
             let scenario = Scenario::parse(&text, Path::new("t.yaml")).unwrap();
             let part = Part::build(&scenario.part).unwrap();
             let config: serde_json::Value =
                 serde_json::from_str(&scene_config(&scenario, &part).to_json()).unwrap();
-            let mut sent = Vec::new();
-            leaves(&config, "", &mut sent);
-            let sent_names: Vec<&str> = sent.iter().map(|(k, _)| k.as_str()).collect();
-            assert_eq!(sent_names, field_names, "{kind} on {}", backend.name());
             assert_eq!(config["backend"], backend.name());
+            // Millimetres in the part, metres across the boundary.
+            let (lo, hi) = part.profile.bounds();
+            let profile_x = lo[0].abs().max(hi[0].abs()) * 1e-3;
             assert!(
-                config["hole_pieces"].as_array().unwrap().len() > 4,
+                (max_abs_x(&config["peg_pieces"]) - profile_x).abs() < 1e-12,
                 "{kind}"
             );
+            assert!(
+                (max_abs_x(&config["hole_pieces"]) - 0.5 * part.block_mm[0] * 1e-3).abs() < 1e-12,
+                "{kind}"
+            );
+            assert_eq!(config["peg_length_m"], part.spec.peg_length_mm * 1e-3);
+            assert_eq!(config["physics"]["timestep"], 0.0004);
+            assert!((config["physics"]["margin"].as_f64().unwrap() - 5e-5).abs() < 1e-15);
         }
     }
     // The defaults are a default scenario's, in SI units.
+    let schema = schema().unwrap();
     let defaults = &schema["defaults"];
     assert_eq!(defaults["physics"]["timestep"], 0.001);
     assert_eq!(defaults["physics"]["max_penetration"], 0.002);

@@ -38,8 +38,6 @@ pub struct StandInRobot {
     pub contact_threshold_n: f64,
     /// Report the simulator as unstable from this time on (to test `sim_fault`).
     pub unstable_from_s: Option<f64>,
-    /// Every command received, for tests that check what a policy sent.
-    pub commands: usize,
 }
 
 impl StandInRobot {
@@ -58,7 +56,6 @@ impl StandInRobot {
             },
             contact_threshold_n: 2.0,
             unstable_from_s: None,
-            commands: 0,
         }
     }
 
@@ -109,7 +106,6 @@ impl StandInRobot {
 
 impl Robot for StandInRobot {
     fn command(&mut self, command: &Command) -> Result<RobotState, RobotError> {
-        self.commands += 1;
         self.state.time_s += command.duration_s;
         if let Some(t) = self.unstable_from_s
             && self.state.time_s >= t

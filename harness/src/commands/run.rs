@@ -5,7 +5,6 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::time::{SystemTime, UNIX_EPOCH};
 
 use anyhow::Context as _;
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde_json::json;
 
 use super::{Ctx, Failure, load, projection_if_needed};
@@ -18,7 +17,7 @@ use harness::runner::{self, Finished, Task, TrialRunner, log_versions};
 use harness::scenario::Scenario;
 use harness::scene::scene_config;
 use harness::shard::{self, Shard};
-use reports::{Outcome, TrialRecord};
+use reports::Outcome;
 
 pub fn run(ctx: &Ctx, args: &RunArgs) -> Result<(), Failure> {
     // Every argument is checked before Python starts.
@@ -72,19 +71,13 @@ pub fn run(ctx: &Ctx, args: &RunArgs) -> Result<(), Failure> {
         }
     };
     eprintln!("harness: run directory {}", run_dir.path.display());
-    // A trial retried in an interrupted run has two lines: the later one counts.
-    let mut latest: BTreeMap<(u32, String), TrialRecord> = BTreeMap::new();
-    for record in records.drain(..) {
-        latest.insert((record.trial, record.policy.clone()), record);
-    }
     let retried = if args.retry_errors {
-        let before = latest.len();
-        latest.retain(|_, r| r.outcome != Outcome::Error);
-        before - latest.len()
+        let before = records.len();
+        records.retain(|r| r.outcome != Outcome::Error);
+        before - records.len()
     } else {
         0
     };
-    records.extend(latest.into_values());
     let finished: BTreeSet<(u32, String)> = records
         .iter()
         .map(|r| (r.trial, r.policy.clone()))
@@ -116,11 +109,9 @@ pub fn run(ctx: &Ctx, args: &RunArgs) -> Result<(), Failure> {
         |j| j as usize,
     );
 
-    let progress =
-        ProgressBar::with_draw_target(Some(all.len() as u64), ProgressDrawTarget::stderr());
-    progress.set_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} trials  {elapsed} (eta {eta})  {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    let progress = crate::progress::bar(
+        all.len() as u64,
+        "{bar:40} {pos}/{len} trials  {elapsed} (eta {eta})  {msg}",
     );
     progress.inc((all.len() - todo.len()) as u64);
     let mut registration_s: BTreeMap<String, Vec<f64>> = Default::default();

@@ -34,6 +34,14 @@ pub struct BuiltManifold {
 /// How often an entry that fails to load (corrupt, truncated) is rebuilt before giving up.
 const REBUILDS: usize = 2;
 
+/// What the cache has for an entry.
+enum Cached<T> {
+    /// A sound entry, loaded.
+    Reused(T),
+    /// Nothing usable: this process builds it, holding the entry's lock.
+    Build(EntryLock),
+}
+
 /// `load(path)` when the cache holds a sound entry; otherwise the lock for building it.
 /// A corrupt or truncated entry is reported through `progress`, removed and rebuilt;
 /// another process building the same entry is waited for.
@@ -41,11 +49,11 @@ fn reuse_or_lock<T>(
     path: &Path,
     load: impl Fn(&Path) -> Result<T, OfflineError>,
     progress: &mut dyn Progress,
-) -> Result<Result<T, EntryLock>, OfflineError> {
+) -> Result<Cached<T>, OfflineError> {
     for _ in 0..=REBUILDS {
         if path.is_file() {
             match load(path) {
-                Ok(value) => return Ok(Ok(value)),
+                Ok(value) => return Ok(Cached::Reused(value)),
                 Err(e) => {
                     progress.notice(&format!("cache entry unusable, rebuilding it: {e}"));
                     std::fs::remove_file(path).map_err(|e| OfflineError::Cache {
@@ -61,7 +69,7 @@ fn reuse_or_lock<T>(
                 source: e,
             })?;
         if let Some(lock) = lock {
-            return Ok(Err(lock));
+            return Ok(Cached::Build(lock));
         }
     }
     Err(OfflineError::Cache {
@@ -82,7 +90,7 @@ pub fn manifold(
     let spec = &scenario.manifold;
     let path = store::cache_path(cache_dir, &part.spec, spec)?;
     let _lock = match reuse_or_lock(&path, |p| Ok(store::load(p)?), progress)? {
-        Ok(manifold) => {
+        Cached::Reused(manifold) => {
             return Ok(BuiltManifold {
                 manifold,
                 path,
@@ -90,7 +98,7 @@ pub fn manifold(
                 build_time_s: 0.0,
             });
         }
-        Err(lock) => lock,
+        Cached::Build(lock) => lock,
     };
     let started = Instant::now();
     let total = spec.count;
@@ -192,7 +200,7 @@ pub fn mlp(
 ) -> Result<TrainedMlp, OfflineError> {
     let path = mlp_cache_path(cache_dir, scenario, manifold_path)?;
     let _lock = match reuse_or_lock(&path, |p| Ok(MlpProjection::load(p)?.0), progress)? {
-        Ok(mlp) => {
+        Cached::Reused(mlp) => {
             return Ok(TrainedMlp {
                 mlp,
                 path,
@@ -201,7 +209,7 @@ pub fn mlp(
                 train_time_s: 0.0,
             });
         }
-        Err(lock) => lock,
+        Cached::Build(lock) => lock,
     };
     let started = Instant::now();
     let epochs = scenario.projection.mlp.epochs;
