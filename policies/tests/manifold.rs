@@ -3,10 +3,11 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+use nalgebra::{Isometry3, Point3};
 use policies::manifold::geometric::GeometricSampler;
 use policies::manifold::{Manifold, ManifoldMeta, ManifoldSpec, Pose6, Region, Sampler, store};
-use policies::part::{Part, PartKind, PartSpec};
-use policies::pose::offset_pose;
+use policies::part::{Part, PartKind, PartSpec, Prism};
+use policies::pose::{PoseVec, offset_pose};
 use policies::projection::kdtree::KdProjection;
 use policies::projection::mlp::{MlpConfig, MlpProjection};
 use policies::projection::{MetricScale, Projection};
@@ -25,6 +26,108 @@ fn sample(kind: PartKind, clearance: f64, count: usize, seed: u64) -> Vec<Pose6>
     sampler.sample(&spec, &mut |_| {}).unwrap()
 }
 
+/// Whether a point of one part's prism edges lies inside the other part (closed prisms):
+/// an exact witness of a collision, independent of both intersection tests.
+fn witness(part: &Part, peg_in_hole: &Isometry3<f64>) -> bool {
+    let inside = |prisms: &[Prism], p: &Point3<f64>| {
+        prisms.iter().any(|prism| {
+            let n = prism.outline.len();
+            p.z >= prism.z_min
+                && p.z <= prism.z_max
+                && (0..n).all(|i| {
+                    let (a, b) = (prism.outline[i], prism.outline[(i + 1) % n]);
+                    (b[0] - a[0]) * (p.y - a[1]) - (b[1] - a[1]) * (p.x - a[0]) >= 0.0
+                })
+        })
+    };
+    let edge_points = |prisms: &[Prism]| -> Vec<Point3<f64>> {
+        let mut points = Vec::new();
+        for prism in prisms {
+            let v = prism.vertices();
+            let n = prism.outline.len();
+            for i in 0..n {
+                let j = (i + 1) % n;
+                for (a, b) in [(i, j), (n + i, n + j), (i, n + i)] {
+                    for s in 0..=400 {
+                        let s = f64::from(s) / 400.0;
+                        points.push(Point3::from(std::array::from_fn(|k| {
+                            v[a][k] + s * (v[b][k] - v[a][k])
+                        })));
+                    }
+                }
+            }
+        }
+        points
+    };
+    let (peg, block) = (part.peg_prisms(), part.hole_prisms());
+    edge_points(&peg)
+        .iter()
+        .any(|p| inside(&block, &(peg_in_hole * p)))
+        || edge_points(&block)
+            .iter()
+            .any(|p| inside(&peg, &(peg_in_hole.inverse() * p)))
+}
+
+/// The 2-D prism test against parry's GJK on random poses around the boundary of every
+/// part. Where they differ, GJK is the one that is wrong: an edge point of one part lies
+/// inside the other (parry misjudges the thin triangles next to the clearance arcs by up
+/// to about 8 µm).
+#[test]
+fn prism_collider_agrees_with_gjk_or_has_a_witness() {
+    for (kind, clearance) in [
+        (PartKind::Cross, 0.1),
+        (PartKind::Gear, 0.3),
+        (PartKind::Extrusion, 1.0),
+    ] {
+        let part = Part::build(&PartSpec::builtin(kind, clearance)).unwrap();
+        let sampler = GeometricSampler::new(&part).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let (mut hits, mut free, mut gjk_wrong) = (0, 0, 0);
+        for _ in 0..2000 {
+            let (t, r) = (1.5 * clearance, 3.0 * clearance);
+            let q: Pose6 = [
+                rng.random_range(-t..t),
+                rng.random_range(-t..t),
+                rng.random_range(-14.0..1.0),
+                rng.random_range(-r..r),
+                rng.random_range(-r..r),
+                rng.random_range(-r..r),
+            ];
+            let (ours, gjk) = (sampler.collides(&q), sampler.collides_by_gjk(&q));
+            if ours != gjk {
+                let mut at = PoseVec(q).to_isometry();
+                at.translation.vector *= 1e3;
+                assert!(
+                    ours && witness(&part, &at),
+                    "{kind:?} at {q:?}: 2-D test {ours}, GJK {gjk}, no witness"
+                );
+                gjk_wrong += 1;
+            }
+            if ours { hits += 1 } else { free += 1 }
+        }
+        eprintln!("{kind:?}: {hits} colliding, {free} free, GJK wrong on {gjk_wrong}");
+        assert!(
+            hits > 150 && free > 150,
+            "{kind:?}: {hits} colliding, {free} free"
+        );
+        assert!(gjk_wrong < 40, "{kind:?}: {gjk_wrong} of 2000 differ");
+    }
+}
+
+/// The manifold does not depend on how many threads drew it: a count that is not a
+/// multiple of the chunk is the start of a longer run, and the same seed gives the same
+/// poses twice.
+#[test]
+fn geometric_sampling_is_chunked_and_reproducible() {
+    let a = sample(PartKind::Gear, 0.3, 1500, 9);
+    let b = sample(PartKind::Gear, 0.3, 2000, 9);
+    assert_eq!(a.len(), 1500);
+    // Chunk 1 is stream 1 in both: its first 500 poses are the same.
+    assert_eq!(a[..], b[..1500]);
+    assert_ne!(a[..], sample(PartKind::Gear, 0.3, 1500, 10)[..]);
+    assert_eq!(a, sample(PartKind::Gear, 0.3, 1500, 9));
+}
+
 #[test]
 fn geometric_samples_touch_without_penetrating() {
     for (kind, clearance) in [
@@ -38,8 +141,24 @@ fn geometric_samples_touch_without_penetrating() {
         assert_eq!(poses.len(), 200);
         for p in &poses {
             assert!(!sampler.collides(p), "{kind:?}: sample penetrates: {p:?}");
-            let d = sampler.distance(p);
-            assert!(d < 1e-3, "{kind:?}: sample {d} mm from contact: {p:?}");
+            // The ray runs from the aligned pose at p's depth through p; 1 µm (or
+            // millidegree) further along it the peg is in contact.
+            let length = (0..6)
+                .filter(|&j| j != 2)
+                .map(|j| p[j] * p[j])
+                .sum::<f64>()
+                .sqrt();
+            let beyond: Pose6 = std::array::from_fn(|k| {
+                if k == 2 {
+                    p[2]
+                } else {
+                    p[k] * (1.0 + 1e-3 / length)
+                }
+            });
+            assert!(
+                sampler.collides(&beyond),
+                "{kind:?}: sample not at contact: {p:?}"
+            );
             let region = Region::default();
             assert!(
                 p[2] <= 1e-9 && p[2] >= -region.max_depth_mm - 1e-9,
@@ -90,6 +209,23 @@ fn kd_tree_equals_brute_force() {
                 .min_by(|a, b| scale.distance(a, &q).total_cmp(&scale.distance(b, &q)))
                 .unwrap();
             assert_eq!(kd.nearest(&q), *brute);
+            // The bounded search finds the same from any manifold pose, near or far.
+            let known = poses[rng.random_range(0..poses.len())];
+            assert_eq!(kd.nearest_near(&q, &known), *brute);
+            assert_eq!(kd.nearest_near(&q, brute), *brute);
+        }
+        let queries: Vec<(Pose6, Pose6)> = (0..9000)
+            .map(|i| {
+                (
+                    std::array::from_fn(|_| rng.random_range(-6.0..6.0)),
+                    poses[i % 2000],
+                )
+            })
+            .collect();
+        let all = kd.nearest_all(&queries);
+        assert_eq!(all.len(), queries.len());
+        for ((q, _), found) in queries.iter().zip(&all).step_by(97) {
+            assert_eq!(kd.nearest(q), *found);
         }
     }
 }

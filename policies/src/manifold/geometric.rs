@@ -6,6 +6,15 @@
 //! contact boundary; bisection finds the crossing to 1e-5 (mm / deg), and the free end of
 //! the final bracket is kept, so every sample is within a fraction of a micrometre of
 //! touching. Rays that stay free to the region's edge are discarded.
+//!
+//! The intersection test is [`PrismCollider`] (exact, in 2-D, for prisms); parry3d's
+//! compounds give distances and are the reference the tests compare it with. Sampling
+//! runs on every core: the poses come in chunks of [`CHUNK`], chunk `k` drawn from its
+//! own ChaCha stream `k` of the spec's seed, so the manifold is the same whatever the
+//! number of threads.
+
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::mpsc;
 
 use nalgebra::Isometry3;
 use parry3d_f64::math::{Pose, Rot3, Vector};
@@ -16,13 +25,18 @@ use rand_chacha::ChaCha8Rng;
 
 use super::{ManifoldError, ManifoldSpec, Pose6, Sampler};
 use crate::part::Part;
+use crate::part::collide::PrismCollider;
 use crate::pose::PoseVec;
 
 /// Bracket width at which bisection stops, in mm and deg.
 const TOLERANCE: f64 = 1e-5;
 
+/// Poses per chunk: the unit of work of one thread, and of one random stream.
+pub const CHUNK: usize = 1000;
+
 #[derive(Debug)]
 pub struct GeometricSampler {
+    collider: PrismCollider,
     peg: Compound,
     hole: Compound,
 }
@@ -44,6 +58,7 @@ impl GeometricSampler {
     /// on the types alone, so if these succeed every later query does.
     pub fn new(part: &Part) -> Result<Self, ManifoldError> {
         let sampler = Self {
+            collider: PrismCollider::for_part(part),
             peg: part.peg_compound()?,
             hole: part.hole_compound()?,
         };
@@ -54,7 +69,15 @@ impl GeometricSampler {
         Ok(sampler)
     }
 
+    /// Whether peg and hole touch or overlap at `pose`.
     pub fn collides(&self, pose: &Pose6) -> bool {
+        let mut peg_in_hole = PoseVec(*pose).to_isometry();
+        peg_in_hole.translation.vector *= 1e3;
+        self.collider.intersects(&peg_in_hole)
+    }
+
+    /// The same test by parry3d's GJK on the convex polyhedra: the reference.
+    pub fn collides_by_gjk(&self, pose: &Pose6) -> bool {
         // Unreachable `Err` (checked in `new`); counting it as a collision keeps the
         // bisection conservative.
         query::intersection_test(&parry_pose(pose), &self.peg, &Pose::IDENTITY, &self.hole)
@@ -130,36 +153,81 @@ impl GeometricSampler {
     }
 }
 
+impl GeometricSampler {
+    /// Chunk `index`: `len` poses from stream `index` of `seed`, or None after too many
+    /// free rays.
+    fn chunk(&self, spec: &ManifoldSpec, index: usize, len: usize) -> Option<Vec<Pose6>> {
+        let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
+        rng.set_stream(index as u64);
+        let mut poses = Vec::with_capacity(len);
+        let mut misses = 0usize;
+        while poses.len() < len {
+            match self.try_sample(&mut rng, spec) {
+                Some(p) => poses.push(p),
+                None => {
+                    misses += 1;
+                    if misses > 100 * len.max(100) {
+                        return None;
+                    }
+                }
+            }
+        }
+        Some(poses)
+    }
+}
+
 impl Sampler for GeometricSampler {
     fn sample(
         &mut self,
         spec: &ManifoldSpec,
         progress: &mut dyn FnMut(usize),
     ) -> Result<Vec<Pose6>, ManifoldError> {
-        let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
-        let mut poses = Vec::with_capacity(spec.count);
-        let mut misses = 0usize;
-        while poses.len() < spec.count {
-            match self.try_sample(&mut rng, spec) {
-                Some(p) => {
-                    poses.push(p);
-                    if poses.len() % 1000 == 0 {
-                        progress(poses.len());
+        let chunks = spec.count.div_ceil(CHUNK);
+        let len = |k: usize| CHUNK.min(spec.count - k * CHUNK);
+        let threads = std::thread::available_parallelism()
+            .map_or(1, usize::from)
+            .min(chunks)
+            .max(1);
+        let next = AtomicUsize::new(0);
+        let failed = AtomicBool::new(false);
+        let mut done: Vec<Option<Vec<Pose6>>> = vec![None; chunks];
+        let this = &*self;
+        std::thread::scope(|scope| {
+            let (sender, receiver) = mpsc::channel();
+            for _ in 0..threads {
+                let sender = sender.clone();
+                let (next, failed) = (&next, &failed);
+                scope.spawn(move || {
+                    loop {
+                        let k = next.fetch_add(1, Ordering::Relaxed);
+                        if k >= chunks || failed.load(Ordering::Relaxed) {
+                            break;
+                        }
+                        let poses = this.chunk(spec, k, len(k));
+                        if poses.is_none() {
+                            failed.store(true, Ordering::Relaxed);
+                        }
+                        if sender.send((k, poses)).is_err() {
+                            break;
+                        }
                     }
-                }
-                None => {
-                    misses += 1;
-                    if misses > 100 * spec.count.max(100) {
-                        return Err(ManifoldError::Sampling(format!(
-                            "only {} contact poses after {misses} free rays: the region \
-                             (manifold.region) never reaches the walls",
-                            poses.len()
-                        )));
-                    }
-                }
+                });
             }
+            drop(sender);
+            let mut total = 0;
+            for (k, poses) in receiver {
+                total += poses.as_ref().map_or(0, Vec::len);
+                done[k] = poses;
+                progress(total);
+            }
+        });
+        if failed.load(Ordering::Relaxed) {
+            return Err(ManifoldError::Sampling(format!(
+                "more than {} free rays for {CHUNK} contact poses: the region \
+                 (manifold.region) never reaches the walls",
+                100 * CHUNK
+            )));
         }
-        progress(poses.len());
-        Ok(poses)
+        Ok(done.into_iter().flatten().flatten().collect())
     }
 }

@@ -21,8 +21,9 @@ pub fn cache_path(
 }
 
 /// Bumped whenever a sampler changes what it produces or the file's layout changes, so
-/// old caches are not reused. 2: entries carry a content hash.
-const FORMAT_VERSION: u32 = 2;
+/// old caches are not reused. 2: entries carry a content hash. 3: the geometric sampler
+/// draws in chunks, one random stream each (parallel).
+const FORMAT_VERSION: u32 = 3;
 
 pub fn save(path: &Path, manifold: &Manifold) -> Result<(), ManifoldError> {
     let flat: Vec<f64> = manifold.poses.iter().flatten().copied().collect();

@@ -39,6 +39,63 @@ impl KdProjection {
         self.poses[hit.item as usize]
     }
 
+    /// [`Self::nearest`] when a manifold pose `known` is already near `query` (the pose a
+    /// training input was offset from; the previous iteration's neighbour): the search
+    /// only visits the ball through `known`, which prunes most of the tree.
+    pub fn nearest_near(&self, query: &Pose6, known: &Pose6) -> Pose6 {
+        let scaled = self.scale.apply(query);
+        let radius = squared(&scaled, &self.scale.apply(known));
+        // Inclusive radius; the margin covers rounding, so `known` itself is inside.
+        let found = self
+            .tree
+            .query(&scaled)
+            .nearest_n::<SquaredEuclidean<f64>>(std::num::NonZeroUsize::MIN)
+            .within(radius * (1.0 + 1e-9) + 1e-18)
+            .execute();
+        match found.first() {
+            Some(hit) => self.poses[hit.item as usize],
+            None => self.nearest(query),
+        }
+    }
+
+    /// [`Self::nearest_near`] of every query and its known manifold pose, on every core
+    /// for large batches (the MLP's training targets); in the queries' order.
+    pub fn nearest_all(&self, queries: &[(Pose6, Pose6)]) -> Vec<Pose6> {
+        const PER_THREAD_MIN: usize = 4096;
+        let threads = std::thread::available_parallelism()
+            .map_or(1, usize::from)
+            .min(queries.len() / PER_THREAD_MIN)
+            .max(1);
+        if threads == 1 {
+            return queries
+                .iter()
+                .map(|(q, k)| self.nearest_near(q, k))
+                .collect();
+        }
+        let per = queries.len().div_ceil(threads);
+        std::thread::scope(|scope| {
+            let parts: Vec<_> = queries
+                .chunks(per)
+                .map(|chunk| {
+                    scope.spawn(move || {
+                        chunk
+                            .iter()
+                            .map(|(q, k)| self.nearest_near(q, k))
+                            .collect::<Vec<_>>()
+                    })
+                })
+                .collect();
+            parts
+                .into_iter()
+                .flat_map(|part| match part.join() {
+                    Ok(found) => found,
+                    // A panic in `nearest` is a bug in kiddo; re-raise it here.
+                    Err(panic) => std::panic::resume_unwind(panic),
+                })
+                .collect()
+        })
+    }
+
     pub fn len(&self) -> usize {
         self.poses.len()
     }
@@ -50,6 +107,10 @@ impl KdProjection {
     pub fn poses(&self) -> &[Pose6] {
         &self.poses
     }
+}
+
+fn squared(a: &Pose6, b: &Pose6) -> f64 {
+    (0..6).map(|k| (a[k] - b[k]).powi(2)).sum()
 }
 
 impl Projection for KdProjection {

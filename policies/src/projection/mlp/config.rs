@@ -44,9 +44,11 @@ impl Default for MlpConfig {
             width: 256,
             activation: Activation::Relu,
             optimizer: OptimizerKind::Adam,
-            learning_rate: 1e-3,
+            // 15 epochs at 3e-3 match 30 at 1e-3 on held-out error (docs/manifold.md) in
+            // half the time.
+            learning_rate: 3e-3,
             batch_size: 1024,
-            epochs: 30,
+            epochs: 15,
             offset_mm: 1.0,
             offset_deg: 1.0,
             seed: 0,

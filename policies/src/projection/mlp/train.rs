@@ -87,32 +87,58 @@ impl MlpProjection {
         let total_steps = (batches_per_epoch * config.epochs).max(1);
         let mut step = 0;
         let mut final_loss = f64::NAN;
-        for epoch in 0..config.epochs {
-            let inputs: Vec<Pose6> = poses
+        // Inputs and their pairing with the manifold pose each was offset from (which
+        // bounds the kd-tree search).
+        let draw = |rng: &mut ChaCha8Rng| -> Vec<(Pose6, Pose6)> {
+            poses
                 .iter()
-                .map(|p| offset_pose(&mut rng, p, config.offset_mm, config.offset_deg))
-                .collect();
-            let targets: Vec<Pose6> = inputs.iter().map(|q| kd.nearest(q)).collect();
-            let mut order: Vec<usize> = (0..inputs.len()).collect();
+                .map(|p| (offset_pose(rng, p, config.offset_mm, config.offset_deg), *p))
+                .collect()
+        };
+        let first = draw(&mut rng);
+        let mut next_epoch = Some((kd.nearest_all(&first), first));
+        for epoch in 0..config.epochs {
+            let Some((targets, pairs)) = next_epoch.take() else {
+                break;
+            };
+            let mut order: Vec<usize> = (0..pairs.len()).collect();
             order.shuffle(&mut rng);
-            let (mut loss_sum, mut count) = (0.0, 0usize);
-            for chunk in order.chunks(config.batch_size) {
-                let batch_in: Vec<Pose6> = chunk.iter().map(|&i| inputs[i]).collect();
-                let batch_target: Vec<Pose6> = chunk.iter().map(|&i| targets[i]).collect();
-                let x = model.standardise(&batch_in)?;
-                let y = model.corrections(&batch_in, &batch_target)?;
-                let err = (model.forward(&x)? - y)?;
-                let loss = err.sqr()?.broadcast_mul(&weight)?.sum(1)?.mean_all()?;
-                // Cosine decay to a tenth of the initial rate.
-                let progress_frac = step as f64 / total_steps as f64;
-                let lr = config.learning_rate
-                    * (0.1 + 0.9 * 0.5 * (1.0 + (std::f64::consts::PI * progress_frac).cos()));
-                optimizer(&loss, lr)?;
-                loss_sum += f64::from(loss.to_scalar::<f32>()?) * chunk.len() as f64;
-                count += chunk.len();
-                step += 1;
-            }
-            final_loss = loss_sum / count.max(1) as f64;
+            // The next epoch's targets are searched while this one trains; the random
+            // stream is drawn in the same order as a sequential loop would.
+            let following = (epoch + 1 < config.epochs).then(|| draw(&mut rng));
+            let (epoch_loss, found) = std::thread::scope(|scope| {
+                let search =
+                    following.map(|next| scope.spawn(move || (kd.nearest_all(&next), next)));
+                let (mut loss_sum, mut count) = (0.0, 0usize);
+                let mut train = || -> Result<f64, ProjectionError> {
+                    for chunk in order.chunks(config.batch_size) {
+                        let batch_in: Vec<Pose6> = chunk.iter().map(|&i| pairs[i].0).collect();
+                        let batch_target: Vec<Pose6> = chunk.iter().map(|&i| targets[i]).collect();
+                        let x = model.standardise(&batch_in)?;
+                        let y = model.corrections(&batch_in, &batch_target)?;
+                        let err = (model.forward(&x)? - y)?;
+                        let loss = err.sqr()?.broadcast_mul(&weight)?.sum(1)?.mean_all()?;
+                        // Cosine decay to a tenth of the initial rate.
+                        let progress_frac = step as f64 / total_steps as f64;
+                        let lr = config.learning_rate
+                            * (0.1
+                                + 0.9 * 0.5 * (1.0 + (std::f64::consts::PI * progress_frac).cos()));
+                        optimizer(&loss, lr)?;
+                        loss_sum += f64::from(loss.to_scalar::<f32>()?) * chunk.len() as f64;
+                        count += chunk.len();
+                        step += 1;
+                    }
+                    Ok(loss_sum / count.max(1) as f64)
+                };
+                let epoch_loss = train();
+                let found = search.map(|handle| match handle.join() {
+                    Ok(found) => found,
+                    Err(panic) => std::panic::resume_unwind(panic),
+                });
+                (epoch_loss, found)
+            });
+            final_loss = epoch_loss?;
+            next_epoch = found;
             progress(epoch + 1, final_loss);
         }
         Ok((
