@@ -50,6 +50,20 @@ pub struct BenchArgs {
     /// Trials for each of -j 1 and -j 2.
     #[arg(long, default_value_t = 8)]
     pub throughput_trials: u32,
+    /// Run only these sections (repeat or comma-separate); all by default.
+    #[arg(long, value_enum, value_delimiter = ',')]
+    pub only: Vec<BenchSection>,
+}
+
+/// The sections of `harness bench`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum BenchSection {
+    /// Steps per second and real-time factor per engine, the canonical states.
+    Engines,
+    /// Trials per minute at -j 1 and -j 2.
+    Throughput,
+    /// Projection and registration times.
+    Projection,
 }
 
 #[derive(Debug, Args)]

@@ -14,7 +14,7 @@
 //! moves the estimate away (the tests show it). Both are implemented so a run can report
 //! which is more accurate.
 
-use nalgebra::Isometry3;
+use nalgebra::{Isometry3, Vector6};
 use serde::{Deserialize, Serialize};
 
 use crate::manifold::Pose6;
@@ -36,8 +36,16 @@ pub enum Composition {
 pub struct RegistrationParams {
     pub iterations: usize,
     pub composition: Composition,
-    /// Stop when the update is smaller than this (mm and deg, summed norms).
+    /// Stop when the estimate has moved less than this (translation mm plus rotation
+    /// deg) in each of the last `convergence_window` iterations. 0 runs every iteration.
     pub convergence_mm_deg: f64,
+    pub convergence_window: usize,
+    /// Besl and McKay's acceleration: when two successive moves of the estimate point the
+    /// same way (within 10 deg) and shrink, jump ahead along the last one to where their
+    /// geometric series would end (at most [`MAX_EXTRAPOLATION`] moves), then iterate on.
+    /// The fixed point is the same; a smooth projection (the MLP) otherwise creeps to it
+    /// at about a tenth of the remaining distance per iteration.
+    pub accelerate: bool,
     /// Keep the estimate's base-frame height at the initial one: the hole's z is known
     /// (as in the paper), and the manifold is nearly invariant to sliding along the hole
     /// axis, so a free z drifts and drags the tilt estimate with it.
@@ -49,11 +57,18 @@ impl Default for RegistrationParams {
         Self {
             iterations: 50,
             composition: Composition::Consistent,
+            // A thousandth of the paper's accuracy: stopping there moves the estimate
+            // by less than the test's tolerance (tests/registration.rs).
             convergence_mm_deg: 1e-4,
+            convergence_window: 3,
+            accelerate: true,
             known_z: true,
         }
     }
 }
+
+/// The longest jump [`RegistrationParams::accelerate`] takes, in last moves.
+pub const MAX_EXTRAPOLATION: f64 = 10.0;
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct Registration {
@@ -83,10 +98,23 @@ pub fn register(
     let mut history = Vec::with_capacity(params.iterations);
     let mut residual = f64::NAN;
     let mut iterations = 0;
+    let mut projected: Vec<Pose6> = Vec::new();
+    let mut still = 0; // consecutive iterations that moved the estimate less than the bound
+    // The last move (mm, deg twist) while no jump has used it.
+    let mut last_move: Option<Vector6<f64>> = None;
+    let hold_z = |estimate: &mut Isometry3<f64>| {
+        // A rotation a rounding error off unit length makes `estimate^-1 a` (a conjugate,
+        // not an inverse) off by as much again, and the next update compounds it: the
+        // drift doubles every iteration, from 1e-16 to a corrupted estimate in about 50.
+        estimate.rotation.renormalize();
+        if params.known_z {
+            estimate.translation.vector.z = initial_estimate.translation.vector.z;
+        }
+    };
     for _ in 0..params.iterations {
         iterations += 1;
         let vecs: Vec<Pose6> = q.iter().map(to_pose6).collect();
-        let projected = projection.project(&vecs)?;
+        projected = projection.project_near(&vecs, &projected)?;
         let m: Vec<Isometry3<f64>> = projected
             .iter()
             .map(|p| PoseVec(*p).to_isometry())
@@ -106,23 +134,50 @@ pub fn register(
             })
             .collect();
         let update = se3::mean(&deltas, 1e-12, 20);
+        let before = estimate;
         estimate *= update;
-        // A rotation a rounding error off unit length makes `estimate^-1 a` (a conjugate,
-        // not an inverse) off by as much again, and the next update compounds it: the
-        // drift doubles every iteration, from 1e-16 to a corrupted estimate in about 50.
-        estimate.rotation.renormalize();
-        if params.known_z {
-            estimate.translation.vector.z = initial_estimate.translation.vector.z;
+        hold_z(&mut estimate);
+        // The move of the estimate itself, after the known-z reset: the update's own z
+        // part is undone every time and would never fall below the bound.
+        let twist = se3::log(&(before.inverse() * estimate));
+        let scaled = Vector6::new(
+            twist[0] * 1e3,
+            twist[1] * 1e3,
+            twist[2] * 1e3,
+            twist[3].to_degrees(),
+            twist[4].to_degrees(),
+            twist[5].to_degrees(),
+        );
+        let size = scaled.fixed_rows::<3>(0).norm() + scaled.fixed_rows::<3>(3).norm();
+        still = if size < params.convergence_mm_deg {
+            still + 1
+        } else {
+            0
+        };
+        let converged = still >= params.convergence_window.max(1);
+        if params.accelerate && !converged {
+            last_move = match last_move {
+                Some(previous) if previous.norm() > 0.0 && scaled.norm() > 0.0 => {
+                    let ratio = scaled.norm() / previous.norm();
+                    let cos = scaled.dot(&previous) / (scaled.norm() * previous.norm());
+                    if ratio < 1.0 && cos > 25f64.to_radians().cos() {
+                        let ahead = (ratio / (1.0 - ratio)).min(MAX_EXTRAPOLATION);
+                        estimate *= se3::exp(&(twist * ahead));
+                        hold_z(&mut estimate);
+                        None
+                    } else {
+                        Some(scaled)
+                    }
+                }
+                _ => Some(scaled),
+            };
         }
         // q_i <- U^-1 q_i, recomputed from the estimate (the same when z is free).
         for (qi, a) in q.iter_mut().zip(observations) {
             *qi = estimate.inverse() * a;
         }
         history.push(estimate);
-        let step = to_pose6(&update);
-        let size = step[..3].iter().map(|v| v * v).sum::<f64>().sqrt()
-            + step[3..].iter().map(|v| v * v).sum::<f64>().sqrt();
-        if size < params.convergence_mm_deg {
+        if converged {
             break;
         }
     }

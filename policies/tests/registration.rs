@@ -8,8 +8,8 @@ use policies::manifold::geometric::GeometricSampler;
 use policies::manifold::{ManifoldSpec, Pose6, Sampler};
 use policies::part::{Part, PartKind, PartSpec};
 use policies::pose::PoseVec;
-use policies::projection::MetricScale;
 use policies::projection::kdtree::KdProjection;
+use policies::projection::{MetricScale, Projection, ProjectionError};
 use policies::registration::{Composition, RegistrationParams, register};
 
 fn gear_manifold(count: usize) -> Vec<Pose6> {
@@ -108,7 +108,12 @@ fn zero_error_stays_put() {
     .unwrap();
     let (t, rot) = error(&r.estimate, &c.truth);
     assert!(t < 1e-9 && rot < 1e-9, "{t} {rot}");
-    assert_eq!(r.iterations, 1, "converged at once");
+    // Still from the first iteration: it stops after the window's worth.
+    assert_eq!(
+        r.iterations,
+        RegistrationParams::default().convergence_window,
+        "converged at once"
+    );
 }
 
 #[test]
@@ -171,4 +176,101 @@ fn tilt_needs_observations_from_both_sides_of_the_tilt_range() {
         one_corner[0].abs() < 0.15 && one_corner[1].abs() < 0.15,
         "{one_corner:?}"
     );
+}
+
+#[test]
+fn convergence_stop_stops_early_where_more_iterations_change_nothing() {
+    let manifold = gear_manifold(20_000);
+    let kd = KdProjection::new(manifold.clone(), MetricScale::default()).unwrap();
+    for hole_error in [
+        PoseVec([0.6, -0.4, 0.0, 0.5, -0.3, 0.8]),
+        PoseVec([-0.3, 0.5, 0.0, -0.6, 0.4, -0.5]),
+    ] {
+        let c = case(&manifold, hole_error);
+        let stopped = register(
+            &c.observations,
+            &c.initial,
+            &kd,
+            &RegistrationParams::default(),
+        )
+        .unwrap();
+        let all = RegistrationParams {
+            convergence_mm_deg: 0.0,
+            ..RegistrationParams::default()
+        };
+        let full = register(&c.observations, &c.initial, &kd, &all).unwrap();
+        assert_eq!(full.iterations, 50);
+        assert!(
+            stopped.iterations < 25,
+            "{hole_error:?}: ran {} iterations",
+            stopped.iterations
+        );
+        let (t, rot) = error(&stopped.estimate, &full.estimate);
+        assert!(
+            t < 1e-3 && rot < 1e-3,
+            "{hole_error:?}: {t} mm, {rot} deg from 50 iterations"
+        );
+    }
+}
+
+/// A smooth projection that creeps: it moves each query only `rate` of the way to its
+/// nearest manifold pose, so Algorithm 1 keeps the same fixed point and approaches it
+/// by `1 - rate` per iteration, as it does with the MLP.
+struct Creeping<'a> {
+    kd: &'a KdProjection,
+    rate: f64,
+}
+
+impl Projection for Creeping<'_> {
+    fn project(&self, queries: &[Pose6]) -> Result<Vec<Pose6>, ProjectionError> {
+        Ok(queries
+            .iter()
+            .map(|q| {
+                let m = self.kd.nearest(q);
+                std::array::from_fn(|k| q[k] + self.rate * (m[k] - q[k]))
+            })
+            .collect())
+    }
+
+    fn name(&self) -> &'static str {
+        "creeping"
+    }
+}
+
+#[test]
+fn acceleration_reaches_the_same_estimate_in_fewer_iterations() {
+    let manifold = gear_manifold(20_000);
+    let kd = KdProjection::new(manifold.clone(), MetricScale::default()).unwrap();
+    let creeping = Creeping {
+        kd: &kd,
+        rate: 0.15,
+    };
+    let c = case(&manifold, PoseVec([0.6, -0.4, 0.0, 0.5, -0.3, 0.8]));
+    let run = |accelerate: bool| {
+        let params = RegistrationParams {
+            iterations: 400,
+            accelerate,
+            ..RegistrationParams::default()
+        };
+        register(&c.observations, &c.initial, &creeping, &params).unwrap()
+    };
+    let (plain, fast) = (run(false), run(true));
+    eprintln!(
+        "plain {} iterations, accelerated {}",
+        plain.iterations, fast.iterations
+    );
+    assert!(
+        plain.iterations < 400,
+        "the plain iteration did not converge"
+    );
+    assert!(
+        2 * fast.iterations < plain.iterations,
+        "accelerated {} vs plain {}",
+        fast.iterations,
+        plain.iterations
+    );
+    let (t, rot) = error(&fast.estimate, &plain.estimate);
+    assert!(t < 2e-3 && rot < 2e-3, "{t} mm, {rot} deg apart");
+    let (t, rot) = error(&fast.estimate, &c.truth);
+    assert!(t < 0.05 && rot < 0.05, "{t} mm, {rot} deg from the truth");
 }

@@ -9,8 +9,10 @@
 //!    (the same torques, the same state) in three canonical states: free motion, aligned
 //!    in the hole on its floor, the peg face pressed on the block top.
 //! 2. Trials per minute at -j 1 and -j 2 (M trials each, through the binary itself).
-//! 3. Projection of 100 poses and registration (100 observations x 50 iterations) with
-//!    the kd-tree over the scenario's manifold and with the MLP at the scenario's size.
+//! 3. Projection of 100 poses (1 mm / 1 deg off the manifold) and registration of 100
+//!    observations (contact poses, an initial error of 0.5 mm / 0.5 deg; every one of the
+//!    scenario's iterations, and with its convergence stop) with the kd-tree over the
+//!    scenario's manifold and with the MLP at the scenario's size.
 
 use std::path::Path;
 use std::process::Command;
@@ -19,7 +21,7 @@ use std::time::Instant;
 use anyhow::Context as _;
 
 use super::{Ctx, Failure, load};
-use crate::cli::BenchArgs;
+use crate::cli::{BenchArgs, BenchSection};
 use crate::progress::OfflineBars;
 use harness::offline;
 use harness::python::{bootstrap, env::PyEnv};
@@ -29,8 +31,6 @@ use harness::scene::scene_config;
 use policies::manifold::Pose6;
 use policies::pose::{PoseVec, offset_pose};
 use policies::projection::Projection;
-use policies::projection::kdtree::KdProjection;
-use policies::projection::mlp::MlpProjection;
 use policies::registration::{RegistrationParams, register};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -52,6 +52,27 @@ pub fn run(ctx: &Ctx, args: &BenchArgs) -> Result<(), Failure> {
         args.trials
     );
 
+    let wanted = |section: BenchSection| args.only.is_empty() || args.only.contains(&section);
+    if wanted(BenchSection::Engines) {
+        engines(args, &scenario, &part, &tmp)?;
+    }
+    if wanted(BenchSection::Throughput) {
+        throughput(args, &scenario, &tmp)?;
+    }
+    if wanted(BenchSection::Projection) {
+        println!("\n3. projection and registration (per trial: one registration)");
+        projections(ctx, &scenario, &part)?;
+    }
+    let _ = std::fs::remove_dir_all(&tmp);
+    Ok(())
+}
+
+fn engines(
+    args: &BenchArgs,
+    scenario: &Scenario,
+    part: &policies::part::Part,
+    tmp: &Path,
+) -> Result<(), Failure> {
     println!("\n1. engines ({}, direct policy)", part.spec.kind.name());
     println!(
         "{:<28} {:>14} {:>12} {:>18} {:>14}",
@@ -75,7 +96,7 @@ pub fn run(ctx: &Ctx, args: &BenchArgs) -> Result<(), Failure> {
             println!("{label:<28} refused: {e}");
             continue;
         }
-        let (f, rates) = engine(&on, &part, args.trials, &tmp)?;
+        let (f, rates) = engine(&on, part, args.trials, tmp)?;
         state_rates.push((label.clone(), rates));
         println!(
             "{:<28} {:>14.0} {:>12.2} {:>18.2} {:>14.2}",
@@ -113,7 +134,10 @@ pub fn run(ctx: &Ctx, args: &BenchArgs) -> Result<(), Failure> {
             fa.wall_per_trial_s / fb.wall_per_trial_s
         );
     }
+    Ok(())
+}
 
+fn throughput(args: &BenchArgs, scenario: &Scenario, tmp: &Path) -> Result<(), Failure> {
     println!(
         "\n2. throughput ({} trials, direct policy, {})",
         args.throughput_trials,
@@ -157,10 +181,6 @@ pub fn run(ctx: &Ctx, args: &BenchArgs) -> Result<(), Failure> {
         per_minute[1] / per_minute[0],
         std::thread::available_parallelism().map_or(1, |n| n.get())
     );
-
-    println!("\n3. projection and registration (per trial: one registration)");
-    projections(ctx, &scenario, &part)?;
-    let _ = std::fs::remove_dir_all(&tmp);
     Ok(())
 }
 
@@ -222,7 +242,9 @@ fn mean_ms(repeats: u32, mut f: impl FnMut() -> Result<(), Failure>) -> Result<f
 }
 
 fn projections(ctx: &Ctx, scenario: &Scenario, part: &policies::part::Part) -> Result<(), Failure> {
-    let built = offline::built_manifold(
+    // The trained MLP (trained now if not cached): the time per pass does not depend on
+    // the weights, but the number of iterations to convergence does.
+    let (kd, trained) = offline::trained_mlp(
         scenario,
         part,
         &ctx.cache_dir,
@@ -230,13 +252,8 @@ fn projections(ctx: &Ctx, scenario: &Scenario, part: &policies::part::Part) -> R
         &mut std::io::stderr(),
     )
     .map_err(|e| Failure::Runtime(e.into()))?;
-    let poses = built.manifold.poses;
-    let kd = KdProjection::new(poses.clone(), scenario.projection.scale)
-        .map_err(|e| Failure::Runtime(e.into()))?;
-    // Cost does not depend on the weights' values: an untrained MLP of the scenario's
-    // size times the same as the trained one.
-    let mlp = MlpProjection::new(scenario.projection.mlp.clone(), [0.0; 6], [1.0; 6])
-        .map_err(|e| Failure::Runtime(e.into()))?;
+    let mlp = trained.mlp;
+    let poses = kd.poses().to_vec();
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     let step = (poses.len() / 100).max(1);
     let queries: Vec<Pose6> = poses
@@ -245,21 +262,27 @@ fn projections(ctx: &Ctx, scenario: &Scenario, part: &policies::part::Part) -> R
         .take(100)
         .map(|p| offset_pose(&mut rng, p, 1.0, 1.0))
         .collect();
+    // Observations as a trial senses them: contact poses, so on the manifold up to the
+    // engine's compliance (0.02 mm / deg here), seen through the true hole.
     let truth = nalgebra::Isometry3::translation(0.55, 0.0, 0.1);
-    let observations: Vec<_> = queries
+    let observations: Vec<_> = poses
         .iter()
-        .map(|p| truth * PoseVec(*p).to_isometry())
+        .step_by(step)
+        .take(100)
+        .map(|p| truth * PoseVec(offset_pose(&mut rng, p, 0.02, 0.02)).to_isometry())
         .collect();
     let initial = truth * PoseVec([0.5, -0.3, 0.0, 0.5, 0.3, -0.4]).to_isometry();
-    let params = RegistrationParams {
+    let defaults = scenario.manifold_policy.registration.clone();
+    let every_iteration = RegistrationParams {
         convergence_mm_deg: 0.0,
-        ..scenario.manifold_policy.registration.clone()
+        ..defaults.clone()
     };
     println!(
-        "{:<24} {:>18} {:>30}",
+        "{:<24} {:>14} {:>24} {:>30}",
         "projection",
         "100 poses, ms",
-        format!("register 100 x {} iters, ms", params.iterations)
+        format!("register x {} iters, ms", every_iteration.iterations),
+        "register, convergence stop, ms"
     );
     let mut times = Vec::new();
     for (name, projection) in [
@@ -281,18 +304,29 @@ fn projections(ctx: &Ctx, scenario: &Scenario, part: &policies::part::Part) -> R
                 .map(drop)
                 .map_err(|e| Failure::Runtime(e.into()))
         })?;
-        let reg = mean_ms(3, || {
-            register(&observations, &initial, projection, &params)
-                .map(drop)
-                .map_err(|e| Failure::Runtime(e.into()))
-        })?;
-        println!("{name:<24} {project:>18.3} {reg:>30.1}");
-        times.push((project, reg));
+        let register_ms = |params: &RegistrationParams| {
+            let mut iterations = 0;
+            let ms = mean_ms(3, || {
+                register(&observations, &initial, projection, params)
+                    .map(|r| iterations = r.iterations)
+                    .map_err(|e| Failure::Runtime(e.into()))
+            })?;
+            Ok::<_, Failure>((ms, iterations))
+        };
+        let (all, _) = register_ms(&every_iteration)?;
+        let (stopped, iterations) = register_ms(&defaults)?;
+        println!(
+            "{name:<24} {project:>14.3} {all:>24.1} {:>30}",
+            format!("{stopped:.1} ({iterations} iters)")
+        );
+        times.push((project, all));
     }
     println!(
-        "ratio mlp / kd-tree: projection {:.2}, registration {:.2}",
+        "ratio mlp / kd-tree: projection {:.2}, registration {:.2} (100 observations, {} \
+         iterations each)",
         times[1].0 / times[0].0,
-        times[1].1 / times[0].1
+        times[1].1 / times[0].1,
+        every_iteration.iterations
     );
     Ok(())
 }

@@ -365,6 +365,12 @@ pub(super) fn setting_fields(s: &Scenario) -> Vec<NumericField> {
         m.registration.convergence_mm_deg,
         NON_NEGATIVE,
     );
+    f.count(
+        "manifold_policy.registration.convergence_window",
+        m.registration.convergence_window,
+        1,
+        1_000,
+    );
     f.one(
         "manifold_policy.align_speed_mm_s",
         m.align_speed_mm_s,

@@ -118,6 +118,21 @@ impl Projection for KdProjection {
         Ok(queries.iter().map(|q| self.nearest(q)).collect())
     }
 
+    fn project_near(
+        &self,
+        queries: &[Pose6],
+        previous: &[Pose6],
+    ) -> Result<Vec<Pose6>, ProjectionError> {
+        if previous.len() != queries.len() {
+            return self.project(queries);
+        }
+        Ok(queries
+            .iter()
+            .zip(previous)
+            .map(|(q, known)| self.nearest_near(q, known))
+            .collect())
+    }
+
     fn name(&self) -> &'static str {
         "kdtree"
     }

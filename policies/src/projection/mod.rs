@@ -59,5 +59,16 @@ impl MetricScale {
 pub trait Projection {
     /// The nearest manifold pose (mm, deg) for each query.
     fn project(&self, queries: &[Pose6]) -> Result<Vec<Pose6>, ProjectionError>;
+    /// [`Self::project`], given each query's projection from the call before (the
+    /// registration's previous iteration; the queries move little between them). The
+    /// result is the same; an exact search may use `previous` to bound itself.
+    fn project_near(
+        &self,
+        queries: &[Pose6],
+        previous: &[Pose6],
+    ) -> Result<Vec<Pose6>, ProjectionError> {
+        let _ = previous;
+        self.project(queries)
+    }
     fn name(&self) -> &'static str;
 }
