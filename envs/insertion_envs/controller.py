@@ -7,11 +7,15 @@ inside :class:`insertion_envs.env.Env`; the harness only sends setpoints.
 An adapter supplies, for the current state: the TCP (peg tip) pose and its 6 x n
 Jacobian (linear rows first, world frame), the joint-space mass matrix and the bias
 forces (gravity and Coriolis, including the peg's load).
+
+The impedance law runs as a compiled kernel (:mod:`insertion_envs.impedance`);
+:meth:`Controller.reference_impedance` is the same law in numpy, kept as its reference.
 """
 
 import numpy as np
 
 from .errors import ConfigError
+from .impedance import impedance_torque
 from .transforms import pose_to_pos_mat, rotation_log
 
 JOINT_POSITION = "joint_position"
@@ -28,6 +32,7 @@ class Controller:
         self.joint_stiffness = np.asarray(joint_stiffness, dtype=float)
         self.null_posture = None
         self.mode = None
+        self._no_posture = np.zeros(adapter.dof)
 
     def set_command(self, mode, target, stiffness, damping_ratio):
         if mode not in MODES:
@@ -40,9 +45,10 @@ class Controller:
                 raise ConfigError(f"command.target: joint_position needs {self.adapter.dof} angles")
         else:
             self.p_target, self.r_target = pose_to_pos_mat(target)
-            self.stiffness = np.asarray(stiffness, dtype=float)
-            if self.stiffness.shape != (6,) or np.any(self.stiffness < 0):
+            values = [float(v) for v in stiffness]
+            if len(values) != 6 or min(values) < 0:
                 raise ConfigError("command.stiffness: six non-negative values (N/m x3, N m/rad x3)")
+            self.stiffness = np.array(values)
 
     def torque(self):
         a = self.adapter
@@ -52,11 +58,24 @@ class Controller:
         if self.mode == JOINT_POSITION:
             kd = 2.0 * self.damping_ratio * np.sqrt(self.joint_stiffness * np.diag(m))
             tau = self.joint_stiffness * (self.q_target - q) - kd * qd + bias
-        else:
-            tau = self._impedance(q, qd, m, bias)
+            return np.clip(tau, -self.torque_limits, self.torque_limits)
+        p, r = a.tcp_pose()
+        posture = self.null_posture
+        return impedance_torque(
+            q, qd, m, bias, p, r, a.tcp_jacobian(), self.p_target, self.r_target,
+            self.stiffness, self.damping_ratio,
+            self._no_posture if posture is None else posture, posture is not None,
+            self.null_stiffness, self.null_damping_ratio, self.torque_limits,
+        )  # fmt: skip
+
+    def reference_torque(self):
+        """The impedance law in numpy at the adapter's current state (tests)."""
+        a = self.adapter
+        q, qd = a.q(), a.qd()
+        tau = self.reference_impedance(q, qd, a.mass_matrix(), a.bias_forces())
         return np.clip(tau, -self.torque_limits, self.torque_limits)
 
-    def _impedance(self, q, qd, m, bias):
+    def reference_impedance(self, q, qd, m, bias):
         p, r = self.adapter.tcp_pose()
         jac = self.adapter.tcp_jacobian()
         # Errors and velocities in the tool frame, where the stiffness is specified (as

@@ -34,6 +34,7 @@ class Env:
         self.config = config
         self.force_noise = float(require(config, "sensor.force_noise_std"))
         self.torque_noise = float(require(config, "sensor.torque_noise_std"))
+        self._noise_scale = np.array([self.force_noise] * 3 + [self.torque_noise] * 3)
         self.contact_threshold = float(require(config, "sensor.contact_threshold"))
         self.max_penetration = float(require(config, "physics.max_penetration"))
         self.controller = Controller(
@@ -109,8 +110,8 @@ class Env:
 
     def _check(self, penetration):
         a = self.adapter
-        q, qd = a.q(), a.qd()
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
+        # One sum carries any NaN or infinity of either vector.
+        if not np.isfinite(a.q().sum() + a.qd().sum()):
             raise SimulatorUnstable(f"state became NaN/inf at t={a.time():.4f} s")
         if penetration > self.max_penetration:
             raise SimulatorUnstable(
@@ -125,16 +126,20 @@ class Env:
         a = self.adapter
         a.prepare()  # poses at the state reached, not at the start of the last step
         noisy = wrench.copy()
-        if self.force_noise > 0:
-            noisy[:3] += self.rng.normal(0.0, self.force_noise, 3)
-        if self.torque_noise > 0:
-            noisy[3:] += self.rng.normal(0.0, self.torque_noise, 3)
+        if self.force_noise > 0 and self.torque_noise > 0:
+            # One draw of six: the same numbers as the two draws of three below.
+            noisy += self.rng.normal(0.0, self._noise_scale)
+        else:
+            if self.force_noise > 0:
+                noisy[:3] += self.rng.normal(0.0, self.force_noise, 3)
+            if self.torque_noise > 0:
+                noisy[3:] += self.rng.normal(0.0, self.torque_noise, 3)
         return {
             "time": a.time(),
-            "q": [float(v) for v in a.q()],
+            "q": a.q().tolist(),
             "flange_pose": pos_mat_to_pose(*a.flange_pose()),
             "peg_pose": pos_mat_to_pose(*a.tcp_pose()),
-            "wrench": [float(v) for v in noisy],
+            "wrench": noisy.tolist(),
             "contact": bool(np.linalg.norm(noisy[:3]) > self.contact_threshold),
             "penetration": float(penetration),
             "physics_steps": self.physics_steps,

@@ -60,12 +60,17 @@ class MujocoAdapter:
         contact = dict(solref=solref, solimp=solimp, friction=friction, margin=float(require(config, "physics.margin")))
 
         link7 = spec.body(robot.FLANGE_LINK)
+        # The peg is its own body welded to link 7: link 7 has the URDF's explicit inertial,
+        # and MuJoCo takes a body's mass from its geoms only when it has none, so geoms on
+        # link 7 itself would collide without weighing anything (PyBullet's fixed peg
+        # links carry their mass).
+        peg_body = link7.add_body(name="peg")
         peg_p, peg_r = robot.flange_to_peg(float(require(config, "peg_length_m")))
         peg_quat = [0.0, 1.0, 0.0, 0.0]  # matches robot.flange_to_peg's half turn about x
         density = float(require(config, "peg_density"))
         for k, verts in enumerate(require(config, "peg_pieces")):
             spec.add_mesh(name=f"peg_{k}", uservert=np.asarray(verts, dtype=float).ravel().tolist())
-            link7.add_geom(
+            peg_body.add_geom(
                 name=f"peg_{k}", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=f"peg_{k}",
                 pos=peg_p.tolist(), quat=peg_quat, contype=1, conaffinity=0, density=density,
                 rgba=[0.8, 0.6, 0.2, 1.0], **contact,
@@ -86,15 +91,19 @@ class MujocoAdapter:
         self.data = mujoco.MjData(self.model)
         m = self.model
         self.dof = m.nv
-        self.qadr = np.array([m.joint(n).qposadr[0] for n in robot.JOINT_NAMES])
+        qadr = [m.joint(n).qposadr[0] for n in robot.JOINT_NAMES]
+        # The arm's joints are the model's only ones, in order: a slice, not an index list.
+        if qadr != list(range(qadr[0], qadr[0] + len(qadr))):
+            raise ValueError(f"the arm's qpos addresses {qadr} are not contiguous")
+        self.qadr = slice(qadr[0], qadr[0] + len(qadr))
         self.tcp = m.site("tcp").id
         self.flange = m.site("flange").id
         self.hole_mocap = m.body("hole").mocapid[0]
         self.peg_geoms = {m.geom(f"peg_{k}").id for k in range(len(config["peg_pieces"]))}
-        self.peg_body = m.body(robot.FLANGE_LINK).id
+        self.peg_body = m.body("peg").id
         self.peg_root = m.body_rootid[self.peg_body]
-        self._jacp = np.zeros((3, m.nv))
-        self._jacr = np.zeros((3, m.nv))
+        # Rows 0-2 linear, 3-5 angular: mj_jacSite writes both halves in place.
+        self._jac = np.zeros((6, m.nv))
         self._mass = np.zeros((m.nv, m.nv))
 
     # --- state -----------------------------------------------------------------
@@ -115,8 +124,11 @@ class MujocoAdapter:
         mujoco.mj_forward(self.model, self.data)
         self.warnings()
 
-    def set_kinematic_state(self, q):
+    def set_kinematic_state(self, q, qd=None):
+        """Joint angles (and velocities, zero unless given) with the kinematics at them;
+        ``prepare`` then brings the dynamics."""
         self.data.qpos[self.qadr] = q
+        self.data.qvel[:] = 0.0 if qd is None else qd
         mujoco.mj_kinematics(self.model, self.data)
         mujoco.mj_comPos(self.model, self.data)
 
@@ -139,8 +151,8 @@ class MujocoAdapter:
         return self.data.site_xpos[self.flange].copy(), self.data.site_xmat[self.flange].reshape(3, 3).copy()
 
     def tcp_jacobian(self):
-        mujoco.mj_jacSite(self.model, self.data, self._jacp, self._jacr, self.tcp)
-        return np.vstack([self._jacp, self._jacr])
+        mujoco.mj_jacSite(self.model, self.data, self._jac[:3], self._jac[3:], self.tcp)
+        return self._jac.copy()
 
     def mass_matrix(self):
         mujoco.mj_fullM(self.model, self.data, self._mass)

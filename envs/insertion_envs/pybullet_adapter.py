@@ -182,9 +182,11 @@ class PybulletAdapter:
         self._time = 0.0
         self._contacts = ()
 
-    def set_kinematic_state(self, q):
-        for j, angle in zip(self.joints, q):
-            pybullet.resetJointState(self.body, j, float(angle), 0.0, physicsClientId=self.client)
+    def set_kinematic_state(self, q, qd=None):
+        """Joint angles (and velocities, zero unless given); ``prepare`` reads them back."""
+        qd = [0.0] * self.dof if qd is None else qd
+        for j, angle, rate in zip(self.joints, q, qd):
+            pybullet.resetJointState(self.body, j, float(angle), float(rate), physicsClientId=self.client)
         self._read_joints()
 
     def set_hole_pose(self, p, r):

@@ -1,10 +1,13 @@
 """Rigid transforms in numpy. Poses cross the boundary as [x, y, z, qw, qx, qy, qz] (m)."""
 
+import math
+
 import numpy as np
 
 
 def quat_to_mat(q):
-    w, x, y, z = q
+    # Python floats, not numpy: this runs on every control period.
+    w, x, y, z = (float(v) for v in q)
     return np.array(
         [
             [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
@@ -15,23 +18,25 @@ def quat_to_mat(q):
 
 
 def mat_to_quat(r):
-    """Unit quaternion (w first, w >= 0) of a rotation matrix."""
-    t = np.trace(r)
+    """Unit quaternion (w first, w >= 0) of a rotation matrix, as a list of floats."""
+    r = r.tolist()
+    t = r[0][0] + r[1][1] + r[2][2]
     if t > 0:
-        s = np.sqrt(t + 1.0) * 2
-        q = [0.25 * s, (r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s]
+        s = math.sqrt(t + 1.0) * 2
+        q = [0.25 * s, (r[2][1] - r[1][2]) / s, (r[0][2] - r[2][0]) / s, (r[1][0] - r[0][1]) / s]
     else:
-        i = int(np.argmax(np.diag(r)))
+        diag = [r[0][0], r[1][1], r[2][2]]
+        i = diag.index(max(diag))
         j, k = (i + 1) % 3, (i + 2) % 3
-        s = np.sqrt(1.0 + r[i, i] - r[j, j] - r[k, k]) * 2
+        s = math.sqrt(1.0 + r[i][i] - r[j][j] - r[k][k]) * 2
         q = [0.0, 0.0, 0.0, 0.0]
-        q[0] = (r[k, j] - r[j, k]) / s
+        q[0] = (r[k][j] - r[j][k]) / s
         q[i + 1] = 0.25 * s
-        q[j + 1] = (r[j, i] + r[i, j]) / s
-        q[k + 1] = (r[k, i] + r[i, k]) / s
-    q = np.array(q)
-    q /= np.linalg.norm(q)
-    return q if q[0] >= 0 else -q
+        q[j + 1] = (r[j][i] + r[i][j]) / s
+        q[k + 1] = (r[k][i] + r[i][k]) / s
+    norm = math.sqrt(sum(v * v for v in q))
+    sign = 1.0 if q[0] >= 0 else -1.0
+    return [sign * v / norm for v in q]
 
 
 def rotation_log(r):
@@ -52,12 +57,15 @@ def rotation_log(r):
 
 
 def pose_to_pos_mat(pose):
-    pose = np.asarray(pose, dtype=float)
-    if pose.shape != (7,) or not np.all(np.isfinite(pose)):
-        raise ValueError(f"a pose is [x, y, z, qw, qx, qy, qz], got {pose.tolist()}")
-    q = pose[3:] / np.linalg.norm(pose[3:])
-    return pose[:3].copy(), quat_to_mat(q)
+    try:
+        values = [float(v) for v in pose]
+    except (TypeError, ValueError):
+        values = []
+    if len(values) != 7 or not all(math.isfinite(v) for v in values):
+        raise ValueError(f"a pose is [x, y, z, qw, qx, qy, qz], got {list(pose)}")
+    norm = math.sqrt(sum(v * v for v in values[3:]))
+    return np.array(values[:3]), quat_to_mat([v / norm for v in values[3:]])
 
 
 def pos_mat_to_pose(p, r):
-    return [float(v) for v in p] + [float(v) for v in mat_to_quat(r)]
+    return [float(v) for v in p] + mat_to_quat(r)

@@ -5,7 +5,8 @@ import copy
 import numpy as np
 import pytest
 
-from insertion_envs import BACKENDS, ConfigError, SimulatorUnstable, make_env
+from insertion_envs import BACKENDS, ConfigError, SimulatorUnstable, make_env, robot
+from insertion_envs.transforms import mat_to_quat
 from scenes import HOLE, above_hole, square_scene
 
 SOFT = [1000.0, 1000.0, 1000.0, 30.0, 30.0, 30.0]
@@ -185,3 +186,55 @@ def test_the_vectorised_contact_wrench_equals_the_per_contact_sum(backend):
             compared += 1
             pressing += int(np.linalg.norm(reference[:3]) > 1.0)
     assert compared > 60 and pressing > 40, (compared, pressing)
+
+
+def _random_commands(env, rng):
+    """Random joint states near home and impedance commands near the TCP there."""
+    for _ in range(10):
+        q = robot.HOME_Q + rng.uniform(-0.3, 0.3, env.adapter.dof)
+        qd = rng.uniform(-0.5, 0.5, env.adapter.dof)
+        env.adapter.set_kinematic_state(q, qd)
+        env.adapter.prepare()
+        p, r = env.adapter.tcp_pose()
+        # A few millimetres and degrees from the TCP, so few joints saturate.
+        axis = rng.normal(size=3)
+        turn = np.radians(rng.uniform(0.5, 4.0)) * axis / np.linalg.norm(axis)
+        k = np.array([[0, -turn[2], turn[1]], [turn[2], 0, -turn[0]], [-turn[1], turn[0], 0]])
+        target = list(p + rng.uniform(-0.005, 0.005, 3)) + mat_to_quat((np.eye(3) + k) @ r)
+        stiffness = list(rng.uniform(0.0, 3000.0, 3)) + list(rng.uniform(0.0, 300.0, 3))
+        env.controller.set_command("cartesian_impedance", target, stiffness, rng.uniform(0.3, 1.5))
+        env.controller.null_posture = None if rng.uniform() < 0.3 else robot.HOME_Q + rng.uniform(-0.2, 0.2, 7)
+        yield q, qd
+
+
+def test_the_compiled_impedance_law_equals_the_numpy_one(backend):
+    env = make_env(square_scene(backend))
+    env.reset(0, HOLE, above_hole(0.02))
+    rng = np.random.default_rng(4)
+    for _ in _random_commands(env, rng):
+        compiled, reference = env.controller.torque(), env.controller.reference_torque()
+        assert np.max(np.abs(compiled - reference)) < 1e-9, (compiled, reference)
+        unclipped = np.abs(compiled) < robot.TORQUE_LIMITS - 1e-9
+        assert np.sum(unclipped) >= 4, compiled  # the law itself, not only its limits
+
+
+def test_both_engines_give_the_same_torque_for_the_same_state():
+    # Same robot, same law: the torques differ only by what one engine models and the
+    # other cannot. That is the rotor inertia (armature, MuJoCo only), set to zero here;
+    # the peg's mass counts on both (it once weighed nothing on MuJoCo, 1.3 % of the
+    # gravity torque at joint 2 for this 65 g peg).
+    def scene(backend):
+        config = square_scene(backend)
+        config["robot"]["armature"] = 0.0
+        return config
+
+    envs = [make_env(scene(b)) for b in BACKENDS]
+    for env in envs:
+        env.reset(0, HOLE, above_hole(0.02))
+    draws = [_random_commands(env, np.random.default_rng(8)) for env in envs]
+    for states in zip(*draws):
+        assert np.allclose(states[0][0], states[1][0])
+        torques = [env.controller.torque() for env in envs]
+        # PyBullet's link poses are single precision (the TCPs 4e-8 m apart): times
+        # 3000 N/m and the arm's lever, 1e-4 N m. The missing peg mass was 0.39 N m.
+        assert np.max(np.abs(torques[0] - torques[1])) < 5e-4, torques

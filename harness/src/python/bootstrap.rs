@@ -8,7 +8,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyList;
 
 /// The packages whose absence means the environment is not set up.
-const REQUIRED_MODULES: &str = "mujoco, numpy, pybullet";
+const REQUIRED_MODULES: &str = "mujoco, numba, numpy, pybullet";
 
 #[derive(Debug, thiserror::Error)]
 pub enum BootstrapError {
