@@ -46,11 +46,17 @@ class Env:
         )
         self.rng = np.random.default_rng(0)
         self.physics_steps = 0
+        # Whether the adapter's derived quantities (kinematics, dynamics; MuJoCo's
+        # collision detection) are those of the current state: ``_state`` leaves them so,
+        # and the next step's first ``prepare`` would only repeat it (in contact that is
+        # most of a physics step's cost).
+        self._prepared = False
 
     def reset(self, seed, hole_pose, peg_pose):
         """Places the hole block at ``hole_pose`` and the robot so that the peg tip is at
         ``peg_pose`` (both base frame), at rest; holds that pose under impedance."""
         self.rng = np.random.default_rng(seed)
+        self._prepared = False
         self.adapter.set_hole_pose(*pose_to_pos_mat(hole_pose))
         q = self.inverse_kinematics(peg_pose)
         self.adapter.reset_state(q)
@@ -66,6 +72,7 @@ class Env:
         """Damped least squares from the home posture; raises if the pose is unreachable."""
         p_goal, r_goal = pose_to_pos_mat(peg_pose)
         a = self.adapter
+        self._prepared = False  # IK moves the model through trial postures
         tol = a.ik_tolerance  # the engine's own precision sets how close IK can get
         q = robot.HOME_Q.copy()
         for _ in range(iterations):
@@ -94,12 +101,14 @@ class Env:
         # force-torque sensor with an anti-aliasing filter at the client rate would;
         # single-step impact impulses would otherwise read as jams.
         wrench_sum = np.zeros(6)
-        for _ in range(steps):
-            a.prepare()
+        for i in range(steps):
+            if i > 0 or not self._prepared:
+                a.prepare()
             a.apply_torque_and_step(self.controller.torque())
             if a.in_contact():
                 penetration = max(penetration, a.penetration())
                 wrench_sum += a.contact_wrench()
+        self._prepared = False
         self.physics_steps += steps
         self._check(penetration)
         state = self._state(penetration, wrench_sum / steps)
@@ -125,6 +134,7 @@ class Env:
     def _state(self, penetration, wrench):
         a = self.adapter
         a.prepare()  # poses at the state reached, not at the start of the last step
+        self._prepared = True
         noisy = wrench.copy()
         if self.force_noise > 0 and self.torque_noise > 0:
             # One draw of six: the same numbers as the two draws of three below.

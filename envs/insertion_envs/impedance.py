@@ -138,3 +138,17 @@ def impedance_torque(
     for i in range(dof):
         tau[i] = min(torque_limits[i], max(-torque_limits[i], tau[i]))
     return tau
+
+
+@njit(cache=True)
+def spatial_to_flange_wrench(torque_force, about, flange):
+    """A spatial force ``[torque about 'about', force]`` as ``[force, torque about
+    'flange']`` (the lever law, without numpy temporaries)."""
+    out = np.empty(6)
+    fx, fy, fz = torque_force[3], torque_force[4], torque_force[5]
+    lx, ly, lz = about[0] - flange[0], about[1] - flange[1], about[2] - flange[2]
+    out[0], out[1], out[2] = fx, fy, fz
+    out[3] = torque_force[0] + ly * fz - lz * fy
+    out[4] = torque_force[1] + lz * fx - lx * fz
+    out[5] = torque_force[2] + lx * fy - ly * fx
+    return out

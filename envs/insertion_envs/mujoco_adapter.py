@@ -16,6 +16,7 @@ import mujoco
 import numpy as np
 
 from . import robot
+from .impedance import spatial_to_flange_wrench
 from .scene import require
 from .errors import ConfigError
 
@@ -196,10 +197,10 @@ class MujocoAdapter:
         if d.ncon == 0:
             return np.zeros(6)
         mujoco.mj_rnePostConstraint(self.model, d)
-        torque_at_com, force = d.cfrc_ext[self.peg_body, :3], d.cfrc_ext[self.peg_body, 3:]
         # cfrc_ext is a spatial force about the subtree centre of mass of the robot's root.
-        lever = d.subtree_com[self.peg_root] - d.site_xpos[self.flange]
-        return np.concatenate([force, torque_at_com + np.cross(lever, force)])
+        return spatial_to_flange_wrench(
+            d.cfrc_ext[self.peg_body], d.subtree_com[self.peg_root], d.site_xpos[self.flange]
+        )
 
     def warnings(self):
         """Names of the MuJoCo warnings raised since the last call (then cleared)."""
