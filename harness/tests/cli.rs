@@ -1153,10 +1153,18 @@ fn bench_prints_every_figure_as_a_ratio() {
         }
     }
     for row in ["kd-tree (2000 poses)", "mlp 4 x 256"] {
-        let figures = numbers(row);
-        assert_eq!(figures.len(), 2, "{row}: {figures:?}");
-        within(figures[0], 0.0, 1000.0, "projection ms");
-        within(figures[1], 0.0, 60_000.0, "registration ms");
+        let [project, every_iteration, stopped, iterations] = numbers(row)[..] else {
+            panic!(
+                "{row}: projection, registration (all iterations, stopped) and the stopped one's iterations wanted:\n{out}"
+            );
+        };
+        within(project, 0.0, 1000.0, "projection ms");
+        within(every_iteration, 0.0, 60_000.0, "registration ms");
+        within(stopped, 0.0, 60_000.0, "registration with the stop, ms");
+        assert!(
+            iterations.fract() == 0.0 && (1.0..=50.0).contains(&iterations),
+            "{row}: {iterations} iterations:\n{out}"
+        );
     }
 }
 
