@@ -15,7 +15,7 @@ The impedance law runs as a compiled kernel (:mod:`insertion_envs.impedance`);
 import numpy as np
 
 from .errors import ConfigError
-from .impedance import impedance_torque
+from .impedance import impedance_torque, pack_command, pack_posture
 from .transforms import pose_to_pos_mat, rotation_log
 
 JOINT_POSITION = "joint_position"
@@ -30,9 +30,8 @@ class Controller:
         self.null_stiffness = float(null_stiffness)
         self.null_damping_ratio = float(null_damping_ratio)
         self.joint_stiffness = np.asarray(joint_stiffness, dtype=float)
-        self.null_posture = None
         self.mode = None
-        self._no_posture = np.zeros(adapter.dof)
+        self.null_posture = None  # a property: packs the kernel's posture vector
 
     def set_command(self, mode, target, stiffness, damping_ratio):
         if mode not in MODES:
@@ -49,24 +48,26 @@ class Controller:
             if len(values) != 6 or min(values) < 0:
                 raise ConfigError("command.stiffness: six non-negative values (N/m x3, N m/rad x3)")
             self.stiffness = np.array(values)
+            self._command = pack_command(self.p_target, self.r_target, self.stiffness, self.damping_ratio)
+
+    @property
+    def null_posture(self):
+        return self._null_posture
+
+    @null_posture.setter
+    def null_posture(self, posture):
+        self._null_posture = None if posture is None else np.array(posture, dtype=float)
+        self._posture = pack_posture(
+            self._null_posture, self.null_stiffness, self.null_damping_ratio, self.torque_limits
+        )
 
     def torque(self):
-        a = self.adapter
-        q, qd = a.q(), a.qd()
-        m = a.mass_matrix()
-        bias = a.bias_forces()
+        q, qd, m, bias, p, r, jac = self.adapter.control_inputs()
         if self.mode == JOINT_POSITION:
             kd = 2.0 * self.damping_ratio * np.sqrt(self.joint_stiffness * np.diag(m))
             tau = self.joint_stiffness * (self.q_target - q) - kd * qd + bias
             return np.clip(tau, -self.torque_limits, self.torque_limits)
-        p, r = a.tcp_pose()
-        posture = self.null_posture
-        return impedance_torque(
-            q, qd, m, bias, p, r, a.tcp_jacobian(), self.p_target, self.r_target,
-            self.stiffness, self.damping_ratio,
-            self._no_posture if posture is None else posture, posture is not None,
-            self.null_stiffness, self.null_damping_ratio, self.torque_limits,
-        )  # fmt: skip
+        return impedance_torque(q, qd, m, bias, p, r, jac, self._command, self._posture)
 
     def reference_torque(self):
         """The impedance law in numpy at the adapter's current state (tests)."""

@@ -101,14 +101,39 @@ def _cholesky_solve(low, b):
     return x
 
 
+# Layout of the command vector (``pack_command``): what changes once per control period.
+_P, _R, _K, _ZETA = 0, 3, 12, 18
+COMMAND_SIZE = 19
+# Layout of the posture vector (``pack_posture``): what changes once per trial.
+_USE_NULL, _KN, _ZETA_N, _POSTURE = 0, 1, 2, 3
+
+
+def pack_command(p_target, r_target, stiffness, damping_ratio):
+    """One float vector for the kernel: fewer arguments, less of numba's per-call cost."""
+    return np.concatenate([p_target, np.ravel(r_target), stiffness, [damping_ratio]])
+
+
+def pack_posture(null_posture, null_stiffness, null_damping_ratio, torque_limits):
+    """The null-space posture (None: no posture term) and the torque limits, packed."""
+    dof = len(torque_limits)
+    use = 0.0 if null_posture is None else 1.0
+    posture = np.zeros(dof) if null_posture is None else null_posture
+    return np.concatenate([[use, null_stiffness, null_damping_ratio], posture, torque_limits])
+
+
 @njit(cache=True)
-def impedance_torque(
-    q, qd, mass, bias, p, r, jac, p_target, r_target, stiffness, damping_ratio,
-    null_posture, use_null, null_stiffness, null_damping_ratio, torque_limits,
-):  # fmt: skip
+def impedance_torque(q, qd, mass, bias, p, r, jac, command, posture):
     """Joint torques of the impedance law (errors and stiffness in the tool frame,
-    damping from the task inertia, dynamically consistent null-space posture), clipped."""
+    damping from the task inertia, dynamically consistent null-space posture), clipped.
+    ``command`` and ``posture`` are ``pack_command`` and ``pack_posture``."""
     dof = q.shape[0]
+    p_target = command[_P:_R]
+    r_target = command[_R:_K].reshape((3, 3))
+    stiffness = command[_K:_ZETA]
+    damping_ratio = command[_ZETA]
+    null_stiffness, null_damping_ratio = posture[_KN], posture[_ZETA_N]
+    null_posture = posture[_POSTURE:_POSTURE + dof]
+    torque_limits = posture[_POSTURE + dof:]
     err_world = np.empty(6)
     err_world[:3] = p_target - p
     r_t = np.ascontiguousarray(r.T)
@@ -128,7 +153,7 @@ def impedance_torque(
         d = 2.0 * damping_ratio * np.sqrt(stiffness[k] * max(task_inertia[k, k], 0.0))
         wrench[k] = stiffness[k] * err_tool[k] - d * vel_tool[k]
     tau = _matvec(jac_tool_t, wrench) + bias
-    if use_null:
+    if posture[_USE_NULL] > 0.0:
         tau0 = np.empty(dof)
         for i in range(dof):
             dn = 2.0 * null_damping_ratio * np.sqrt(null_stiffness * mass[i, i])

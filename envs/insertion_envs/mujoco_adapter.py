@@ -162,6 +162,18 @@ class MujocoAdapter:
     def bias_forces(self):
         return self.data.qfrc_bias.copy()
 
+    def control_inputs(self):
+        """``q, qd, mass matrix, bias, TCP position, TCP rotation, TCP Jacobian`` in one
+        call, as views of MuJoCo's own buffers (read them before the next step): the
+        controller's hot path, without the accessors' copies."""
+        m, d = self.model, self.data
+        mujoco.mj_fullM(m, d, self._mass)
+        mujoco.mj_jacSite(m, d, self._jac[:3], self._jac[3:], self.tcp)
+        return (
+            d.qpos[self.qadr], d.qvel, self._mass, d.qfrc_bias,
+            d.site_xpos[self.tcp], d.site_xmat[self.tcp].reshape(3, 3), self._jac,
+        )  # fmt: skip
+
     def apply_torque_and_step(self, tau):
         self.data.qfrc_applied[:] = tau
         mujoco.mj_step2(self.model, self.data)

@@ -233,6 +233,11 @@ class PybulletAdapter:
             )
         )
 
+    def control_inputs(self):
+        """``q, qd, mass matrix, bias, TCP position, TCP rotation, TCP Jacobian``."""
+        p, r = self.tcp_pose()
+        return self._q, self._qd, self.mass_matrix(), self.bias_forces(), p, r, self.tcp_jacobian()
+
     def apply_torque_and_step(self, tau):
         c = self.client
         pybullet.setJointMotorControlArray(

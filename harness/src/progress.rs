@@ -19,43 +19,55 @@ pub fn bar(len: u64, template: &str) -> ProgressBar {
 /// Seconds between progress lines when stderr is not a terminal (a log, CI).
 const LINE_INTERVAL_S: f64 = 5.0;
 
-/// One bar per offline phase, drawn from its first report and cleared when it ends; when
-/// stderr is not a terminal (bars hidden), a progress line every few seconds instead.
+/// Progress lines on stderr every few seconds when stderr is not a terminal (a log, CI),
+/// where bars are hidden; silent on a terminal.
 #[derive(Debug)]
-pub struct OfflineBars {
-    current: Option<ProgressBar>,
-    /// Set when stderr is not a terminal: when the phase started, and the last line.
-    lines: Option<(Instant, Instant)>,
+pub struct Lines {
     terminal: bool,
+    /// When the phase started and when the last line was printed.
+    clock: Option<(Instant, Instant)>,
 }
 
-impl Default for OfflineBars {
+impl Default for Lines {
     fn default() -> Self {
         Self {
-            current: None,
-            lines: None,
             terminal: std::io::stderr().is_terminal(),
+            clock: None,
         }
     }
 }
 
-impl OfflineBars {
-    /// A line on stderr if stderr is not a terminal and the last one is a few seconds old.
-    fn line(&mut self, message: impl FnOnce(f64) -> String) {
+impl Lines {
+    /// `done` of `total`: a line with `what` and the time left, if one is due.
+    pub fn report(&mut self, done: usize, total: usize, what: impl FnOnce() -> String) {
         if self.terminal {
             return;
         }
         let now = Instant::now();
-        let (started, last) = self.lines.get_or_insert((now, now));
+        let (started, last) = self.clock.get_or_insert((now, now));
         if now.duration_since(*last).as_secs_f64() >= LINE_INTERVAL_S {
             *last = now;
+            let elapsed = now.duration_since(*started).as_secs_f64();
             eprintln!(
-                "harness: {} ({:.0} s)",
-                message(now.duration_since(*started).as_secs_f64()),
-                now.duration_since(*started).as_secs_f64()
+                "harness: {} ({elapsed:.0} s, {})",
+                what(),
+                eta(done, total, elapsed)
             );
         }
     }
+
+    /// The phase ended; the next report starts a new one.
+    pub fn restart(&mut self) {
+        self.clock = None;
+    }
+}
+
+/// One bar per offline phase, drawn from its first report and cleared when it ends; when
+/// stderr is not a terminal (bars hidden), a progress line every few seconds instead.
+#[derive(Debug, Default)]
+pub struct OfflineBars {
+    current: Option<ProgressBar>,
+    lines: Lines,
 }
 
 impl Progress for OfflineBars {
@@ -68,11 +80,8 @@ impl Progress for OfflineBars {
                 )
             })
             .set_position(done as u64);
-        self.line(|elapsed| {
-            format!(
-                "manifold: {done}/{total} contact poses, {}",
-                eta(done, total, elapsed)
-            )
+        self.lines.report(done, total, || {
+            format!("manifold: {done}/{total} contact poses")
         });
     }
 
@@ -85,11 +94,8 @@ impl Progress for OfflineBars {
         });
         bar.set_position(epoch as u64);
         bar.set_message(format!("loss {loss:.5}"));
-        self.line(|elapsed| {
-            format!(
-                "MLP: epoch {epoch}/{total}, loss {loss:.5}, {}",
-                eta(epoch, total, elapsed)
-            )
+        self.lines.report(epoch, total, || {
+            format!("MLP: epoch {epoch}/{total}, loss {loss:.5}")
         });
     }
 
@@ -97,7 +103,7 @@ impl Progress for OfflineBars {
         if let Some(bar) = self.current.take() {
             bar.finish_and_clear();
         }
-        self.lines = None;
+        self.lines.restart();
     }
 
     fn notice(&mut self, message: &str) {

@@ -114,6 +114,7 @@ pub fn run(ctx: &Ctx, args: &RunArgs) -> Result<(), Failure> {
         "{bar:40} {pos}/{len} trials  {elapsed} (eta {eta})  {msg}",
     );
     progress.inc((all.len() - todo.len()) as u64);
+    let mut lines = crate::progress::Lines::default();
     let mut registration_s: BTreeMap<String, Vec<f64>> = Default::default();
     let run_path = run_dir.path.clone();
     let mut finish = |task: Task, done: Finished| -> anyhow::Result<()> {
@@ -138,6 +139,10 @@ pub fn run(ctx: &Ctx, args: &RunArgs) -> Result<(), Failure> {
             done.record.outcome.name()
         ));
         progress.inc(1);
+        let (finished, total) = (progress.position() as usize, all.len());
+        lines.report(finished, total, || {
+            format!("run: {finished}/{total} trials")
+        });
         records.push(done.record);
         Ok(())
     };
