@@ -61,7 +61,7 @@ impl Default for PhysicsSpec {
             iterations: 50,
             tolerance: 1e-10,
             noslip_iterations: 0,
-            multiccd: true,
+            multiccd: false,
             margin_mm: 0.0,
             max_penetration_mm: 2.0,
             peg_density: 2700.0,
