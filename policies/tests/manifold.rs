@@ -14,6 +14,13 @@ use policies::projection::{MetricScale, Projection};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+/// The built-in parts at their default clearances (mm).
+const BUILTIN_PARTS: [(PartKind, f64); 3] = [
+    (PartKind::Cross, 0.1),
+    (PartKind::Gear, 0.3),
+    (PartKind::Extrusion, 1.0),
+];
+
 fn sample(kind: PartKind, clearance: f64, count: usize, seed: u64) -> Vec<Pose6> {
     let part = Part::build(&PartSpec::builtin(kind, clearance)).unwrap();
     let mut sampler = GeometricSampler::new(&part).unwrap();
@@ -74,11 +81,7 @@ fn witness(part: &Part, peg_in_hole: &Isometry3<f64>) -> bool {
 /// to about 8 µm).
 #[test]
 fn prism_collider_agrees_with_gjk_or_has_a_witness() {
-    for (kind, clearance) in [
-        (PartKind::Cross, 0.1),
-        (PartKind::Gear, 0.3),
-        (PartKind::Extrusion, 1.0),
-    ] {
+    for (kind, clearance) in BUILTIN_PARTS {
         let part = Part::build(&PartSpec::builtin(kind, clearance)).unwrap();
         let sampler = GeometricSampler::new(&part).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(11);
@@ -130,11 +133,7 @@ fn geometric_sampling_is_chunked_and_reproducible() {
 
 #[test]
 fn geometric_samples_touch_without_penetrating() {
-    for (kind, clearance) in [
-        (PartKind::Cross, 0.1),
-        (PartKind::Gear, 0.3),
-        (PartKind::Extrusion, 1.0),
-    ] {
+    for (kind, clearance) in BUILTIN_PARTS {
         let part = Part::build(&PartSpec::builtin(kind, clearance)).unwrap();
         let sampler = GeometricSampler::new(&part).unwrap();
         let poses = sample(kind, clearance, 200, 5);

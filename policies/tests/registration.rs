@@ -57,14 +57,17 @@ fn case(manifold: &[Pose6], hole_error: PoseVec) -> Case {
     }
 }
 
+/// Hole errors of about 0.6-0.7 mm and 0.9-1 deg, in different directions.
+const HOLE_ERRORS: [PoseVec; 2] = [
+    PoseVec([0.6, -0.4, 0.0, 0.5, -0.3, 0.8]),
+    PoseVec([-0.3, 0.5, 0.0, -0.6, 0.4, -0.5]),
+];
+
 #[test]
 fn consistent_composition_recovers_the_hole_and_the_paper_form_does_not() {
     let manifold = gear_manifold(20_000);
     let kd = KdProjection::new(manifold.clone(), MetricScale::default()).unwrap();
-    for hole_error in [
-        PoseVec([0.6, -0.4, 0.0, 0.5, -0.3, 0.8]),
-        PoseVec([-0.3, 0.5, 0.0, -0.6, 0.4, -0.5]),
-    ] {
+    for hole_error in HOLE_ERRORS {
         let c = case(&manifold, hole_error);
         let initial = error(&c.initial, &c.truth);
         let consistent = RegistrationParams {
@@ -182,10 +185,7 @@ fn tilt_needs_observations_from_both_sides_of_the_tilt_range() {
 fn convergence_stop_stops_early_where_more_iterations_change_nothing() {
     let manifold = gear_manifold(20_000);
     let kd = KdProjection::new(manifold.clone(), MetricScale::default()).unwrap();
-    for hole_error in [
-        PoseVec([0.6, -0.4, 0.0, 0.5, -0.3, 0.8]),
-        PoseVec([-0.3, 0.5, 0.0, -0.6, 0.4, -0.5]),
-    ] {
+    for hole_error in HOLE_ERRORS {
         let c = case(&manifold, hole_error);
         let stopped = register(
             &c.observations,
