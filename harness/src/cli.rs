@@ -163,6 +163,17 @@ pub struct RunArgs {
 pub enum PartCommand {
     /// Print the part's pieces, extents, clearance and volumes.
     Show(PartShowArgs),
+    /// Print the capture region: how far off the hole axis the peg is still free at a
+    /// depth, along each offset, and what that asks of the search's pattern.
+    Capture(PartCaptureArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct PartCaptureArgs {
+    pub scenario: PathBuf,
+    /// Tip depth below the mouth, mm (default: the scenario's `search.engage_depth_mm`).
+    #[arg(long)]
+    pub depth_mm: Option<f64>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]

@@ -22,9 +22,10 @@ fn main() -> ExitCode {
         cli::Command::Report(args) => commands::report::run(&ctx, args),
         cli::Command::Bench(args) => commands::bench::run(&ctx, args),
         cli::Command::Worker(args) => commands::worker::run(&ctx, args),
-        cli::Command::Part {
-            command: cli::PartCommand::Show(args),
-        } => commands::part::show(&ctx, args),
+        cli::Command::Part { command } => match command {
+            cli::PartCommand::Show(args) => commands::part::show(&ctx, args),
+            cli::PartCommand::Capture(args) => commands::part::capture(&ctx, args),
+        },
         cli::Command::Manifold { command } => commands::manifold::run(&ctx, command),
     };
     match result {

@@ -161,6 +161,30 @@ fn part_show_summarises_and_exports_meshes() {
 }
 
 #[test]
+fn part_capture_prints_the_capture_region_and_refuses_a_depth_outside_the_hole() {
+    let o = harness(&["part", "capture", "scenarios/gear.yaml", "--depth-mm", "2"]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let stdout = text(&o.stdout);
+    let figure = |label: &str| -> f64 {
+        let line = stdout
+            .lines()
+            .find(|l| l.trim_start().starts_with(label))
+            .unwrap_or_else(|| panic!("no {label} line:\n{stdout}"));
+        line.split_whitespace()
+            .find_map(|w| w.trim_start_matches("+-").parse::<f64>().ok())
+            .unwrap_or_else(|| panic!("no figure in {line:?}"))
+    };
+    // The gear's flat-free translation is its clearance; its yaw window about 1.5 deg.
+    assert!((figure("x ") - 0.3).abs() < 1e-3, "{stdout}");
+    assert!((figure("y ") - 0.3).abs() < 1e-3, "{stdout}");
+    let yaw = figure("yaw");
+    assert!(yaw > 1.0 && yaw < 2.0, "{stdout}");
+    assert!(stdout.contains("tip 2 mm below the mouth"), "{stdout}");
+    let o = harness(&["part", "capture", "scenarios/gear.yaml", "--depth-mm", "40"]);
+    assert_usage_error(&o, "--depth-mm: 40 is not between 0 and the hole's depth");
+}
+
+#[test]
 fn python_without_the_engines_is_an_environment_error_with_a_fix() {
     let tmp = tempfile::tempdir().unwrap();
     let venv = tmp.path().join("bare");

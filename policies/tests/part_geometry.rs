@@ -278,3 +278,60 @@ fn bad_profiles_are_rejected_with_their_field() {
         })
     ));
 }
+
+#[test]
+fn capture_region_matches_the_closed_forms() {
+    use policies::part::capture::capture_region;
+    // At 1 mm depth (the search's engage depth) and at 5 mm.
+    for depth in [1.0, 5.0] {
+        for (part, half_width) in [
+            (builtin(PartKind::Cross, 0.1), 13.0),
+            (builtin(PartKind::Extrusion, 1.0), 10.0),
+        ] {
+            let c = part.spec.clearance_mm;
+            let region = capture_region(&part, depth);
+            let name = part.spec.kind.name();
+            // A flat face each side: translation is free up to the clearance exactly.
+            for (axis, value) in [("x", region.x_mm), ("y", region.y_mm)] {
+                assert!(
+                    (value - c).abs() < 1e-4,
+                    "{name} {axis}: {value} mm, clearance {c}"
+                );
+            }
+            // Tilt about the tip: the face line at the mouth reaches the wall.
+            let limit = tilt_limit(half_width, depth, c).to_degrees();
+            for (axis, value) in [("alpha", region.alpha_deg), ("beta", region.beta_deg)] {
+                assert!(
+                    (value - limit).abs() < 0.01 * limit,
+                    "{name} {axis} at {depth} mm: {value} deg, closed form {limit}"
+                );
+            }
+            // The translation section is about the disc of radius c (exactly, for a
+            // convex peg; its corners' circumscribed arcs add a little).
+            let disc = std::f64::consts::PI * c * c;
+            assert!(
+                region.xy_area_mm2 > 0.95 * disc && region.xy_area_mm2 < 1.2 * disc,
+                "{name}: x-y area {} mm^2, disc {disc}",
+                region.xy_area_mm2
+            );
+        }
+    }
+    // The cross's yaw: the arm-end corner (13, 4) swings into the wall y = 4 + c.
+    let cross = builtin(PartKind::Cross, 0.1);
+    let excess = |g: f64| 13.0 * g.sin() + 4.0 * g.cos() - 4.1;
+    let (mut lo, mut hi) = (0.0, 0.3);
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if excess(mid) > 0.0 {
+            hi = mid
+        } else {
+            lo = mid
+        }
+    }
+    let yaw = policies::part::capture::capture_region(&cross, 1.0).yaw_deg;
+    assert!(
+        (yaw - lo.to_degrees()).abs() < 1e-3,
+        "cross yaw capture {yaw} deg, closed form {}",
+        lo.to_degrees()
+    );
+}

@@ -1,11 +1,11 @@
-//! `harness part show SCENARIO [--export DIR]`
+//! `harness part show SCENARIO [--export DIR]`, `harness part capture SCENARIO [--depth-mm D]`
 
 use anyhow::Context as _;
 use policies::part::Prism;
 use policies::part::solid::{to_obj, to_stl};
 
 use super::{Ctx, Failure, load};
-use crate::cli::{MeshFormat, PartShowArgs};
+use crate::cli::{MeshFormat, PartCaptureArgs, PartShowArgs};
 
 fn volume(prisms: &[Prism]) -> f64 {
     prisms.iter().map(Prism::volume).sum()
@@ -63,5 +63,44 @@ pub fn show(_ctx: &Ctx, args: &PartShowArgs) -> Result<(), Failure> {
             eprintln!("wrote {}", path.display());
         }
     }
+    Ok(())
+}
+
+pub fn capture(_ctx: &Ctx, args: &PartCaptureArgs) -> Result<(), Failure> {
+    let (scenario, part) = load(&args.scenario)?;
+    let search = &scenario.search;
+    let depth = args.depth_mm.unwrap_or(search.engage_depth_mm);
+    if !(depth.is_finite() && depth > 0.0 && depth < part.spec.depth_mm) {
+        return Err(Failure::Input(anyhow::anyhow!(
+            "--depth-mm: {depth} is not between 0 and the hole's depth ({} mm, part.depth_mm)",
+            part.spec.depth_mm
+        )));
+    }
+    let region = policies::part::capture::capture_region(&part, depth);
+    println!(
+        "capture region of the {} ({} mm clearance), tip {depth} mm below the mouth,",
+        part.spec.kind.name(),
+        part.spec.clearance_mm
+    );
+    println!("each offset alone (the others zero), the smaller side:");
+    println!("  x      +-{:.4} mm", region.x_mm);
+    println!("  y      +-{:.4} mm", region.y_mm);
+    println!("  yaw    +-{:.4} deg", region.yaw_deg);
+    println!("  alpha  +-{:.4} deg", region.alpha_deg);
+    println!("  beta   +-{:.4} deg", region.beta_deg);
+    println!(
+        "  x-y section at zero rotation: {:.4} mm^2 (a disc of radius {:.4} mm)",
+        region.xy_area_mm2,
+        region.xy_disc_radius_mm()
+    );
+    let pitch_bound = 2.0 * region.x_mm.min(region.y_mm);
+    println!(
+        "search pattern: a spiral pitch above {pitch_bound:.4} mm can pass between captures \
+         (scenario: search.pitch_mm {}); a yaw step above {:.4} deg can miss the yaw window \
+         (scenario: yaw oscillation +-{} deg)",
+        search.pitch_mm,
+        2.0 * region.yaw_deg,
+        search.tilt_amplitude_deg[2]
+    );
     Ok(())
 }

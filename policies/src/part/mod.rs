@@ -10,6 +10,7 @@
 //! mouth on the block's top face, +z out of the hole. Lengths here are millimetres.
 
 pub mod builtin;
+pub mod capture;
 pub mod collide;
 pub mod decompose;
 pub mod offset;
