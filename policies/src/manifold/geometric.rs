@@ -71,9 +71,7 @@ impl GeometricSampler {
 
     /// Whether peg and hole touch or overlap at `pose`.
     pub fn collides(&self, pose: &Pose6) -> bool {
-        let mut peg_in_hole = PoseVec(*pose).to_isometry();
-        peg_in_hole.translation.vector *= 1e3;
-        self.collider.intersects(&peg_in_hole)
+        self.collider.intersects_at(pose)
     }
 
     /// The same test by parry3d's GJK on the convex polyhedra: the reference.

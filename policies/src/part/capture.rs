@@ -6,8 +6,6 @@
 //! Computed on the exact pieces with [`PrismCollider`]: along each offset alone (the
 //! others zero) by bisection, and the x-y section at zero rotation by a grid.
 
-use nalgebra::{Isometry3, Translation3, UnitQuaternion};
-
 use super::Part;
 use super::collide::PrismCollider;
 
@@ -38,19 +36,10 @@ impl CaptureRegion {
     }
 }
 
-/// The peg frame in the hole frame (mm, deg; rotation ZYX as everywhere).
-fn peg_pose(offset: [f64; 6]) -> Isometry3<f64> {
-    let [x, y, z, a, b, g] = offset;
-    Isometry3::from_parts(
-        Translation3::new(x, y, z),
-        UnitQuaternion::from_euler_angles(a.to_radians(), b.to_radians(), g.to_radians()),
-    )
-}
-
 /// The capture region of `part` with the tip `depth_mm` below the mouth.
 pub fn capture_region(part: &Part, depth_mm: f64) -> CaptureRegion {
     let collider = PrismCollider::for_part(part);
-    let free = |offset: [f64; 6]| !collider.intersects(&peg_pose(offset));
+    let free = |offset: [f64; 6]| !collider.intersects_at(&offset);
     // Along axis `k` in direction `sign`: the largest free offset, searching out to
     // `reach` (mm or deg). Zero if the aligned pose is not free (deeper than the hole).
     let along = |k: usize, sign: f64, reach: f64| -> f64 {

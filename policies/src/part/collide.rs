@@ -16,6 +16,7 @@ use nalgebra::{Isometry3, Point3};
 use super::Part;
 use super::profile::Point2;
 use super::solid::Prism;
+use crate::pose::PoseVec;
 
 /// A convex polygon with its edge normals (not normalised: a separating-axis test
 /// compares projections on one axis at a time, so the scale does not matter) and bounds.
@@ -77,6 +78,14 @@ impl PrismCollider {
             }
         }
         Self { peg, slabs }
+    }
+
+    /// [`Self::intersects`] at a pose vector `[x, y, z, alpha, beta, gamma]` (mm, deg; the
+    /// manifold's form).
+    pub fn intersects_at(&self, pose: &[f64; 6]) -> bool {
+        let mut peg_in_hole = PoseVec(*pose).to_isometry();
+        peg_in_hole.translation.vector *= 1e3; // the pose vector's isometry is in metres
+        self.intersects(&peg_in_hole)
     }
 
     /// Whether the peg, at `peg_in_hole` (the peg frame in the hole frame, mm), touches or
