@@ -4,6 +4,8 @@
 //! profile offset outward by the clearance ([`offset`]) cut into a block. Physics engines
 //! collide only convex shapes, so both are split exactly into convex prisms
 //! ([`decompose`]); the same prisms feed MuJoCo, PyBullet and parry3d ([`solid`]).
+//! Because every block piece is a vertical prism, peg/block intersection reduces to 2-D
+//! ([`collide`]); the capture region of a search is computed with it ([`capture`]).
 //!
 //! Frames (ARCHITECTURE.md, "Frames and units"): the peg frame has its origin at the centre of the peg tip,
 //! +z towards the flange; the hole frame has its origin at the centre of the hole
