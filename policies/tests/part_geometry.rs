@@ -220,11 +220,10 @@ fn tilt_beyond_the_geometric_limit_collides_and_below_it_does_not() {
     }
 }
 
-#[test]
-fn cross_twist_limit_matches_the_arm_corner() {
-    // The arm-end corner (13, 4) swings into the wall y = 4 + c: 13 sin g + 4 cos g = 4 + c.
-    let part = builtin(PartKind::Cross, 0.1);
-    let excess = |g: f64| 13.0 * g.sin() + 4.0 * g.cos() - 4.1;
+/// The cross's twist limit (rad): the arm-end corner (13, 4) swings into the wall
+/// y = 4 + c, `13 sin g + 4 cos g = 4 + c` (bisection; the left side grows with g).
+fn cross_twist_limit(clearance: f64) -> f64 {
+    let excess = |g: f64| 13.0 * g.sin() + 4.0 * g.cos() - 4.0 - clearance;
     let (mut lo, mut hi) = (0.0, 0.3);
     for _ in 0..100 {
         let mid = 0.5 * (lo + hi);
@@ -234,6 +233,13 @@ fn cross_twist_limit_matches_the_arm_corner() {
             lo = mid
         }
     }
+    lo
+}
+
+#[test]
+fn cross_twist_limit_matches_the_arm_corner() {
+    let part = builtin(PartKind::Cross, 0.1);
+    let lo = cross_twist_limit(0.1);
     let below = peg_hole_distance(&part, &tilted(5.0, Vector3::z(), 0.97 * lo));
     let above = peg_hole_distance(&part, &tilted(5.0, Vector3::z(), 1.03 * lo));
     assert!(below > 0.0 && above == 0.0, "below {below}, above {above}");
@@ -316,18 +322,9 @@ fn capture_region_matches_the_closed_forms() {
             );
         }
     }
-    // The cross's yaw: the arm-end corner (13, 4) swings into the wall y = 4 + c.
+    // The cross's yaw window.
     let cross = builtin(PartKind::Cross, 0.1);
-    let excess = |g: f64| 13.0 * g.sin() + 4.0 * g.cos() - 4.1;
-    let (mut lo, mut hi) = (0.0, 0.3);
-    for _ in 0..100 {
-        let mid = 0.5 * (lo + hi);
-        if excess(mid) > 0.0 {
-            hi = mid
-        } else {
-            lo = mid
-        }
-    }
+    let lo = cross_twist_limit(0.1);
     let yaw = policies::part::capture::capture_region(&cross, 1.0).yaw_deg;
     assert!(
         (yaw - lo.to_degrees()).abs() < 1e-3,
