@@ -62,12 +62,13 @@ class Controller:
         )
 
     def torque(self):
-        q, qd, m, bias, p, r, jac = self.adapter.control_inputs()
+        a = self.adapter
         if self.mode == JOINT_POSITION:
+            q, qd, m = a.q(), a.qd(), a.mass_matrix()
             kd = 2.0 * self.damping_ratio * np.sqrt(self.joint_stiffness * np.diag(m))
-            tau = self.joint_stiffness * (self.q_target - q) - kd * qd + bias
+            tau = self.joint_stiffness * (self.q_target - q) - kd * qd + a.bias_forces()
             return np.clip(tau, -self.torque_limits, self.torque_limits)
-        return impedance_torque(q, qd, m, bias, p, r, jac, self._command, self._posture)
+        return impedance_torque(*a.control_inputs(), self._command, self._posture)
 
     def reference_torque(self):
         """The impedance law in numpy at the adapter's current state (tests)."""

@@ -35,6 +35,7 @@ class Env:
         self.force_noise = float(require(config, "sensor.force_noise_std"))
         self.torque_noise = float(require(config, "sensor.torque_noise_std"))
         self._noise_scale = np.array([self.force_noise] * 3 + [self.torque_noise] * 3)
+        self._noisy = bool(self._noise_scale.any())
         self.contact_threshold = float(require(config, "sensor.contact_threshold"))
         self.max_penetration = float(require(config, "physics.max_penetration"))
         self.controller = Controller(
@@ -136,14 +137,9 @@ class Env:
         a.prepare()  # poses at the state reached, not at the start of the last step
         self._prepared = True
         noisy = wrench.copy()
-        if self.force_noise > 0 and self.torque_noise > 0:
-            # One draw of six: the same numbers as the two draws of three below.
+        if self._noisy:
+            # One draw of six (force, then torque); a zero deviation adds exactly zero.
             noisy += self.rng.normal(0.0, self._noise_scale)
-        else:
-            if self.force_noise > 0:
-                noisy[:3] += self.rng.normal(0.0, self.force_noise, 3)
-            if self.torque_noise > 0:
-                noisy[3:] += self.rng.normal(0.0, self.torque_noise, 3)
         return {
             "time": a.time(),
             "q": a.q().tolist(),

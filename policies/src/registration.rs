@@ -41,7 +41,7 @@ pub struct RegistrationParams {
     pub convergence_mm_deg: f64,
     pub convergence_window: usize,
     /// Besl and McKay's acceleration: when two successive moves of the estimate point the
-    /// same way (within 10 deg) and shrink, jump ahead along the last one to where their
+    /// same way (within 25 deg) and shrink, jump ahead along the last one to where their
     /// geometric series would end (at most [`MAX_EXTRAPOLATION`] moves), then iterate on.
     /// The fixed point is the same; a smooth projection (the MLP) otherwise creeps to it
     /// at about a tenth of the remaining distance per iteration.

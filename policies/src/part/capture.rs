@@ -68,7 +68,8 @@ pub fn capture_region(part: &Part, depth_mm: f64) -> CaptureRegion {
     let c = part.spec.clearance_mm;
     let half_width = |k: usize, reach: f64| along(k, 1.0, reach).min(along(k, -1.0, reach));
     let (x_mm, y_mm) = (half_width(0, 10.0 * c), half_width(1, 10.0 * c));
-    let extent = x_mm.max(y_mm).max(TOLERANCE);
+    // Twice the axes' reach: a section that bulges along a diagonal is not cut off.
+    let extent = 2.0 * x_mm.max(y_mm).max(TOLERANCE);
     let step = 2.0 * extent / (GRID - 1) as f64;
     let cells = (0..GRID)
         .flat_map(|i| (0..GRID).map(move |j| (i, j)))

@@ -6,7 +6,7 @@
 //! conversely. That projection is the convex hull of `A`'s vertices inside the slab and of
 //! its edges' crossings of the slab's two planes. So one peg piece costs one small hull
 //! per slab (the walls and, for a blind hole, the floor), and each block piece near it one
-//! 2-D separating-axis test: about twenty times faster than GJK on the same convex
+//! 2-D separating-axis test: about 13 times faster per core than GJK on the same convex
 //! polyhedra (parry3d), which stays the reference in the tests and for distances.
 //!
 //! Touching counts as intersecting, as it does for parry's `intersection_test`.
