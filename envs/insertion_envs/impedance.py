@@ -103,7 +103,6 @@ def _cholesky_solve(low, b):
 
 # Layout of the command vector (``pack_command``): what changes once per control period.
 _P, _R, _K, _ZETA = 0, 3, 12, 18
-COMMAND_SIZE = 19
 # Layout of the posture vector (``pack_posture``): what changes once per trial.
 _USE_NULL, _KN, _ZETA_N, _POSTURE = 0, 1, 2, 3
 
