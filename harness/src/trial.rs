@@ -8,6 +8,9 @@ use policies::policy::{Belief, Finish, Policy};
 use policies::pose::{PoseVec, uniform_symmetric};
 use policies::projection::Projection;
 use policies::robot::{Robot, RobotError};
+use policies::search::SearchParams;
+use policies::search::scan::{scan_directions, scan_start};
+use policies::search::surface::probe_offset;
 use policies::session::{Limits, Session, Stop};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -104,9 +107,9 @@ pub fn unfinished_record(scenario: &Scenario, spec: &TrialSpec, policy: PolicyKi
 pub fn policy_for<'a>(
     kind: PolicyKind,
     scenario: &'a Scenario,
+    search: &'a SearchParams,
     projection: Option<&'a dyn Projection>,
 ) -> Option<Box<dyn Policy + 'a>> {
-    let search = &scenario.search;
     Some(match kind {
         PolicyKind::Direct => Box::new(DirectPolicy {
             search,
@@ -119,6 +122,36 @@ pub fn policy_for<'a>(
         }),
     })
 }
+
+/// The scenario's search with what it leaves to the part and the error box filled in: the
+/// surface probe's point (the middle of the widest wall beside the hole), the scan
+/// directions (the peg's outermost corners) and where the scans start.
+/// `Scenario::check_search` has made sure a loaded scenario has a probe point; without one
+/// the probe presses at the estimate.
+pub fn resolved_search(scenario: &Scenario, part: &Part) -> SearchParams {
+    let mut search = scenario.search.clone();
+    let directions = *search
+        .scan
+        .directions_deg
+        .get_or_insert_with(|| scan_directions(part));
+    search.scan.start_mm.get_or_insert_with(|| {
+        scan_start(directions, scenario.hole.error_xy_mm, part.spec.clearance_mm)
+    });
+    if search.surface.offset_mm.is_none() {
+        search.surface.offset_mm = probe_offset(
+            part,
+            scenario.hole.error_xy_mm,
+            scenario.hole.error_rotation_deg,
+            MIN_PROBE_MARGIN_MM,
+        )
+        .map(|(offset, _)| offset);
+    }
+    search
+}
+
+/// How far the default probe point must stay from where the hole or the block's edge may
+/// be, mm.
+pub const MIN_PROBE_MARGIN_MM: f64 = 1.0;
 
 /// Runs one policy on one trial. `projection` is required by the manifold policy.
 pub fn run_trial(
@@ -158,7 +191,8 @@ pub fn run_trial(
         initial,
     );
     let mut belief = Belief::default();
-    let result = match policy_for(policy, scenario, projection) {
+    let search = resolved_search(scenario, part);
+    let result = match policy_for(policy, scenario, &search, projection) {
         Some(runner) => runner.run(&mut session, &estimate, &mut belief),
         None => {
             record.reason = "the manifold policy needs a projection (internal error)".into();
@@ -176,6 +210,13 @@ pub fn run_trial(
     }
     record.observations = belief.observations;
     record.partial_insertion = session.partial_insertion_at_s.is_some();
+    if let Some(outcome) = &session.search {
+        record.search_time_s = outcome.duration_s;
+        if let Some(tip) = &outcome.engaged_at {
+            record.engaged_depth_mm = -(true_hole.inverse() * tip).translation.z * 1e3;
+            record.false_detection = record.engaged_depth_mm < search.engage_depth_mm / 2.0;
+        }
+    }
     let depth_mm = -(true_hole.inverse() * session.state.peg).translation.z * 1e3;
     let full_mm = part.spec.depth_mm - scenario.success.depth_tolerance_mm;
     record.depth_mm = depth_mm;

@@ -42,6 +42,8 @@ pub struct Session<'r> {
     /// Sim time at which the search reached a partial insertion, if it did: the state
     /// the paper's comparison starts from.
     pub partial_insertion_at_s: Option<f64>,
+    /// How the search went, once it has run.
+    pub search: Option<crate::search::SearchOutcome>,
     filtered_force_n: f64,
 }
 
@@ -71,6 +73,7 @@ impl<'r> Session<'r> {
             peak_force_n: 0.0,
             peak_penetration_m: initial.penetration_m,
             partial_insertion_at_s: None,
+            search: None,
             filtered_force_n: initial.force_norm(),
             state: initial,
         }

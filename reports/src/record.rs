@@ -78,6 +78,18 @@ pub struct TrialRecord {
     /// Table I compares the policies).
     #[serde(default)]
     pub partial_insertion: bool,
+    /// Sim time the search took: to the partial insertion, or until it gave up (NaN when
+    /// the trial ended before the search did).
+    #[serde(default, deserialize_with = "nullable::number")]
+    pub search_time_s: f64,
+    /// Tip depth below the true mouth when the search declared a partial insertion, mm
+    /// (NaN without one).
+    #[serde(default, deserialize_with = "nullable::number")]
+    pub engaged_depth_mm: f64,
+    /// The search declared a partial insertion while the tip was less than half the engage
+    /// depth into the true hole: a detection the truth does not bear out.
+    #[serde(default)]
+    pub false_detection: bool,
 }
 
 /// JSON has no NaN: serde_json writes a non-finite number as `null`. A trial whose
@@ -149,6 +161,9 @@ impl TrialRecord {
             observations: 0,
             registration_iterations: 0,
             partial_insertion: false,
+            search_time_s: f64::NAN,
+            engaged_depth_mm: f64::NAN,
+            false_detection: false,
         }
     }
 }
