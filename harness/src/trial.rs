@@ -8,9 +8,6 @@ use policies::policy::{Belief, Finish, Policy};
 use policies::pose::{PoseVec, uniform_symmetric};
 use policies::projection::Projection;
 use policies::robot::{Robot, RobotError};
-use policies::search::SearchParams;
-use policies::search::scan::{scan_directions, scan_start};
-use policies::search::surface::probe_offset;
 use policies::session::{Limits, Session, Stop};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -107,9 +104,9 @@ pub fn unfinished_record(scenario: &Scenario, spec: &TrialSpec, policy: PolicyKi
 pub fn policy_for<'a>(
     kind: PolicyKind,
     scenario: &'a Scenario,
-    search: &'a SearchParams,
     projection: Option<&'a dyn Projection>,
 ) -> Option<Box<dyn Policy + 'a>> {
+    let search = &scenario.search;
     Some(match kind {
         PolicyKind::Direct => Box::new(DirectPolicy {
             search,
@@ -122,36 +119,6 @@ pub fn policy_for<'a>(
         }),
     })
 }
-
-/// The scenario's search with what it leaves to the part and the error box filled in: the
-/// surface probe's point (the middle of the widest wall beside the hole), the scan
-/// directions (the peg's outermost corners) and where the scans start.
-/// `Scenario::check_search` has made sure a loaded scenario has a probe point; without one
-/// the probe presses at the estimate.
-pub fn resolved_search(scenario: &Scenario, part: &Part) -> SearchParams {
-    let mut search = scenario.search.clone();
-    let directions = *search
-        .scan
-        .directions_deg
-        .get_or_insert_with(|| scan_directions(part));
-    search.scan.start_mm.get_or_insert_with(|| {
-        scan_start(directions, scenario.hole.error_xy_mm, part.spec.clearance_mm)
-    });
-    if search.surface.offset_mm.is_none() {
-        search.surface.offset_mm = probe_offset(
-            part,
-            scenario.hole.error_xy_mm,
-            scenario.hole.error_rotation_deg,
-            MIN_PROBE_MARGIN_MM,
-        )
-        .map(|(offset, _)| offset);
-    }
-    search
-}
-
-/// How far the default probe point must stay from where the hole or the block's edge may
-/// be, mm.
-pub const MIN_PROBE_MARGIN_MM: f64 = 1.0;
 
 /// Runs one policy on one trial. `projection` is required by the manifold policy.
 pub fn run_trial(
@@ -191,8 +158,7 @@ pub fn run_trial(
         initial,
     );
     let mut belief = Belief::default();
-    let search = resolved_search(scenario, part);
-    let result = match policy_for(policy, scenario, &search, projection) {
+    let result = match policy_for(policy, scenario, projection) {
         Some(runner) => runner.run(&mut session, &estimate, &mut belief),
         None => {
             record.reason = "the manifold policy needs a projection (internal error)".into();
@@ -214,7 +180,8 @@ pub fn run_trial(
         record.search_time_s = outcome.duration_s;
         if let Some(tip) = &outcome.engaged_at {
             record.engaged_depth_mm = -(true_hole.inverse() * tip).translation.z * 1e3;
-            record.false_detection = record.engaged_depth_mm < search.engage_depth_mm / 2.0;
+            record.false_detection =
+                record.engaged_depth_mm < scenario.search.engage_depth_mm / 2.0;
         }
     }
     let depth_mm = -(true_hole.inverse() * session.state.peg).translation.z * 1e3;
@@ -341,6 +308,33 @@ mod tests {
             hole_error: PoseVec(hole_error),
         };
         run_trial(cell, &scenario, &part, &spec, PolicyKind::Direct, None).record
+    }
+
+    #[test]
+    fn the_search_time_and_the_true_engage_depth_are_recorded() {
+        let on_spiral = [2.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let r = outcome(&mut StandInCell::new(15.0), "", on_spiral);
+        assert!(r.partial_insertion && !r.false_detection, "{r:?}");
+        // The stand-in drops the tip to the press target once over the hole: 5 N at
+        // 1000 N/m is 5 mm below the face.
+        assert!((r.engaged_depth_mm - 5.0).abs() < 1e-6, "{}", r.engaged_depth_mm);
+        assert!(r.search_time_s > 0.0 && r.search_time_s < r.sim_time_s, "{r:?}");
+
+        // Beyond the spiral's reach: the whole budget, and no engage depth.
+        let far = [9.5, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let r = outcome(&mut StandInCell::new(15.0), "", far);
+        assert!(!r.partial_insertion && !r.false_detection);
+        assert!(r.search_time_s >= 20.0, "{}", r.search_time_s);
+        assert!(r.engaged_depth_mm.is_nan());
+
+        // The block 3 mm lower than believed, the tip off the hole: the descent ends 3 mm
+        // below the believed mouth, which the policy takes for a partial insertion, but the
+        // tip is on the block's face.
+        let low_block = [2.0, 0.0, -3.0, 0.0, 0.0, 0.0];
+        let r = outcome(&mut StandInCell::new(15.0), "", low_block);
+        assert!(r.partial_insertion, "{r:?}");
+        assert!(r.engaged_depth_mm.abs() < 1e-6, "{}", r.engaged_depth_mm);
+        assert!(r.false_detection);
     }
 
     #[test]

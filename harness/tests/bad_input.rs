@@ -204,8 +204,8 @@ fn scenario_cases() -> Vec<(&'static str, String, &'static str)> {
         ),
         (
             "zero search pitch",
-            with("search: {spiral: {pitch_mm: 0}}"),
-            "search.spiral.pitch_mm",
+            with("search: {pitch_mm: 0}"),
+            "search.pitch_mm",
         ),
         (
             "negative search stiffness",

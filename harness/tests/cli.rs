@@ -85,6 +85,22 @@ fn smoke_run_is_reproducible_from_scenario_and_seed() {
                 .iter()
                 .all(|r| r.part == "gear" && r.policy == "direct")
         );
+        // Every search ran to its end and says how long it took; the search table counts
+        // the partial insertions the records hold.
+        assert!(
+            records
+                .iter()
+                .all(|r| r.search_time_s > 0.0 && r.search_time_s <= r.sim_time_s),
+            "{records:?}"
+        );
+        let partial = records.iter().filter(|r| r.partial_insertion).count();
+        let row = stdout
+            .lines()
+            .skip_while(|l| !l.starts_with("search "))
+            .nth(1)
+            .unwrap_or_else(|| panic!("no search table:\n{stdout}"));
+        let percent = format!("{:.1}%", 100.0 * partial as f64 / records.len() as f64);
+        assert_eq!(row.split_whitespace().nth(4), Some(percent.as_str()), "{row}");
         results.push(jsonl);
     }
     assert_eq!(

@@ -4,6 +4,7 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
 use crate::record::{Outcome, TrialRecord};
+use crate::stats::quantile;
 
 /// Counts of one group of trials.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -12,6 +13,12 @@ pub struct GroupSummary {
     pub outcomes: BTreeMap<Outcome, usize>,
     pub max_penetration_mm: f64,
     pub mean_depth_mm: f64,
+    /// Trials whose search declared a partial insertion.
+    pub partial_insertions: usize,
+    /// Of those, how many the true hole does not bear out.
+    pub false_detections: usize,
+    /// Sim time of each search that reached a partial insertion, s.
+    pub search_times_s: Vec<f64>,
 }
 
 impl GroupSummary {
@@ -34,6 +41,11 @@ pub fn summarize(records: &[TrialRecord]) -> BTreeMap<(String, String, String), 
         *g.outcomes.entry(r.outcome).or_default() += 1;
         g.max_penetration_mm = g.max_penetration_mm.max(r.max_penetration_mm);
         g.mean_depth_mm += r.depth_mm;
+        if r.partial_insertion {
+            g.partial_insertions += 1;
+            g.false_detections += usize::from(r.false_detection);
+            g.search_times_s.push(r.search_time_s);
+        }
     }
     for g in groups.values_mut() {
         g.mean_depth_mm /= g.trials.max(1) as f64;
@@ -72,6 +84,29 @@ pub fn table(records: &[TrialRecord]) -> String {
     out
 }
 
+/// The search's own table: how often it reached a partial insertion, how often that was
+/// false by the truth, and how long it took when it did (sim s, median and p95).
+pub fn search_table(records: &[TrialRecord]) -> String {
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "{:<10} {:<9} {:<8} {:>6} {:>8} {:>6} {:>13} {:>13}",
+        "search", "backend", "policy", "trials", "partial", "false", "time_p50_s", "time_p95_s"
+    );
+    for ((part, backend, policy), g) in summarize(records) {
+        let _ = writeln!(
+            out,
+            "{part:<10} {backend:<9} {policy:<8} {:>6} {:>7.1}% {:>6} {:>13.2} {:>13.2}",
+            g.trials,
+            100.0 * g.partial_insertions as f64 / g.trials.max(1) as f64,
+            g.false_detections,
+            quantile(&g.search_times_s, 0.5),
+            quantile(&g.search_times_s, 0.95),
+        );
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -98,5 +133,31 @@ mod tests {
         assert!((g.success_rate() - 0.5).abs() < 1e-12);
         assert!((g.max_penetration_mm - 0.03).abs() < 1e-12);
         assert!(table(&records).contains("50.0%"));
+    }
+
+    #[test]
+    fn the_search_table_counts_partial_insertions_false_ones_and_their_times() {
+        let searched = |partial: bool, false_detection: bool, time: f64| TrialRecord {
+            partial_insertion: partial,
+            false_detection,
+            search_time_s: time,
+            ..record("direct", Outcome::Timeout, 0.0)
+        };
+        let records = vec![
+            searched(true, false, 4.0),
+            searched(true, true, 2.0),
+            searched(false, false, 20.5),
+            searched(true, false, 9.0),
+        ];
+        let g = &summarize(&records)[&("gear".into(), "mujoco".into(), "direct".into())];
+        assert_eq!((g.partial_insertions, g.false_detections), (3, 1));
+        // Times of the searches that reached one only: the 20.5 s failure is left out.
+        assert_eq!(g.search_times_s, vec![4.0, 2.0, 9.0]);
+        let row = search_table(&records)
+            .lines()
+            .nth(1)
+            .map(|l| l.split_whitespace().map(str::to_owned).collect::<Vec<_>>())
+            .unwrap_or_default();
+        assert_eq!(row[3..], ["4", "75.0%", "1", "4.00", "9.00"]);
     }
 }

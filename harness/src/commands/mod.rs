@@ -51,9 +51,6 @@ pub fn load(
     let scenario = harness::scenario::Scenario::load(path).map_err(|e| Failure::Input(e.into()))?;
     let part = policies::part::Part::build(&scenario.part)
         .map_err(|e| Failure::Input(anyhow::anyhow!("{}: {e}", path.display())))?;
-    scenario
-        .check_search(&part, path)
-        .map_err(|e| Failure::Input(e.into()))?;
     Ok((scenario, part))
 }
 

@@ -93,25 +93,14 @@ pub fn capture(_ctx: &Ctx, args: &PartCaptureArgs) -> Result<(), Failure> {
         region.xy_area_mm2,
         region.xy_disc_radius_mm()
     );
-    let sc = &search.scan;
-    println!(
-        "scan search (scenario: search.scan): its yaw sweep of +-{} deg at {} deg/s crosses \
-         the {:.4} deg yaw window in {:.3} s; the centre it sweeps at must be within the \
-         x-y capture above",
-        sc.yaw_sweep_deg,
-        sc.yaw_speed_deg_s,
-        2.0 * region.yaw_deg,
-        2.0 * region.yaw_deg / sc.yaw_speed_deg_s
-    );
     let pitch_bound = 2.0 * region.x_mm.min(region.y_mm);
-    let sp = &search.spiral;
     println!(
-        "spiral search (scenario: search.spiral): a pitch above {pitch_bound:.4} mm can pass \
-         between captures (pitch_mm {}); a yaw step above {:.4} deg can miss the yaw window \
-         (yaw oscillation +-{} deg)",
-        sp.pitch_mm,
+        "search pattern: a spiral pitch above {pitch_bound:.4} mm can pass between captures \
+         (scenario: search.pitch_mm {}); a yaw step above {:.4} deg can miss the yaw window \
+         (scenario: yaw oscillation +-{} deg)",
+        search.pitch_mm,
         2.0 * region.yaw_deg,
-        sp.tilt_amplitude_deg[2]
+        search.tilt_amplitude_deg[2]
     );
     Ok(())
 }

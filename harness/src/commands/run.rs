@@ -209,6 +209,7 @@ pub fn run(ctx: &Ctx, args: &RunArgs) -> Result<(), Failure> {
         )
     });
     print!("{}", reports::summary::table(&records));
+    print!("{}", reports::summary::search_table(&records));
     print!("{}", reports::table_one::table(&records, &registration_s));
     eprintln!(
         "harness: results in {}/results.jsonl",

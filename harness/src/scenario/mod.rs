@@ -337,16 +337,11 @@ mod tests {
         .to_string();
         assert!(err.contains("`search.stiffness`"), "{err}");
         let moved = parse(&format!(
-            "{base}search: {{spiral: {{pitch_mm: 0.5}}, stiffness: [1, 1, 1, 1, 1, 1]}}\n"
+            "{base}search: {{pitch_mm: 0.5, stiffness: [1, 1, 1, 1, 1, 1]}}\n"
         ))
         .unwrap();
-        assert_eq!(moved.search.spiral.pitch_mm, 0.5);
+        assert_eq!(moved.search.pitch_mm, 0.5);
         assert_eq!(moved.search.stiffness, [1.0; 6]);
-        // The spiral's settings moved into their own section.
-        let err = parse(&format!("{base}search: {{pitch_mm: 0.5}}\n"))
-            .unwrap_err()
-            .to_string();
-        assert!(err.contains("`search.spiral.pitch_mm`"), "{err}");
     }
 
     #[test]

@@ -248,102 +248,26 @@ pub(super) fn setting_fields(s: &Scenario) -> Vec<NumericField> {
         SPEED_MM_S,
     );
     f.many("search.stiffness", &se.stiffness, POSITIVE);
-    f.one("search.press_force_n", se.press_force_n, FORCE_N);
-    let sp = &se.spiral;
-    f.one("search.spiral.pitch_mm", sp.pitch_mm, Positive { max: 50.0 });
-    f.one("search.spiral.speed_mm_s", sp.speed_mm_s, SPEED_MM_S);
+    f.one("search.pitch_mm", se.pitch_mm, Positive { max: 50.0 });
+    f.one("search.speed_mm_s", se.speed_mm_s, SPEED_MM_S);
     f.one(
-        "search.spiral.max_radius_mm",
-        sp.max_radius_mm,
+        "search.max_radius_mm",
+        se.max_radius_mm,
         Between {
             min: 0.0,
             max: 100.0,
         },
     );
+    f.one("search.press_force_n", se.press_force_n, FORCE_N);
     f.many(
-        "search.spiral.tilt_amplitude_deg",
-        &sp.tilt_amplitude_deg,
+        "search.tilt_amplitude_deg",
+        &se.tilt_amplitude_deg,
         TILT_DEG,
     );
     f.many(
-        "search.spiral.tilt_frequency_hz",
-        &sp.tilt_frequency_hz,
+        "search.tilt_frequency_hz",
+        &se.tilt_frequency_hz,
         FREQUENCY_HZ,
-    );
-    let su = &se.surface;
-    if let Some(offset) = &su.offset_mm {
-        f.many(
-            "search.surface.offset_mm",
-            offset,
-            Between {
-                min: -500.0,
-                max: 500.0,
-            },
-        );
-    }
-    f.one(
-        "search.surface.admittance_rad_per_nm_s",
-        su.admittance_rad_per_nm_s,
-        Positive { max: 1000.0 },
-    );
-    f.one(
-        "search.surface.max_rate_deg_s",
-        su.max_rate_deg_s,
-        Positive { max: 360.0 },
-    );
-    f.many("search.surface.stiffness", &su.stiffness, POSITIVE);
-    f.one("search.surface.press_force_n", su.press_force_n, FORCE_N);
-    f.one("search.surface.align_s", su.align_s, DURATION_S);
-    f.one("search.surface.average_s", su.average_s, DURATION_S);
-    f.one(
-        "search.surface.move_speed_mm_s",
-        su.move_speed_mm_s,
-        SPEED_MM_S,
-    );
-    let sc = &se.scan;
-    if let Some(directions) = &sc.directions_deg {
-        f.many(
-            "search.scan.directions_deg",
-            directions,
-            Between {
-                min: -360.0,
-                max: 360.0,
-            },
-        );
-    }
-    if let Some(start) = sc.start_mm {
-        f.one("search.scan.start_mm", start, Positive { max: 100.0 });
-    }
-    f.one(
-        "search.scan.passes",
-        f64::from(sc.passes),
-        Between {
-            min: 1.0,
-            max: 20.0,
-        },
-    );
-    f.one("search.scan.refine_mm", sc.refine_mm, Positive { max: 50.0 });
-    f.one("search.scan.tilt_deg", sc.tilt_deg, Positive { max: 30.0 });
-    f.one("search.scan.speed_mm_s", sc.speed_mm_s, SPEED_MM_S);
-    f.one("search.scan.drop_mm", sc.drop_mm, Positive { max: 10.0 });
-    f.one("search.scan.window_mm", sc.window_mm, Positive { max: 50.0 });
-    f.many("search.scan.stiffness", &sc.stiffness, POSITIVE);
-    f.one("search.scan.yaw_sweep_deg", sc.yaw_sweep_deg, TILT_DEG);
-    f.one(
-        "search.scan.yaw_speed_deg_s",
-        sc.yaw_speed_deg_s,
-        Positive { max: 360.0 },
-    );
-    f.many("search.scan.sweep_stiffness", &sc.sweep_stiffness, POSITIVE);
-    f.one(
-        "search.scan.sweep_press_force_n",
-        sc.sweep_press_force_n,
-        FORCE_N,
-    );
-    f.one(
-        "search.scan.move_speed_mm_s",
-        sc.move_speed_mm_s,
-        SPEED_MM_S,
     );
     f.one("search.engage_depth_mm", se.engage_depth_mm, PART_MM);
     f.one("search.max_time_s", se.max_time_s, DURATION_S);

@@ -3,13 +3,8 @@
 
 use std::path::Path;
 
-use policies::part::Part;
-use policies::search::SearchPattern;
-use policies::search::surface::probe_offset;
-
 use super::ranges::{self, NumericField};
 use super::{Backend, PolicyKind, Scenario, ScenarioError, pybullet_jam_penetration_mm};
-use crate::trial::MIN_PROBE_MARGIN_MM;
 
 /// Longest accepted polygon profile (see the check).
 const MAX_POLYGON_POINTS: usize = 200;
@@ -240,33 +235,6 @@ impl Scenario {
     }
 
     /// Values that are each in range but contradict one another.
-    /// What the search needs from the part: the scan pattern (and the spiral, unless told not to) probes
-    /// the block's face
-    /// beside the hole, so without `search.surface.offset_mm` a wall must leave room for
-    /// it under the hole-pose error.
-    pub fn check_search(&self, part: &Part, path: &Path) -> Result<(), ScenarioError> {
-        let search = &self.search;
-        let probes = search.pattern == SearchPattern::Scan || search.surface.probe;
-        if !probes || search.surface.offset_mm.is_some() {
-            return Ok(());
-        }
-        let (xy, rot) = (self.hole.error_xy_mm, self.hole.error_rotation_deg);
-        if probe_offset(part, xy, rot, MIN_PROBE_MARGIN_MM).is_some() {
-            return Ok(());
-        }
-        Err(ScenarioError::Invalid {
-            path: path.to_owned(),
-            field: "search.surface.offset_mm".into(),
-            message: format!(
-                "no wall of the {:?} mm block leaves {MIN_PROBE_MARGIN_MM} mm for the surface \
-                 probe between the hole's reach and the block's edge under a {xy} mm / {rot} \
-                 deg hole error; give search.surface.offset_mm (x, y from the estimated hole \
-                 centre, mm), make part.block_mm larger, or use search.pattern: spiral with search.surface.probe: false",
-                part.block_mm
-            ),
-        })
-    }
-
     fn check_consistency(&self, invalid: &Invalid<'_>) -> Result<(), ScenarioError> {
         let depth = self.part.depth_mm;
         if self.success.depth_tolerance_mm >= depth {

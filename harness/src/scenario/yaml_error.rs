@@ -73,7 +73,7 @@ fn first_line(text: &str) -> String {
 
 /// Keys that moved to another section: (old key, a key of the section it was in, where it
 /// is now). An older scenario file is told where each went instead of offered a near miss.
-const MOVED_KEYS: [(&str, &str, &str); 9] = [
+const MOVED_KEYS: [(&str, &str, &str); 4] = [
     (
         "search",
         "wiggle",
@@ -90,20 +90,6 @@ const MOVED_KEYS: [(&str, &str, &str); 9] = [
         "`search.approach_speed_mm_s`",
     ),
     ("search_stiffness", "wiggle", "`search.stiffness`"),
-    // The spiral's own settings, once the only pattern, are under `search.spiral`.
-    ("pitch_mm", "engage_depth_mm", "`search.spiral.pitch_mm`"),
-    ("speed_mm_s", "engage_depth_mm", "`search.spiral.speed_mm_s`"),
-    ("max_radius_mm", "engage_depth_mm", "`search.spiral.max_radius_mm`"),
-    (
-        "tilt_amplitude_deg",
-        "engage_depth_mm",
-        "`search.spiral.tilt_amplitude_deg`",
-    ),
-    (
-        "tilt_frequency_hz",
-        "engage_depth_mm",
-        "`search.spiral.tilt_frequency_hz`",
-    ),
 ];
 
 fn unknown_key_message(what: &str, found: &str, expected: &[&str]) -> String {
