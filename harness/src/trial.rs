@@ -4,6 +4,8 @@ use nalgebra::{Isometry3, Translation3};
 use policies::part::Part;
 use policies::policy::direct::DirectPolicy;
 use policies::policy::manifold::ManifoldPolicy;
+use policies::policy::measured::MeasuredPolicy;
+use policies::policy::oracle::OraclePolicy;
 use policies::policy::{Belief, Finish, Policy};
 use policies::pose::{PoseVec, uniform_symmetric};
 use policies::projection::Projection;
@@ -105,7 +107,12 @@ pub fn policy_for<'a>(
     kind: PolicyKind,
     scenario: &'a Scenario,
     projection: Option<&'a dyn Projection>,
+    true_hole: Isometry3<f64>,
 ) -> Option<Box<dyn Policy + 'a>> {
+    if kind.needs_projection(scenario.manifold_policy.collect.stage2_centre) && projection.is_none()
+    {
+        return None;
+    }
     let search = &scenario.search;
     Some(match kind {
         PolicyKind::Direct => Box::new(DirectPolicy {
@@ -116,6 +123,17 @@ pub fn policy_for<'a>(
             search,
             params: &scenario.manifold_policy,
             projection: projection?,
+        }),
+        PolicyKind::Measured => Box::new(MeasuredPolicy {
+            search,
+            params: &scenario.manifold_policy,
+            projection,
+        }),
+        PolicyKind::Oracle => Box::new(OraclePolicy {
+            search,
+            params: &scenario.manifold_policy,
+            projection,
+            true_hole,
         }),
     })
 }
@@ -158,10 +176,13 @@ pub fn run_trial(
         initial,
     );
     let mut belief = Belief::default();
-    let result = match policy_for(policy, scenario, projection) {
+    let result = match policy_for(policy, scenario, projection, true_hole) {
         Some(runner) => runner.run(&mut session, &estimate, &mut belief),
         None => {
-            record.reason = "the manifold policy needs a projection (internal error)".into();
+            record.reason = format!(
+                "the {} policy needs the manifold's projection (internal error)",
+                policy.name()
+            );
             return TrialResult {
                 record,
                 registration_time_s: None,
@@ -169,9 +190,11 @@ pub fn run_trial(
             };
         }
     };
+    if let Some(estimate) = &belief.estimate {
+        record.estimate_error = PoseVec::from_isometry(&(true_hole.inverse() * estimate)).0;
+        record.estimated = true;
+    }
     if let Some(registered) = &belief.registration {
-        record.estimate_error =
-            PoseVec::from_isometry(&(true_hole.inverse() * registered.estimate)).0;
         record.registration_iterations = registered.iterations;
     }
     record.observations = belief.observations;
@@ -299,6 +322,15 @@ mod tests {
     /// Runs the direct policy on the stand-in with the true hole at `hole_error` from the
     /// nominal one.
     fn outcome(cell: &mut StandInCell, extra: &str, hole_error: [f64; 6]) -> TrialRecord {
+        outcome_of(PolicyKind::Direct, cell, extra, hole_error)
+    }
+
+    fn outcome_of(
+        policy: PolicyKind,
+        cell: &mut StandInCell,
+        extra: &str,
+        hole_error: [f64; 6],
+    ) -> TrialRecord {
         let text = format!("name: t\npart: {{kind: gear, clearance_mm: 0.3}}\n{extra}");
         let scenario = Scenario::parse(&text, Path::new("t.yaml")).unwrap();
         let part = Part::build(&scenario.part).unwrap();
@@ -307,7 +339,39 @@ mod tests {
             seed: 1,
             hole_error: PoseVec(hole_error),
         };
-        run_trial(cell, &scenario, &part, &spec, PolicyKind::Direct, None).record
+        run_trial(cell, &scenario, &part, &spec, policy, None).record
+    }
+
+    #[test]
+    fn the_controls_insert_along_the_measured_axis_and_the_true_one() {
+        let hole_error = [2.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        // The oracle inserts along the truth: its estimate has no error at all.
+        let r = outcome_of(PolicyKind::Oracle, &mut StandInCell::new(15.0), "", hole_error);
+        assert_eq!(r.outcome, Outcome::Inserted, "{}", r.reason);
+        assert!(r.estimated && r.registration_iterations == 0);
+        assert!(r.estimate_error.iter().all(|e| e.abs() < 1e-9), "{:?}", r.estimate_error);
+        // The measured axis: the stand-in's walls hold the tip within the 0.3 mm clearance
+        // of the true axis (it leaves orientation free, so the mean tilt, a degree or two,
+        // moves the estimate's mouth point by about depth x tilt more), against the
+        // nominal's 2 mm; the push along it goes in.
+        let r = outcome_of(PolicyKind::Measured, &mut StandInCell::new(15.0), "", hole_error);
+        assert_eq!(r.outcome, Outcome::Inserted, "{}", r.reason);
+        assert!(r.estimated && r.partial_insertion);
+        let across = r.estimate_error[0].hypot(r.estimate_error[1]);
+        assert!(across < 0.5, "{:?}", r.estimate_error);
+        // Without a partial insertion neither makes an estimate.
+        let far = [9.5, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let r = outcome_of(PolicyKind::Measured, &mut StandInCell::new(15.0), "", far);
+        assert!(!r.estimated && r.outcome == Outcome::Timeout, "{r:?}");
+    }
+
+    #[test]
+    fn a_control_that_centres_on_a_registration_needs_the_projection() {
+        let extra = "manifold_policy: {collect: {stage2_centre: registered}}\n";
+        let on_spiral = [2.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let r = outcome_of(PolicyKind::Oracle, &mut StandInCell::new(15.0), extra, on_spiral);
+        assert_eq!(r.outcome, Outcome::Error);
+        assert!(r.reason.contains("oracle policy needs the manifold's projection"), "{}", r.reason);
     }
 
     #[test]

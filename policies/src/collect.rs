@@ -178,18 +178,49 @@ pub fn register_timed(
     Ok(registered)
 }
 
+/// What a collection gathered.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Collection {
+    /// Base-frame peg poses sensed in contact, both stages.
+    pub contacts: Vec<Isometry3<f64>>,
+    /// The frame stage 2 moved about.
+    pub centre: Isometry3<f64>,
+    /// Where the walls held the peg over stage 2's last second: its mean measured axis and
+    /// x, y at the hole's known mouth height (see [`measured_frame`]). The estimate the
+    /// `measured` policy inserts along, with no manifold.
+    pub measured: Isometry3<f64>,
+}
+
+/// The frame with the orientation and x, y (across its own axis) of the mean of `late`
+/// (measured poses in `hole_estimate`'s frame), and the estimate's mouth height: deep in
+/// the hole the walls hold the peg within about clearance / depth of the true axis.
+pub fn measured_frame(hole_estimate: &Isometry3<f64>, late: &[Isometry3<f64>]) -> Isometry3<f64> {
+    if late.is_empty() {
+        return *hole_estimate;
+    }
+    let mean = hole_estimate * se3::mean(late, 1e-12, 20);
+    let mut frame = *hole_estimate;
+    frame.rotation = mean.rotation;
+    let along = frame.rotation * nalgebra::Vector3::z();
+    let offset = mean.translation.vector - hole_estimate.translation.vector;
+    frame.translation.vector += offset - along * along.dot(&offset);
+    // The hole's height stays known.
+    frame.translation.vector.z = hole_estimate.translation.vector.z;
+    frame
+}
+
 /// Observation collection (paper III-C) from a partial insertion: stage 1 works down to
 /// the target depth with the large amplitudes, stage 2 stays there with the small ones,
-/// about `stage2_centre`. Returns all contact poses and the frame stage 2 moved about; a
-/// registration for the stage-2 centre adds its wall time to `registration_time_s`.
+/// about `stage2_centre`. A registration for the stage-2 centre (which needs
+/// `projection`) adds its wall time to `registration_time_s`.
 pub fn collect_observations(
     session: &mut Session<'_>,
     hole_estimate: &Isometry3<f64>,
     params: &CollectParams,
-    projection: &dyn Projection,
+    projection: Option<&dyn Projection>,
     registration_params: &RegistrationParams,
     registration_time_s: &mut f64,
-) -> Result<(Vec<Isometry3<f64>>, Isometry3<f64>), Stop> {
+) -> Result<Collection, Stop> {
     let start_depth = -primitives::measured_rel(session, hole_estimate)
         .translation
         .z;
@@ -211,6 +242,13 @@ pub fn collect_observations(
     let mut contacts = stage1.contacts;
     let centre = match params.stage2_centre {
         Stage2Centre::Registered if !contacts.is_empty() => {
+            let projection = projection.ok_or_else(|| {
+                Stop::Robot(crate::robot::RobotError::Backend(
+                    "manifold_policy.collect.stage2_centre: registered needs the manifold's \
+                     projection, which this policy was not given"
+                        .into(),
+                ))
+            })?;
             let first = downsample(&contacts, params.observations);
             register_timed(
                 &first,
@@ -222,35 +260,30 @@ pub fn collect_observations(
             .estimate
         }
         Stage2Centre::Measured if !stage1.late.is_empty() => {
-            // The orientation and x, y of the mean pose; the hole's height stays known.
-            let mean = hole_estimate * se3::mean(&stage1.late, 1e-12, 20);
-            let mut centre = *hole_estimate;
-            centre.rotation = mean.rotation;
-            let along = centre.rotation * nalgebra::Vector3::z();
-            let offset = mean.translation.vector - hole_estimate.translation.vector;
-            centre.translation.vector += offset - along * along.dot(&offset);
-            centre.translation.vector.z = hole_estimate.translation.vector.z;
-            centre
+            measured_frame(hole_estimate, &stage1.late)
         }
         _ => *hole_estimate,
     };
     // The hole's depth is known (z held), so the target depth carries over.
     let depth = -primitives::measured_rel(session, &centre).translation.z;
-    contacts.extend(
-        collect_stage(
-            session,
-            &centre,
-            &Stage {
-                duration_s: params.t_obs_s - stage1_s,
-                from_depth_m: depth.max(target),
-                to_depth_m: target,
-                xy_amplitude_mm: params.xy_amplitude_mm[1],
-                rotation_amplitude_deg: params.rotation_amplitude_deg[1],
-                stiffness: params.stiffness[1],
-            },
-            params,
-        )?
-        .contacts,
-    );
-    Ok((contacts, centre))
+    let stage2 = collect_stage(
+        session,
+        &centre,
+        &Stage {
+            duration_s: params.t_obs_s - stage1_s,
+            from_depth_m: depth.max(target),
+            to_depth_m: target,
+            xy_amplitude_mm: params.xy_amplitude_mm[1],
+            rotation_amplitude_deg: params.rotation_amplitude_deg[1],
+            stiffness: params.stiffness[1],
+        },
+        params,
+    )?;
+    contacts.extend(stage2.contacts);
+    let measured = measured_frame(&centre, &stage2.late);
+    Ok(Collection {
+        contacts,
+        centre,
+        measured,
+    })
 }

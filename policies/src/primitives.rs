@@ -204,3 +204,19 @@ pub fn push_along_axis(
         }
     }
 }
+
+/// Aligns the tip with `estimate`'s axis at its current depth, then pushes along that
+/// axis until it stops advancing (see [`push_along_axis`]). Returns the distance advanced,
+/// metres. Every policy that ends on a hole estimate inserts this way.
+pub fn align_and_push(
+    session: &mut Session<'_>,
+    estimate: &Isometry3<f64>,
+    align_speed_mps: f64,
+    push: &PushParams,
+    stiffness: [f64; 6],
+) -> Result<f64, Stop> {
+    let depth = measured_rel(session, estimate).translation.z;
+    let aligned = local_translation(0.0, 0.0, depth);
+    move_to(session, estimate, &aligned, align_speed_mps, 0.3, stiffness)?;
+    push_along_axis(session, estimate, push, stiffness)
+}

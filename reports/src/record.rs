@@ -71,6 +71,10 @@ pub struct TrialRecord {
     /// Contact observations registered (manifold policy; 0 otherwise).
     #[serde(default)]
     pub observations: usize,
+    /// Whether the policy made a hole estimate (`estimate_error` is then its error; else
+    /// the nominal's).
+    #[serde(default)]
+    pub estimated: bool,
     /// Registration iterations run (manifold policy; 0 otherwise).
     #[serde(default)]
     pub registration_iterations: usize,
@@ -159,6 +163,7 @@ impl TrialRecord {
             max_penetration_mm: 0.0,
             sim_time_s: 0.0,
             observations: 0,
+            estimated: false,
             registration_iterations: 0,
             partial_insertion: false,
             search_time_s: f64::NAN,

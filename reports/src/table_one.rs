@@ -28,6 +28,63 @@ pub struct PartColumn {
     /// a partial insertion. NaN without any.
     pub success_direct_partial: f64,
     pub success_manifold_partial: f64,
+    /// The controls, where they ran on the same draws.
+    pub measured: Option<Control>,
+    pub oracle: Option<Control>,
+}
+
+/// A control policy (`measured`, `oracle`) over the direct/manifold pairs it also ran.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Control {
+    pub trials: usize,
+    pub success: f64,
+    /// Over the pairs that reached a partial insertion (as the manifold's figure).
+    pub success_partial: f64,
+    /// Its estimate's |x|, |y| and |alpha|, |beta|, |gamma| errors over the trials that
+    /// made one, mm and deg.
+    pub translation_mae_mm: f64,
+    pub rotation_mae_deg: f64,
+}
+
+fn control(
+    pairs: &[(&TrialRecord, &TrialRecord)],
+    records: &BTreeMap<(u32, &str), &TrialRecord>,
+    policy: &str,
+) -> Option<Control> {
+    // (direct, control) where the control ran the pair's draw, and whether all three
+    // searches reached a partial insertion there.
+    let ran: Vec<((&TrialRecord, &TrialRecord), bool)> = pairs
+        .iter()
+        .filter_map(|(d, m)| {
+            let c = *records.get(&(d.trial, policy))?;
+            Some(((*d, c), d.partial_insertion && m.partial_insertion && c.partial_insertion))
+        })
+        .collect();
+    if ran.is_empty() {
+        return None;
+    }
+    let all: Vec<(&TrialRecord, &TrialRecord)> = ran.iter().map(|(pair, _)| *pair).collect();
+    let partial: Vec<(&TrialRecord, &TrialRecord)> = ran
+        .iter()
+        .filter(|(_, partial)| *partial)
+        .map(|(pair, _)| *pair)
+        .collect();
+    let estimated: Vec<&TrialRecord> = all.iter().map(|(_, c)| *c).filter(|c| c.estimated).collect();
+    let trans: Vec<f64> = estimated
+        .iter()
+        .flat_map(|c| [c.estimate_error[0].abs(), c.estimate_error[1].abs()])
+        .collect();
+    let rot: Vec<f64> = estimated
+        .iter()
+        .flat_map(|c| c.estimate_error[3..].iter().map(|v| v.abs()))
+        .collect();
+    Some(Control {
+        trials: all.len(),
+        success: success_rate(&all, true),
+        success_partial: success_rate(&partial, true),
+        translation_mae_mm: mean_std(&trans).0,
+        rotation_mae_deg: mean_std(&rot).0,
+    })
 }
 
 /// Columns by (part, backend); only trials run by both policies count.
@@ -45,6 +102,15 @@ pub fn columns(records: &[TrialRecord]) -> BTreeMap<(String, String), PartColumn
             "manifold" => slot.1 = Some(r),
             _ => {}
         }
+    }
+    // Every record by (part, backend) and (trial, policy), for the controls.
+    let mut everything: BTreeMap<(String, String), BTreeMap<(u32, &str), &TrialRecord>> =
+        BTreeMap::new();
+    for r in records {
+        everything
+            .entry((r.part.clone(), r.backend.clone()))
+            .or_default()
+            .insert((r.trial, r.policy.as_str()), r);
     }
     let mut grouped: BTreeMap<(String, String), Vec<(&TrialRecord, &TrialRecord)>> =
         BTreeMap::new();
@@ -89,6 +155,12 @@ pub fn columns(records: &[TrialRecord]) -> BTreeMap<(String, String), PartColumn
                 partial_insertions: partial.len(),
                 success_direct_partial: success_rate(&partial, false),
                 success_manifold_partial: success_rate(&partial, true),
+                measured: everything
+                    .get(&key)
+                    .and_then(|all| control(&pairs, all, "measured")),
+                oracle: everything
+                    .get(&key)
+                    .and_then(|all| control(&pairs, all, "oracle")),
             };
             (key, column)
         })
@@ -154,6 +226,29 @@ pub fn table(records: &[TrialRecord], registration_s: &BTreeMap<String, Vec<f64>
             let _ = write!(out, " {:>18}", cell(c));
         }
         out.push('\n');
+    }
+    let controls: [(&str, fn(&PartColumn) -> Option<&Control>); 2] =
+        [("measured", |c| c.measured.as_ref()), ("oracle", |c| c.oracle.as_ref())];
+    for (policy, of) in controls {
+        if !cols.values().any(|c| of(c).is_some()) {
+            continue;
+        }
+        let cells: [(String, fn(&Control) -> String); 3] = [
+            (format!("Success, {policy} [%]"), |k| format!("{:.1}", 100.0 * k.success)),
+            (format!("  from there, {policy} [%]"), |k| {
+                format!("{:.1}", 100.0 * k.success_partial)
+            }),
+            (format!("  {policy}: trans / rot MAE"), |k| {
+                format!("{:.3} / {:.2}", k.translation_mae_mm, k.rotation_mae_deg)
+            }),
+        ];
+        for (name, cell) in cells {
+            let _ = write!(out, "{name:<34}");
+            for c in cols.values() {
+                let _ = write!(out, " {:>18}", of(c).map_or_else(|| "-".into(), cell));
+            }
+            out.push('\n');
+        }
     }
     let _ = write!(out, "{:<34}", "Registration [ms] mean / p95");
     for (part, _) in cols.keys() {
@@ -221,5 +316,53 @@ mod tests {
         assert_eq!(c.partial_insertions, 1);
         assert!(c.success_direct_partial.abs() < 1e-12);
         assert!((c.success_manifold_partial - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn controls_count_on_the_pairs_they_share_and_only_their_own_estimates() {
+        let control = |trial: u32, policy: &str, outcome: Outcome, err: [f64; 6], made: bool| {
+            TrialRecord {
+                estimated: made,
+                ..record(trial, policy, outcome, err, 0)
+            }
+        };
+        let records = vec![
+            record(0, "direct", Outcome::Jammed, [5.0; 6], 0),
+            record(0, "manifold", Outcome::Inserted, [0.1; 6], 10),
+            control(0, "measured", Outcome::Jammed, [0.4, -0.2, 9.0, 1.0, 2.0, -3.0], true),
+            control(0, "oracle", Outcome::Inserted, [0.0; 6], true),
+            // Trial 1: no partial insertion; the measured control made no estimate, so its
+            // nominal error must not enter the MAE.
+            record(1, "direct", Outcome::Timeout, [5.0; 6], 0),
+            record(1, "manifold", Outcome::Timeout, [5.0; 6], 0),
+            control(1, "measured", Outcome::Timeout, [5.0; 6], false),
+            // A control on a draw the pair did not run: ignored.
+            control(2, "oracle", Outcome::Inserted, [0.0; 6], true),
+        ];
+        let cols = columns(&records);
+        let c = &cols[&("gear".to_owned(), "mujoco".to_owned())];
+        let measured = c.measured.as_ref().unwrap();
+        assert_eq!(measured.trials, 2);
+        assert!(measured.success.abs() < 1e-12 && measured.success_partial.abs() < 1e-12);
+        assert!((measured.translation_mae_mm - 0.3).abs() < 1e-12);
+        assert!((measured.rotation_mae_deg - 2.0).abs() < 1e-12);
+        // The oracle ran only trial 0 of the pairs (trial 1 has none): 1 of 1.
+        let oracle = c.oracle.as_ref().unwrap();
+        assert_eq!(oracle.trials, 1);
+        assert!((oracle.success - 1.0).abs() < 1e-12 && (oracle.success_partial - 1.0).abs() < 1e-12);
+        let text = table(&records, &BTreeMap::new());
+        let row = |name: &str| {
+            text.lines()
+                .find(|l| l.starts_with(name))
+                .map(|l| l[name.len()..].trim().to_owned())
+                .unwrap_or_else(|| panic!("no {name} row:\n{text}"))
+        };
+        assert_eq!(row("Success, measured [%]"), "0.0");
+        assert_eq!(row("  from there, oracle [%]"), "100.0");
+        assert_eq!(row("  measured: trans / rot MAE"), "0.300 / 2.00");
+        // Without controls the table has no control rows.
+        let pair_only: Vec<TrialRecord> =
+            records.iter().filter(|r| r.trial == 0 && r.policy != "measured" && r.policy != "oracle").cloned().collect();
+        assert!(!table(&pair_only, &BTreeMap::new()).contains("measured"));
     }
 }

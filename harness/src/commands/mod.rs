@@ -61,8 +61,8 @@ pub fn projection_if_needed(
     scenario: &harness::scenario::Scenario,
     part: &policies::part::Part,
 ) -> Result<Option<Box<dyn policies::projection::Projection>>, Failure> {
-    use harness::scenario::PolicyKind;
-    if !scenario.policies.contains(&PolicyKind::Manifold) {
+    let centre = scenario.manifold_policy.collect.stage2_centre;
+    if !scenario.policies.iter().any(|p| p.needs_projection(centre)) {
         return Ok(None);
     }
     harness::offline::projection(

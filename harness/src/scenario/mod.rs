@@ -71,13 +71,31 @@ pub enum PolicyKind {
     Direct,
     /// The paper's method: observations registered to the contact manifold.
     Manifold,
+    /// Control: the manifold policy's search and collection, then the peg's own measured
+    /// axis (no manifold).
+    Measured,
+    /// Control: the manifold policy's search and collection, then the true hole pose.
+    Oracle,
 }
 
 impl PolicyKind {
+    /// Whether it needs the manifold's projection, given the scenario's collection.
+    pub fn needs_projection(self, stage2_centre: policies::collect::Stage2Centre) -> bool {
+        match self {
+            Self::Direct => false,
+            Self::Manifold => true,
+            Self::Measured | Self::Oracle => {
+                stage2_centre == policies::collect::Stage2Centre::Registered
+            }
+        }
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             Self::Direct => "direct",
             Self::Manifold => "manifold",
+            Self::Measured => "measured",
+            Self::Oracle => "oracle",
         }
     }
 }

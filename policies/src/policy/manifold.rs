@@ -7,7 +7,6 @@ use serde::{Deserialize, Serialize};
 
 use super::{Belief, Finish, Policy};
 use crate::collect::{self, CollectParams};
-use crate::pose::local_translation;
 use crate::primitives::{self, PushParams};
 use crate::projection::Projection;
 use crate::registration::RegistrationParams;
@@ -63,15 +62,16 @@ impl Policy for ManifoldPolicy<'_> {
         if !search::reach_partial_insertion(session, hole_estimate, self.search)? {
             return Ok(Finish::SearchFailed);
         }
-        let (contacts, centre) = collect::collect_observations(
+        let collection = collect::collect_observations(
             session,
             hole_estimate,
             &self.params.collect,
-            self.projection,
+            Some(self.projection),
             &self.params.registration,
             &mut belief.registration_time_s,
         )?;
-        let observations = collect::downsample(&contacts, self.params.collect.observations);
+        let observations =
+            collect::downsample(&collection.contacts, self.params.collect.observations);
         belief.observations = observations.len();
         belief.observed.clone_from(&observations);
         belief.registered_at_s = session.time_s();
@@ -82,27 +82,18 @@ impl Policy for ManifoldPolicy<'_> {
         // the hole than the initial estimate, and Algorithm 1 only needs a starting point.
         let registered = collect::register_timed(
             &observations,
-            &centre,
+            &collection.centre,
             self.projection,
             &self.params.registration,
             &mut belief.registration_time_s,
         )?;
         let estimate = registered.estimate;
         belief.registration = Some(registered);
-        // Align with the estimated axis at the current depth, then insert along it.
-        let depth = primitives::measured_rel(session, &estimate).translation.z;
-        let aligned = local_translation(0.0, 0.0, depth);
-        primitives::move_to(
+        belief.estimate = Some(estimate);
+        let advanced_m = primitives::align_and_push(
             session,
             &estimate,
-            &aligned,
             self.params.align_speed_mm_s * 1e-3,
-            0.3,
-            self.params.insert_stiffness,
-        )?;
-        let advanced_m = primitives::push_along_axis(
-            session,
-            &estimate,
             &self.params.insert,
             self.params.insert_stiffness,
         )?;

@@ -12,6 +12,11 @@
 //! - [`direct::DirectPolicy`]: the paper's baseline, no state estimation.
 //! - [`manifold::ManifoldPolicy`]: the paper's method, observations registered to the
 //!   contact manifold.
+//! - [`measured::MeasuredPolicy`]: a control, the same search and collection, then the
+//!   axis the walls have held the peg at (no manifold): what registration adds over it.
+//! - [`oracle::OraclePolicy`]: a control, the same search and collection, then the true
+//!   hole pose: the ceiling any estimator can reach with this insertion. The only policy
+//!   given the truth, by construction.
 //!
 //! Adding a policy: a new file here implementing [`Policy`], a variant of the harness's
 //! `scenario::PolicyKind` (which names it in scenario files and on the command line), and
@@ -19,6 +24,8 @@
 
 pub mod direct;
 pub mod manifold;
+pub mod measured;
+pub mod oracle;
 
 use nalgebra::Isometry3;
 
@@ -43,6 +50,8 @@ pub struct Belief {
     /// The downsampled contact poses that were registered (base frame).
     pub observed: Vec<Isometry3<f64>>,
     pub registration: Option<Registration>,
+    /// The hole estimate the policy inserted along (base frame), if it made one.
+    pub estimate: Option<Isometry3<f64>>,
     /// Wall time of the registrations (the stage-1 one included), s.
     pub registration_time_s: f64,
     /// Sim time at which the registration ran.
