@@ -198,13 +198,19 @@ pub fn run_trial(
         record.registration_iterations = registered.iterations;
     }
     record.observations = belief.observations;
+    let observed: Vec<[f64; 6]> = belief
+        .observed
+        .iter()
+        .map(|pose| PoseVec::from_isometry(&(true_hole.inverse() * pose)).0)
+        .collect();
+    record.observation_sides = reports::record::observation_sides(&observed);
     record.partial_insertion = session.partial_insertion_at_s.is_some();
     if let Some(outcome) = &session.search {
-        record.search_time_s = outcome.duration_s;
+        record.search_time_s = Some(outcome.duration_s);
         if let Some(tip) = &outcome.engaged_at {
-            record.engaged_depth_mm = -(true_hole.inverse() * tip).translation.z * 1e3;
-            record.false_detection =
-                record.engaged_depth_mm < scenario.search.engage_depth_mm / 2.0;
+            let depth_mm = -(true_hole.inverse() * tip).translation.z * 1e3;
+            record.engaged_depth_mm = Some(depth_mm);
+            record.false_detection = depth_mm < scenario.search.engage_depth_mm / 2.0;
         }
     }
     let depth_mm = -(true_hole.inverse() * session.state.peg).translation.z * 1e3;
@@ -381,15 +387,17 @@ mod tests {
         assert!(r.partial_insertion && !r.false_detection, "{r:?}");
         // The stand-in drops the tip to the press target once over the hole: 5 N at
         // 1000 N/m is 5 mm below the face.
-        assert!((r.engaged_depth_mm - 5.0).abs() < 1e-6, "{}", r.engaged_depth_mm);
-        assert!(r.search_time_s > 0.0 && r.search_time_s < r.sim_time_s, "{r:?}");
+        let depth = r.engaged_depth_mm.unwrap_or(f64::NAN);
+        assert!((depth - 5.0).abs() < 1e-6, "{r:?}");
+        let time = r.search_time_s.unwrap_or(f64::NAN);
+        assert!(time > 0.0 && time < r.sim_time_s, "{r:?}");
 
         // Beyond the spiral's reach: the whole budget, and no engage depth.
         let far = [9.5, 0.0, 0.0, 0.0, 0.0, 0.0];
         let r = outcome(&mut StandInCell::new(15.0), "", far);
         assert!(!r.partial_insertion && !r.false_detection);
-        assert!(r.search_time_s >= 20.0, "{}", r.search_time_s);
-        assert!(r.engaged_depth_mm.is_nan());
+        assert!(r.search_time_s.is_some_and(|t| t >= 20.0), "{r:?}");
+        assert_eq!(r.engaged_depth_mm, None);
 
         // The block 3 mm lower than believed, the tip off the hole: the descent ends 3 mm
         // below the believed mouth, which the policy takes for a partial insertion, but the
@@ -397,7 +405,7 @@ mod tests {
         let low_block = [2.0, 0.0, -3.0, 0.0, 0.0, 0.0];
         let r = outcome(&mut StandInCell::new(15.0), "", low_block);
         assert!(r.partial_insertion, "{r:?}");
-        assert!(r.engaged_depth_mm.abs() < 1e-6, "{}", r.engaged_depth_mm);
+        assert!(r.engaged_depth_mm.is_some_and(|d| d.abs() < 1e-6), "{r:?}");
         assert!(r.false_detection);
     }
 

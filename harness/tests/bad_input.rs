@@ -399,7 +399,7 @@ fn command_line_cases() -> Vec<(&'static str, Vec<&'static str>, &'static str)> 
         ),
         (
             "unknown policy",
-            vec!["run", "SCENARIO", "--policies", "direct,oracle"],
+            vec!["run", "SCENARIO", "--policies", "direct,psychic"],
             "--policies",
         ),
         (

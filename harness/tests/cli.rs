@@ -90,7 +90,7 @@ fn smoke_run_is_reproducible_from_scenario_and_seed() {
         assert!(
             records
                 .iter()
-                .all(|r| r.search_time_s > 0.0 && r.search_time_s <= r.sim_time_s),
+                .all(|r| r.search_time_s.is_some_and(|t| t > 0.0 && t <= r.sim_time_s)),
             "{records:?}"
         );
         let partial = records.iter().filter(|r| r.partial_insertion).count();

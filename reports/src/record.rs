@@ -71,6 +71,12 @@ pub struct TrialRecord {
     /// Contact observations registered (manifold policy; 0 otherwise).
     #[serde(default)]
     pub observations: usize,
+    /// Where the registered observations lie about the true hole axis: the fraction with a
+    /// positive x, y, alpha, beta, gamma in the true hole frame (`null` without
+    /// observations). Near 0 or 1 in a dimension means they sit on one side of it, and the
+    /// estimate is poorly constrained there (docs/manifold.md).
+    #[serde(default)]
+    pub observation_sides: Option<[f64; 5]>,
     /// Whether the policy made a hole estimate (`estimate_error` is then its error; else
     /// the nominal's).
     #[serde(default)]
@@ -82,18 +88,28 @@ pub struct TrialRecord {
     /// Table I compares the policies).
     #[serde(default)]
     pub partial_insertion: bool,
-    /// Sim time the search took: to the partial insertion, or until it gave up (NaN when
-    /// the trial ended before the search did).
-    #[serde(default, deserialize_with = "nullable::number")]
-    pub search_time_s: f64,
+    /// Sim time the search took: to the partial insertion, or until it gave up (`null`
+    /// when the trial ended before the search did).
+    #[serde(default)]
+    pub search_time_s: Option<f64>,
     /// Tip depth below the true mouth when the search declared a partial insertion, mm
-    /// (NaN without one).
-    #[serde(default, deserialize_with = "nullable::number")]
-    pub engaged_depth_mm: f64,
+    /// (`null` without one).
+    #[serde(default)]
+    pub engaged_depth_mm: Option<f64>,
     /// The search declared a partial insertion while the tip was less than half the engage
     /// depth into the true hole: a detection the truth does not bear out.
     #[serde(default)]
     pub false_detection: bool,
+}
+
+/// Share of `poses` (x, y, z mm, alpha, beta, gamma deg in the true hole frame) on the
+/// positive side of the true axis in x, y, alpha, beta, gamma; `None` for none.
+pub fn observation_sides(poses: &[[f64; 6]]) -> Option<[f64; 5]> {
+    if poses.is_empty() {
+        return None;
+    }
+    let n = poses.len() as f64;
+    Some([0, 1, 3, 4, 5].map(|k| poses.iter().filter(|p| p[k] > 0.0).count() as f64 / n))
 }
 
 /// JSON has no NaN: serde_json writes a non-finite number as `null`. A trial whose
@@ -109,6 +125,7 @@ pub mod nullable {
     pub fn pose<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 6], D::Error> {
         Ok(<[Option<f64>; 6]>::deserialize(d)?.map(|v| v.unwrap_or(f64::NAN)))
     }
+
 }
 
 /// Who a trial is: everything its record holds before it runs.
@@ -163,11 +180,12 @@ impl TrialRecord {
             max_penetration_mm: 0.0,
             sim_time_s: 0.0,
             observations: 0,
+            observation_sides: None,
             estimated: false,
             registration_iterations: 0,
             partial_insertion: false,
-            search_time_s: f64::NAN,
-            engaged_depth_mm: f64::NAN,
+            search_time_s: None,
+            engaged_depth_mm: None,
             false_detection: false,
         }
     }
@@ -204,5 +222,23 @@ mod tests {
         assert_eq!(back.estimate_error[1], 1.0);
         assert!(back.depth_mm.is_nan());
         assert_eq!(back.trial, 3);
+    }
+
+    #[test]
+    fn observation_sides_are_the_positive_share_per_dimension() {
+        let poses = [
+            [0.1, -0.1, -5.0, 0.2, -0.3, 0.0],
+            [-0.2, -0.1, -6.0, 0.1, 0.3, 1.0],
+            [0.3, 0.2, -7.0, -0.5, -0.1, -1.0],
+            [0.1, -0.3, -8.0, 0.4, -0.2, 0.5],
+        ];
+        // z is not a side: the depth is always negative.
+        assert_eq!(observation_sides(&poses), Some([0.75, 0.25, 0.75, 0.25, 0.5]));
+        assert_eq!(observation_sides(&[]), None);
+        // An old record without the field reads as "no observations".
+        let mut line = serde_json::to_value(TrialRecord::for_test(0, "direct", Outcome::Timeout)).unwrap();
+        line.as_object_mut().unwrap().remove("observation_sides");
+        let back: TrialRecord = serde_json::from_value(line).unwrap();
+        assert_eq!(back.observation_sides, None);
     }
 }

@@ -44,7 +44,7 @@ pub fn summarize(records: &[TrialRecord]) -> BTreeMap<(String, String, String), 
         if r.partial_insertion {
             g.partial_insertions += 1;
             g.false_detections += usize::from(r.false_detection);
-            g.search_times_s.push(r.search_time_s);
+            g.search_times_s.extend(r.search_time_s);
         }
     }
     for g in groups.values_mut() {
@@ -140,7 +140,7 @@ mod tests {
         let searched = |partial: bool, false_detection: bool, time: f64| TrialRecord {
             partial_insertion: partial,
             false_detection,
-            search_time_s: time,
+            search_time_s: Some(time),
             ..record("direct", Outcome::Timeout, 0.0)
         };
         let records = vec![

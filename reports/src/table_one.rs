@@ -7,6 +7,15 @@ use std::fmt::Write as _;
 use crate::record::{Outcome, TrialRecord};
 use crate::stats::{mean_std, quantile};
 
+/// The least share of the observations on a side of the axis that counts as "both sides".
+pub const MIN_SIDE_SHARE: f64 = 0.1;
+
+/// Whether `sides` (the positive share, see `TrialRecord::observation_sides`) has at least
+/// [`MIN_SIDE_SHARE`] on each side.
+pub fn both_sides(share: f64) -> bool {
+    (MIN_SIDE_SHARE..=1.0 - MIN_SIDE_SHARE).contains(&share)
+}
+
 /// One column of the table.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PartColumn {
@@ -19,6 +28,10 @@ pub struct PartColumn {
     pub rotation_mae_deg: f64,
     pub rotation_std_deg: f64,
     pub registered: usize,
+    /// Share of the registered trials whose observations lie on both sides of the true
+    /// axis in alpha and in beta (at least [`MIN_SIDE_SHARE`] on each side): without that,
+    /// tilt is poorly constrained. NaN without registered trials.
+    pub both_sides_tilt: f64,
     pub success_direct: f64,
     pub success_manifold: f64,
     /// Pairs in which both policies' searches reached a partial insertion (the search is
@@ -150,6 +163,14 @@ pub fn columns(records: &[TrialRecord]) -> BTreeMap<(String, String), PartColumn
                 rotation_mae_deg: rm,
                 rotation_std_deg: rs,
                 registered: registered.len(),
+                both_sides_tilt: registered
+                    .iter()
+                    .filter(|m| {
+                        m.observation_sides
+                            .is_some_and(|sides| both_sides(sides[2]) && both_sides(sides[3]))
+                    })
+                    .count() as f64
+                    / registered.len() as f64,
                 success_direct: success_rate(&pairs, false),
                 success_manifold: success_rate(&pairs, true),
                 partial_insertions: partial.len(),
@@ -188,7 +209,7 @@ pub fn table(records: &[TrialRecord], registration_s: &BTreeMap<String, Vec<f64>
         let _ = write!(out, " {:>18}", format!("{part}/{backend}"));
     }
     out.push('\n');
-    let rows: [(&str, fn(&PartColumn) -> String); 12] = [
+    let rows: [(&str, fn(&PartColumn) -> String); 13] = [
         ("Clearance [mm]", |c| format!("{:.1}", c.clearance_mm)),
         ("Paired trials", |c| c.paired_trials.to_string()),
         ("Registered", |c| c.registered.to_string()),
@@ -203,6 +224,9 @@ pub fn table(records: &[TrialRecord], registration_s: &BTreeMap<String, Vec<f64>
         }),
         ("Rotation std [deg]", |c| {
             format!("{:.3}", c.rotation_std_deg)
+        }),
+        ("Observed both sides, tilt [%]", |c| {
+            format!("{:.1}", 100.0 * c.both_sides_tilt)
         }),
         ("Success, direct insertion [%]", |c| {
             format!("{:.1}", 100.0 * c.success_direct)
@@ -312,10 +336,33 @@ mod tests {
         assert!((c.translation_mae_mm - 0.2).abs() < 1e-12, "z is excluded");
         assert!((c.rotation_mae_deg - 1.0).abs() < 1e-12);
         assert!((c.success_direct - 0.5).abs() < 1e-12 && (c.success_manifold - 1.0).abs() < 1e-12);
+        // Neither registered trial has observations on record: none on both sides.
+        assert!(c.both_sides_tilt.abs() < 1e-12);
         // Trial 1's search found nothing: only trial 0 starts from a partial insertion.
         assert_eq!(c.partial_insertions, 1);
         assert!(c.success_direct_partial.abs() < 1e-12);
         assert!((c.success_manifold_partial - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn both_sides_needs_a_tenth_on_each_side_in_alpha_and_beta() {
+        let sided = |trial: u32, sides: [f64; 5]| TrialRecord {
+            observation_sides: Some(sides),
+            ..record(trial, "manifold", Outcome::Inserted, [0.0; 6], 10)
+        };
+        let records = vec![
+            record(0, "direct", Outcome::Inserted, [0.0; 6], 0),
+            sided(0, [0.5, 0.5, 0.4, 0.2, 0.5]),
+            record(1, "direct", Outcome::Inserted, [0.0; 6], 0),
+            // One side in beta (a twentieth is not a tenth).
+            sided(1, [0.5, 0.5, 0.5, 0.95, 0.5]),
+            record(2, "direct", Outcome::Inserted, [0.0; 6], 0),
+            // x and gamma on one side do not matter here.
+            sided(2, [0.0, 1.0, 0.1, 0.9, 1.0]),
+        ];
+        let c = &columns(&records)[&("gear".to_owned(), "mujoco".to_owned())];
+        assert!((c.both_sides_tilt - 2.0 / 3.0).abs() < 1e-12, "{}", c.both_sides_tilt);
+        assert!(!both_sides(f64::NAN));
     }
 
     #[test]
