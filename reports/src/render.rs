@@ -89,6 +89,7 @@ fn group_table(report: &Report) -> Vec<Vec<String>> {
             "max pen mm",
             "wall s/trial",
             "reg. ms mean / p95",
+            "both sides in tilt %",
         ]
         .map(String::from)
         .to_vec(),
@@ -120,6 +121,7 @@ fn group_table(report: &Report) -> Vec<Vec<String>> {
                     num(g.registration_p95_ms, 1)
                 )
             },
+            g.observed_both_sides_tilt.map_or_else(|| "–".into(), pct),
         ]);
         rows.push(row);
     }

@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::record::{Outcome, TrialRecord};
 use crate::stats::{mcnemar_exact, mean_std, quantile, wilson_95};
+use crate::table_one::both_sides;
 
 #[derive(Debug, thiserror::Error)]
 pub enum ReportError {
@@ -124,6 +125,10 @@ pub struct GroupRow {
     pub registration_times_ms: Vec<f64>,
     pub registration_mean_ms: f64,
     pub registration_p95_ms: f64,
+    /// Share of the trials with registered observations whose observations lie on both
+    /// sides of the true axis in alpha and beta (`table_one::both_sides`); `None` without
+    /// any.
+    pub observed_both_sides_tilt: Option<f64>,
 }
 
 /// Direct and manifold outcomes on the same trials.
@@ -217,7 +222,16 @@ fn group_row(key: GroupKey, trials: &[(&TrialRecord, Option<&TrialTiming>)]) -> 
         .filter_map(|(_, t)| t.and_then(|t| t.registration_time_s))
         .map(|s| s * 1e3)
         .collect();
+    let sides: Vec<[f64; 5]> = trials.iter().filter_map(|(r, _)| r.observation_sides).collect();
+    let observed_both_sides_tilt = (!sides.is_empty()).then(|| {
+        sides
+            .iter()
+            .filter(|s| both_sides(s[2]) && both_sides(s[3]))
+            .count() as f64
+            / sides.len() as f64
+    });
     GroupRow {
+        observed_both_sides_tilt,
         clearance_mm: trials.first().map_or(f64::NAN, |(r, _)| r.clearance_mm),
         trials: n,
         inserted,
@@ -332,6 +346,25 @@ mod tests {
             report.paired.is_empty(),
             "no manifold trials, nothing paired"
         );
+        // No trial registered anything: no share of observations on both sides.
+        assert_eq!(mujoco.observed_both_sides_tilt, None);
+    }
+
+    #[test]
+    fn the_share_observed_on_both_sides_counts_only_trials_with_observations() {
+        let sided = |trial: u32, sides: Option<[f64; 5]>| TrialRecord {
+            observation_sides: sides,
+            ..TrialRecord::for_test(trial, "manifold", Outcome::Inserted)
+        };
+        let records = vec![
+            sided(0, Some([0.5, 0.5, 0.3, 0.6, 0.5])),
+            sided(1, Some([0.5, 0.5, 0.0, 0.6, 0.5])),
+            sided(2, None),
+            sided(3, Some([0.5, 0.5, 0.5, 0.5, 0.5])),
+            sided(4, Some([0.5, 0.5, 0.5, 1.0, 0.5])),
+        ];
+        let report = Report::build(&[run(records)]);
+        assert_eq!(report.groups[0].observed_both_sides_tilt, Some(0.5));
     }
 
     #[test]
