@@ -178,6 +178,31 @@ pub fn register_timed(
     Ok(registered)
 }
 
+/// The start every collecting policy shares: the search, then the collection from the
+/// partial insertion it reached. `None` when the search found none.
+pub fn search_then_collect(
+    session: &mut Session<'_>,
+    hole_estimate: &Isometry3<f64>,
+    search: &crate::search::SearchParams,
+    params: &CollectParams,
+    projection: Option<&dyn Projection>,
+    registration_params: &RegistrationParams,
+    registration_time_s: &mut f64,
+) -> Result<Option<Collection>, Stop> {
+    if !crate::search::reach_partial_insertion(session, hole_estimate, search)? {
+        return Ok(None);
+    }
+    collect_observations(
+        session,
+        hole_estimate,
+        params,
+        projection,
+        registration_params,
+        registration_time_s,
+    )
+    .map(Some)
+}
+
 /// What a collection gathered.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Collection {

@@ -10,7 +10,7 @@ use crate::collect::{self, CollectParams};
 use crate::primitives::{self, PushParams};
 use crate::projection::Projection;
 use crate::registration::RegistrationParams;
-use crate::search::{self, SearchParams};
+use crate::search::SearchParams;
 use crate::session::{Session, Stop};
 
 /// Scenario section `manifold_policy`: what the method does after the shared search.
@@ -36,20 +36,12 @@ impl Default for ManifoldPolicyParams {
     }
 }
 
+#[derive(Debug, Clone, Copy)]
 pub struct ManifoldPolicy<'a> {
     pub search: &'a SearchParams,
     pub params: &'a ManifoldPolicyParams,
     /// The projection onto the contact manifold (kd-tree or MLP).
     pub projection: &'a dyn Projection,
-}
-
-impl std::fmt::Debug for ManifoldPolicy<'_> {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("ManifoldPolicy")
-            .field("params", self.params)
-            .field("projection", &self.projection.name())
-            .finish_non_exhaustive()
-    }
 }
 
 impl Policy for ManifoldPolicy<'_> {
@@ -59,17 +51,18 @@ impl Policy for ManifoldPolicy<'_> {
         hole_estimate: &Isometry3<f64>,
         belief: &mut Belief,
     ) -> Result<Finish, Stop> {
-        if !search::reach_partial_insertion(session, hole_estimate, self.search)? {
-            return Ok(Finish::SearchFailed);
-        }
-        let collection = collect::collect_observations(
+        let Some(collection) = collect::search_then_collect(
             session,
             hole_estimate,
+            self.search,
             &self.params.collect,
             Some(self.projection),
             &self.params.registration,
             &mut belief.registration_time_s,
-        )?;
+        )?
+        else {
+            return Ok(Finish::SearchFailed);
+        };
         let observations =
             collect::downsample(&collection.contacts, self.params.collect.observations);
         belief.observations = observations.len();

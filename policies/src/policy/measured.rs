@@ -10,27 +10,18 @@ use super::manifold::ManifoldPolicyParams;
 use super::{Belief, Finish, Policy};
 use crate::collect;
 use crate::primitives;
-use crate::search::{self, SearchParams};
+use crate::search::SearchParams;
 use crate::session::{Session, Stop};
 
 /// Its settings are the manifold policy's (`manifold_policy`), so the two differ only in
 /// the estimate.
-#[derive(Clone, Copy)]
+#[derive(Debug, Clone, Copy)]
 pub struct MeasuredPolicy<'a> {
     pub search: &'a SearchParams,
     pub params: &'a ManifoldPolicyParams,
     /// Needed only when the collection's stage 2 centres on a registration
     /// (`manifold_policy.collect.stage2_centre: registered`).
     pub projection: Option<&'a dyn crate::projection::Projection>,
-}
-
-impl std::fmt::Debug for MeasuredPolicy<'_> {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("MeasuredPolicy")
-            .field("params", self.params)
-            .field("projection", &self.projection.map(|p| p.name()))
-            .finish_non_exhaustive()
-    }
 }
 
 impl Policy for MeasuredPolicy<'_> {
@@ -40,17 +31,18 @@ impl Policy for MeasuredPolicy<'_> {
         hole_estimate: &Isometry3<f64>,
         belief: &mut Belief,
     ) -> Result<Finish, Stop> {
-        if !search::reach_partial_insertion(session, hole_estimate, self.search)? {
-            return Ok(Finish::SearchFailed);
-        }
-        let collection = collect::collect_observations(
+        let Some(collection) = collect::search_then_collect(
             session,
             hole_estimate,
+            self.search,
             &self.params.collect,
             self.projection,
             &self.params.registration,
             &mut belief.registration_time_s,
-        )?;
+        )?
+        else {
+            return Ok(Finish::SearchFailed);
+        };
         let estimate = collection.measured;
         belief.estimate = Some(estimate);
         let advanced_m = primitives::align_and_push(

@@ -13,10 +13,10 @@ use super::manifold::ManifoldPolicyParams;
 use super::{Belief, Finish, Policy};
 use crate::collect;
 use crate::primitives;
-use crate::search::{self, SearchParams};
+use crate::search::SearchParams;
 use crate::session::{Session, Stop};
 
-#[derive(Clone, Copy)]
+#[derive(Debug, Clone, Copy)]
 pub struct OraclePolicy<'a> {
     pub search: &'a SearchParams,
     pub params: &'a ManifoldPolicyParams,
@@ -27,15 +27,6 @@ pub struct OraclePolicy<'a> {
     pub true_hole: Isometry3<f64>,
 }
 
-impl std::fmt::Debug for OraclePolicy<'_> {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("OraclePolicy")
-            .field("params", self.params)
-            .field("projection", &self.projection.map(|p| p.name()))
-            .finish_non_exhaustive()
-    }
-}
-
 impl Policy for OraclePolicy<'_> {
     fn run(
         &self,
@@ -43,17 +34,20 @@ impl Policy for OraclePolicy<'_> {
         hole_estimate: &Isometry3<f64>,
         belief: &mut Belief,
     ) -> Result<Finish, Stop> {
-        if !search::reach_partial_insertion(session, hole_estimate, self.search)? {
-            return Ok(Finish::SearchFailed);
-        }
-        collect::collect_observations(
+        // The collection runs for its motions (the same as the manifold policy's, so the
+        // pair differs only in the estimate); what it sensed is not used.
+        let collected = collect::search_then_collect(
             session,
             hole_estimate,
+            self.search,
             &self.params.collect,
             self.projection,
             &self.params.registration,
             &mut belief.registration_time_s,
         )?;
+        if collected.is_none() {
+            return Ok(Finish::SearchFailed);
+        }
         belief.estimate = Some(self.true_hole);
         let advanced_m = primitives::align_and_push(
             session,

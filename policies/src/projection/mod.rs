@@ -56,6 +56,13 @@ impl MetricScale {
     }
 }
 
+/// A projection shows as its name (the policies that hold one derive `Debug`).
+impl std::fmt::Debug for dyn Projection + '_ {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 pub trait Projection {
     /// The nearest manifold pose (mm, deg) for each query.
     fn project(&self, queries: &[Pose6]) -> Result<Vec<Pose6>, ProjectionError>;
