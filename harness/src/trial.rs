@@ -352,15 +352,29 @@ mod tests {
     fn the_controls_insert_along_the_measured_axis_and_the_true_one() {
         let hole_error = [2.0, 0.0, 0.0, 0.0, 0.0, 0.0];
         // The oracle inserts along the truth: its estimate has no error at all.
-        let r = outcome_of(PolicyKind::Oracle, &mut StandInCell::new(15.0), "", hole_error);
+        let r = outcome_of(
+            PolicyKind::Oracle,
+            &mut StandInCell::new(15.0),
+            "",
+            hole_error,
+        );
         assert_eq!(r.outcome, Outcome::Inserted, "{}", r.reason);
         assert!(r.estimated && r.registration_iterations == 0);
-        assert!(r.estimate_error.iter().all(|e| e.abs() < 1e-9), "{:?}", r.estimate_error);
+        assert!(
+            r.estimate_error.iter().all(|e| e.abs() < 1e-9),
+            "{:?}",
+            r.estimate_error
+        );
         // The measured axis: the stand-in's walls hold the tip within the 0.3 mm clearance
         // of the true axis (it leaves orientation free, so the mean tilt, a degree or two,
         // moves the estimate's mouth point by about depth x tilt more), against the
         // nominal's 2 mm; the push along it goes in.
-        let r = outcome_of(PolicyKind::Measured, &mut StandInCell::new(15.0), "", hole_error);
+        let r = outcome_of(
+            PolicyKind::Measured,
+            &mut StandInCell::new(15.0),
+            "",
+            hole_error,
+        );
         assert_eq!(r.outcome, Outcome::Inserted, "{}", r.reason);
         assert!(r.estimated && r.partial_insertion);
         let across = r.estimate_error[0].hypot(r.estimate_error[1]);
@@ -375,9 +389,19 @@ mod tests {
     fn a_control_that_centres_on_a_registration_needs_the_projection() {
         let extra = "manifold_policy: {collect: {stage2_centre: registered}}\n";
         let on_spiral = [2.0, 0.0, 0.0, 0.0, 0.0, 0.0];
-        let r = outcome_of(PolicyKind::Oracle, &mut StandInCell::new(15.0), extra, on_spiral);
+        let r = outcome_of(
+            PolicyKind::Oracle,
+            &mut StandInCell::new(15.0),
+            extra,
+            on_spiral,
+        );
         assert_eq!(r.outcome, Outcome::Error);
-        assert!(r.reason.contains("oracle policy needs the manifold's projection"), "{}", r.reason);
+        assert!(
+            r.reason
+                .contains("oracle policy needs the manifold's projection"),
+            "{}",
+            r.reason
+        );
     }
 
     #[test]

@@ -88,9 +88,9 @@ fn smoke_run_is_reproducible_from_scenario_and_seed() {
         // Every search ran to its end and says how long it took; the search table counts
         // the partial insertions the records hold.
         assert!(
-            records
-                .iter()
-                .all(|r| r.search_time_s.is_some_and(|t| t > 0.0 && t <= r.sim_time_s)),
+            records.iter().all(|r| r
+                .search_time_s
+                .is_some_and(|t| t > 0.0 && t <= r.sim_time_s)),
             "{records:?}"
         );
         let partial = records.iter().filter(|r| r.partial_insertion).count();
@@ -100,7 +100,11 @@ fn smoke_run_is_reproducible_from_scenario_and_seed() {
             .nth(1)
             .unwrap_or_else(|| panic!("no search table:\n{stdout}"));
         let percent = format!("{:.1}%", 100.0 * partial as f64 / records.len() as f64);
-        assert_eq!(row.split_whitespace().nth(4), Some(percent.as_str()), "{row}");
+        assert_eq!(
+            row.split_whitespace().nth(4),
+            Some(percent.as_str()),
+            "{row}"
+        );
         results.push(jsonl);
     }
     assert_eq!(

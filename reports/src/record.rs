@@ -125,7 +125,6 @@ pub mod nullable {
     pub fn pose<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 6], D::Error> {
         Ok(<[Option<f64>; 6]>::deserialize(d)?.map(|v| v.unwrap_or(f64::NAN)))
     }
-
 }
 
 /// Who a trial is: everything its record holds before it runs.
@@ -233,10 +232,14 @@ mod tests {
             [0.1, -0.3, -8.0, 0.4, -0.2, 0.5],
         ];
         // z is not a side: the depth is always negative.
-        assert_eq!(observation_sides(&poses), Some([0.75, 0.25, 0.75, 0.25, 0.5]));
+        assert_eq!(
+            observation_sides(&poses),
+            Some([0.75, 0.25, 0.75, 0.25, 0.5])
+        );
         assert_eq!(observation_sides(&[]), None);
         // An old record without the field reads as "no observations".
-        let mut line = serde_json::to_value(TrialRecord::for_test(0, "direct", Outcome::Timeout)).unwrap();
+        let mut line =
+            serde_json::to_value(TrialRecord::for_test(0, "direct", Outcome::Timeout)).unwrap();
         line.as_object_mut().unwrap().remove("observation_sides");
         let back: TrialRecord = serde_json::from_value(line).unwrap();
         assert_eq!(back.observation_sides, None);

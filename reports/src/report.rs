@@ -222,7 +222,10 @@ fn group_row(key: GroupKey, trials: &[(&TrialRecord, Option<&TrialTiming>)]) -> 
         .filter_map(|(_, t)| t.and_then(|t| t.registration_time_s))
         .map(|s| s * 1e3)
         .collect();
-    let sides: Vec<[f64; 5]> = trials.iter().filter_map(|(r, _)| r.observation_sides).collect();
+    let sides: Vec<[f64; 5]> = trials
+        .iter()
+        .filter_map(|(r, _)| r.observation_sides)
+        .collect();
     let observed_both_sides_tilt = (!sides.is_empty()).then(|| {
         sides
             .iter()

@@ -70,7 +70,10 @@ fn control(
         .iter()
         .filter_map(|(d, m)| {
             let c = *records.get(&(d.trial, policy))?;
-            Some(((*d, c), d.partial_insertion && m.partial_insertion && c.partial_insertion))
+            Some((
+                (*d, c),
+                d.partial_insertion && m.partial_insertion && c.partial_insertion,
+            ))
         })
         .collect();
     if ran.is_empty() {
@@ -82,7 +85,11 @@ fn control(
         .filter(|(_, partial)| *partial)
         .map(|(pair, _)| *pair)
         .collect();
-    let estimated: Vec<&TrialRecord> = all.iter().map(|(_, c)| *c).filter(|c| c.estimated).collect();
+    let estimated: Vec<&TrialRecord> = all
+        .iter()
+        .map(|(_, c)| *c)
+        .filter(|c| c.estimated)
+        .collect();
     let trans: Vec<f64> = estimated
         .iter()
         .flat_map(|c| [c.estimate_error[0].abs(), c.estimate_error[1].abs()])
@@ -251,14 +258,18 @@ pub fn table(records: &[TrialRecord], registration_s: &BTreeMap<String, Vec<f64>
         }
         out.push('\n');
     }
-    let controls: [(&str, fn(&PartColumn) -> Option<&Control>); 2] =
-        [("measured", |c| c.measured.as_ref()), ("oracle", |c| c.oracle.as_ref())];
+    let controls: [(&str, fn(&PartColumn) -> Option<&Control>); 2] = [
+        ("measured", |c| c.measured.as_ref()),
+        ("oracle", |c| c.oracle.as_ref()),
+    ];
     for (policy, of) in controls {
         if !cols.values().any(|c| of(c).is_some()) {
             continue;
         }
         let cells: [(String, fn(&Control) -> String); 3] = [
-            (format!("Success, {policy} [%]"), |k| format!("{:.1}", 100.0 * k.success)),
+            (format!("Success, {policy} [%]"), |k| {
+                format!("{:.1}", 100.0 * k.success)
+            }),
             (format!("  from there, {policy} [%]"), |k| {
                 format!("{:.1}", 100.0 * k.success_partial)
             }),
@@ -361,22 +372,31 @@ mod tests {
             sided(2, [0.0, 1.0, 0.1, 0.9, 1.0]),
         ];
         let c = &columns(&records)[&("gear".to_owned(), "mujoco".to_owned())];
-        assert!((c.both_sides_tilt - 2.0 / 3.0).abs() < 1e-12, "{}", c.both_sides_tilt);
+        assert!(
+            (c.both_sides_tilt - 2.0 / 3.0).abs() < 1e-12,
+            "{}",
+            c.both_sides_tilt
+        );
         assert!(!both_sides(f64::NAN));
     }
 
     #[test]
     fn controls_count_on_the_pairs_they_share_and_only_their_own_estimates() {
-        let control = |trial: u32, policy: &str, outcome: Outcome, err: [f64; 6], made: bool| {
-            TrialRecord {
+        let control =
+            |trial: u32, policy: &str, outcome: Outcome, err: [f64; 6], made: bool| TrialRecord {
                 estimated: made,
                 ..record(trial, policy, outcome, err, 0)
-            }
-        };
+            };
         let records = vec![
             record(0, "direct", Outcome::Jammed, [5.0; 6], 0),
             record(0, "manifold", Outcome::Inserted, [0.1; 6], 10),
-            control(0, "measured", Outcome::Jammed, [0.4, -0.2, 9.0, 1.0, 2.0, -3.0], true),
+            control(
+                0,
+                "measured",
+                Outcome::Jammed,
+                [0.4, -0.2, 9.0, 1.0, 2.0, -3.0],
+                true,
+            ),
             control(0, "oracle", Outcome::Inserted, [0.0; 6], true),
             // Trial 1: no partial insertion; the measured control made no estimate, so its
             // nominal error must not enter the MAE.
@@ -396,7 +416,9 @@ mod tests {
         // The oracle ran only trial 0 of the pairs (trial 1 has none): 1 of 1.
         let oracle = c.oracle.as_ref().unwrap();
         assert_eq!(oracle.trials, 1);
-        assert!((oracle.success - 1.0).abs() < 1e-12 && (oracle.success_partial - 1.0).abs() < 1e-12);
+        assert!(
+            (oracle.success - 1.0).abs() < 1e-12 && (oracle.success_partial - 1.0).abs() < 1e-12
+        );
         let text = table(&records, &BTreeMap::new());
         let row = |name: &str| {
             text.lines()
@@ -408,8 +430,11 @@ mod tests {
         assert_eq!(row("  from there, oracle [%]"), "100.0");
         assert_eq!(row("  measured: trans / rot MAE"), "0.300 / 2.00");
         // Without controls the table has no control rows.
-        let pair_only: Vec<TrialRecord> =
-            records.iter().filter(|r| r.trial == 0 && r.policy != "measured" && r.policy != "oracle").cloned().collect();
+        let pair_only: Vec<TrialRecord> = records
+            .iter()
+            .filter(|r| r.trial == 0 && r.policy != "measured" && r.policy != "oracle")
+            .cloned()
+            .collect();
         assert!(!table(&pair_only, &BTreeMap::new()).contains("measured"));
     }
 }
