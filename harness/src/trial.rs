@@ -102,7 +102,7 @@ pub fn unfinished_record(scenario: &Scenario, spec: &TrialSpec, policy: PolicyKi
 }
 
 /// The policy `kind` with the scenario's parameters: the one place a `PolicyKind` becomes
-/// code. `None` when it needs a projection and has none.
+/// code. `None` when it needs a projection (`PolicyKind::needs_projection`) and has none.
 pub fn policy_for<'a>(
     kind: PolicyKind,
     scenario: &'a Scenario,

@@ -284,9 +284,7 @@ pub fn collect_observations(
             )?
             .estimate
         }
-        Stage2Centre::Measured if !stage1.late.is_empty() => {
-            measured_frame(hole_estimate, &stage1.late)
-        }
+        Stage2Centre::Measured => measured_frame(hole_estimate, &stage1.late),
         _ => *hole_estimate,
     };
     // The hole's depth is known (z held), so the target depth carries over.

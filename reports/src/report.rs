@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::record::{Outcome, TrialRecord};
 use crate::stats::{mcnemar_exact, mean_std, quantile, wilson_95};
-use crate::table_one::both_sides;
+use crate::table_one::both_sides_in_tilt;
 
 #[derive(Debug, thiserror::Error)]
 pub enum ReportError {
@@ -126,7 +126,7 @@ pub struct GroupRow {
     pub registration_mean_ms: f64,
     pub registration_p95_ms: f64,
     /// Share of the trials with registered observations whose observations lie on both
-    /// sides of the true axis in alpha and beta (`table_one::both_sides`); `None` without
+    /// sides of the true axis in alpha and beta (`table_one::both_sides_in_tilt`); `None` without
     /// any.
     pub observed_both_sides_tilt: Option<f64>,
 }
@@ -227,11 +227,7 @@ fn group_row(key: GroupKey, trials: &[(&TrialRecord, Option<&TrialTiming>)]) -> 
         .filter_map(|(r, _)| r.observation_sides)
         .collect();
     let observed_both_sides_tilt = (!sides.is_empty()).then(|| {
-        sides
-            .iter()
-            .filter(|s| both_sides(s[2]) && both_sides(s[3]))
-            .count() as f64
-            / sides.len() as f64
+        sides.iter().filter(|s| both_sides_in_tilt(s)).count() as f64 / sides.len() as f64
     });
     GroupRow {
         observed_both_sides_tilt,

@@ -16,6 +16,11 @@ pub fn both_sides(share: f64) -> bool {
     (MIN_SIDE_SHARE..=1.0 - MIN_SIDE_SHARE).contains(&share)
 }
 
+/// Whether `sides` (`TrialRecord::observation_sides`) has both sides in alpha and beta.
+pub fn both_sides_in_tilt(sides: &[f64; 5]) -> bool {
+    both_sides(sides[2]) && both_sides(sides[3])
+}
+
 /// One column of the table.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PartColumn {
@@ -172,10 +177,7 @@ pub fn columns(records: &[TrialRecord]) -> BTreeMap<(String, String), PartColumn
                 registered: registered.len(),
                 both_sides_tilt: registered
                     .iter()
-                    .filter(|m| {
-                        m.observation_sides
-                            .is_some_and(|sides| both_sides(sides[2]) && both_sides(sides[3]))
-                    })
+                    .filter(|m| m.observation_sides.as_ref().is_some_and(both_sides_in_tilt))
                     .count() as f64
                     / registered.len() as f64,
                 success_direct: success_rate(&pairs, false),

@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use super::ranges::{self, NumericField};
-use super::{Backend, PolicyKind, Scenario, ScenarioError, pybullet_jam_penetration_mm};
+use super::{Backend, Scenario, ScenarioError, pybullet_jam_penetration_mm};
 
 /// Longest accepted polygon profile (see the check).
 const MAX_POLYGON_POINTS: usize = 200;
@@ -158,7 +158,8 @@ impl Scenario {
                 ));
             }
         }
-        if self.policies.contains(&PolicyKind::Manifold) {
+        let centre = self.manifold_policy.collect.stage2_centre;
+        if self.policies.iter().any(|p| p.needs_projection(centre)) {
             // The deepest observations: the partial insertion plus stage 1's descent.
             let deepest =
                 self.search.engage_depth_mm + self.manifold_policy.collect.target_depth_mm;
