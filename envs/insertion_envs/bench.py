@@ -5,6 +5,7 @@ The engine alone is the adapter's ``raw_steps``: the same torques held for as ma
 nothing else. Their ratio is what the Python side costs on top of the engine.
 """
 
+import math
 import time
 
 import numpy as np
@@ -51,3 +52,42 @@ def state_rates(env, depth_m, mouth_half_width_m, periods=100, period_s=0.004):
         raw = time.perf_counter() - started
         rows.append((name, int(contacts), steps / inside, steps / raw))
     return rows
+
+
+def _about_x(z, angle):
+    """The hole-aligned tip pose ``z`` above the mouth, turned ``angle`` rad about x."""
+    return [HOLE[0], HOLE[1], HOLE[2] + z, math.cos(angle / 2), math.sin(angle / 2), 0.0, 0.0]
+
+
+def tilt_response(env, z_m, translation_stiffness, rotation_stiffness, frequency_hz, amplitude_deg,
+                  period_s=0.004):
+    """How far the peg's tilt follows a commanded one: the tip held ``z_m`` above the
+    mouth (negative: in the hole, aligned), the setpoint turned about x by
+    ``amplitude_deg`` * sin(2 pi f t) about the tip, under Cartesian impedance.
+
+    Returns (gain, lag_ms, min_deg, max_deg, peak_force_n) over the last two cycles (the
+    first cycles settle): gain and lag of the sinusoid fitted to the measured tilt, the
+    measured tilt's range, and the largest sensed force. In the hole the walls clip the
+    range, which is what tells a collection whether its swing reaches both walls."""
+    env.reset(0, HOLE, _about_x(z_m, 0.0))
+    amplitude = math.radians(amplitude_deg)
+    stiffness = list(translation_stiffness) + [rotation_stiffness] * 3
+    duration = max(4.0, 3.0 / frequency_hz)
+    settle = max(0.5, duration - 2.0 / frequency_hz)
+    times, tilts, forces = [], [], []
+    for i in range(int(round(duration / period_s))):
+        commanded = amplitude * math.sin(2 * math.pi * frequency_hz * i * period_s)
+        state = env.step("cartesian_impedance", _about_x(z_m, commanded), stiffness, 1.0, period_s)
+        t = (i + 1) * period_s
+        if t > settle:
+            w, x = state["peg_pose"][3], state["peg_pose"][4]
+            times.append(t)
+            tilts.append(2.0 * math.atan2(x, w))
+            forces.append(float(np.linalg.norm(state["wrench"][:3])))
+    times, tilts = np.array(times), np.array(tilts)
+    phase = 2 * math.pi * frequency_hz * times
+    basis = np.column_stack([np.sin(phase), np.cos(phase), np.ones_like(times)])
+    (s, c, _), *_ = np.linalg.lstsq(basis, tilts, rcond=None)
+    gain = math.hypot(s, c) / amplitude
+    lag_ms = -math.atan2(c, s) / (2 * math.pi * frequency_hz) * 1e3
+    return gain, lag_ms, math.degrees(tilts.min()), math.degrees(tilts.max()), max(forces)

@@ -64,6 +64,8 @@ pub enum BenchSection {
     Throughput,
     /// Projection and registration times.
     Projection,
+    /// Commanded against measured tilt: free and in the hole, per stiffness and frequency.
+    Tilt,
 }
 
 #[derive(Debug, Args)]

@@ -9,6 +9,7 @@ use policies::policy::oracle::OraclePolicy;
 use policies::policy::{Belief, Finish, Policy};
 use policies::pose::{PoseVec, uniform_symmetric};
 use policies::projection::Projection;
+use policies::registration;
 use policies::robot::{Robot, RobotError};
 use policies::session::{Limits, Session, Stop};
 use rand::SeedableRng;
@@ -204,6 +205,17 @@ pub fn run_trial(
         .map(|pose| PoseVec::from_isometry(&(true_hole.inverse() * pose)).0)
         .collect();
     record.observation_sides = reports::record::observation_sides(&observed);
+    if let (Some(_), Some(projection)) = (&belief.registration, projection) {
+        // A diagnostic for the record only: the policy never sees the truth.
+        record.registration_from_truth_error = registration::register(
+            &belief.observed,
+            &true_hole,
+            projection,
+            &scenario.manifold_policy.registration,
+        )
+        .ok()
+        .map(|from_truth| PoseVec::from_isometry(&(true_hole.inverse() * from_truth.estimate)).0);
+    }
     record.partial_insertion = session.partial_insertion_at_s.is_some();
     if let Some(outcome) = &session.search {
         record.search_time_s = Some(outcome.duration_s);
@@ -337,6 +349,16 @@ mod tests {
         extra: &str,
         hole_error: [f64; 6],
     ) -> TrialRecord {
+        outcome_with(policy, cell, extra, hole_error, None)
+    }
+
+    fn outcome_with(
+        policy: PolicyKind,
+        cell: &mut StandInCell,
+        extra: &str,
+        hole_error: [f64; 6],
+        projection: Option<&dyn Projection>,
+    ) -> TrialRecord {
         let text = format!("name: t\npart: {{kind: gear, clearance_mm: 0.3}}\n{extra}");
         let scenario = Scenario::parse(&text, Path::new("t.yaml")).unwrap();
         let part = Part::build(&scenario.part).unwrap();
@@ -345,7 +367,60 @@ mod tests {
             seed: 1,
             hole_error: PoseVec(hole_error),
         };
-        run_trial(cell, &scenario, &part, &spec, policy, None).record
+        run_trial(cell, &scenario, &part, &spec, policy, projection).record
+    }
+
+    /// Projects every pose onto itself: Algorithm 1 then stays where it starts.
+    #[derive(Debug)]
+    struct Identity;
+
+    impl Projection for Identity {
+        fn project(
+            &self,
+            queries: &[policies::manifold::Pose6],
+        ) -> Result<Vec<policies::manifold::Pose6>, policies::projection::ProjectionError> {
+            Ok(queries.to_vec())
+        }
+        fn name(&self) -> &'static str {
+            "identity"
+        }
+    }
+
+    #[test]
+    fn registration_from_the_truth_is_recorded_beside_the_estimate() {
+        // With a projection that leaves every pose where it is, Algorithm 1 keeps its
+        // start: the policy's estimate is the measured centre (off the truth), the
+        // diagnostic's is the truth itself.
+        let hole_error = [2.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let mut cell = StandInCell::new(15.0);
+        // The stand-in's walls push back with the commanded lateral stiffness only.
+        cell.robot.contact_threshold_n = 0.1;
+        let r = outcome_with(
+            PolicyKind::Manifold,
+            &mut cell,
+            "",
+            hole_error,
+            Some(&Identity),
+        );
+        assert!(r.estimated && r.registration_iterations > 0, "{r:?}");
+        let from_truth = r.registration_from_truth_error.unwrap_or([f64::NAN; 6]);
+        assert!(from_truth.iter().all(|e| e.abs() < 1e-9), "{from_truth:?}");
+        assert!(
+            r.estimate_error.iter().any(|e| e.abs() > 1e-3),
+            "{:?}",
+            r.estimate_error
+        );
+        // A policy that registers nothing has nothing to diagnose.
+        let r = outcome_of(
+            PolicyKind::Measured,
+            &mut StandInCell::new(15.0),
+            "",
+            hole_error,
+        );
+        assert!(
+            r.estimated && r.registration_from_truth_error.is_none(),
+            "{r:?}"
+        );
     }
 
     #[test]

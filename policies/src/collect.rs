@@ -46,6 +46,20 @@ pub struct CollectParams {
     pub stiffness: [[f64; 6]; 2],
     /// What stage 2 moves about (see [`Stage2Centre`]).
     pub stage2_centre: Stage2Centre,
+    /// Which stages' contact poses are registered (see [`ObservedStages`]).
+    pub observed_stages: ObservedStages,
+}
+
+/// Which stages' contact poses go to Algorithm 1. Stage 1 works the peg down against the
+/// initial estimate's tilt, so its contacts sit on the side that tilt pushes the peg to;
+/// only stage 2, at depth and about a better centre, can reach both walls.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ObservedStages {
+    /// Both stages, as the paper does.
+    Both,
+    /// Stage 2 alone.
+    Second,
 }
 
 /// The frame stage 2 of the collection oscillates about. Deep in the hole the walls hold
@@ -61,13 +75,26 @@ pub enum Stage2Centre {
     Initial,
     /// Algorithm 1 on stage 1's observations.
     Registered,
-    /// The peg's mean measured pose over the last second of stage 1: where the walls
+    /// The peg's mean measured pose over the last oscillation period of stage 1 (at least a second): where the walls
     /// have put it, within the tilt freedom of the true axis.
     Measured,
 }
 
-/// How long before the end of stage 1 the measured centre is averaged over, s.
+/// The shortest window the measured pose is averaged over at a stage's end, s.
 const MEASURED_CENTRE_WINDOW_S: f64 = 1.0;
+
+/// How long before a stage's end its measured pose is averaged over: a whole period of
+/// the slowest oscillation, so the mean is not taken over part of a swing, and at least
+/// [`MEASURED_CENTRE_WINDOW_S`].
+fn measured_window_s(params: &CollectParams) -> f64 {
+    let slowest = params
+        .rotation_frequency_hz
+        .iter()
+        .copied()
+        .filter(|f| *f > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    MEASURED_CENTRE_WINDOW_S.max(1.0 / slowest)
+}
 
 impl Default for CollectParams {
     fn default() -> Self {
@@ -86,6 +113,7 @@ impl Default for CollectParams {
                 [2000.0, 2000.0, 1000.0, 3.0, 3.0, 3.0],
             ],
             stage2_centre: Stage2Centre::Measured,
+            observed_stages: ObservedStages::Both,
         }
     }
 }
@@ -117,7 +145,7 @@ struct Stage {
 struct StageRecord {
     /// Base-frame peg poses sensed in contact.
     contacts: Vec<Isometry3<f64>>,
-    /// Measured peg poses (task frame) over the stage's last [`MEASURED_CENTRE_WINDOW_S`].
+    /// Measured peg poses (task frame) over the stage's last [`measured_window_s`].
     late: Vec<Isometry3<f64>>,
 }
 
@@ -133,6 +161,7 @@ fn collect_stage(
     let f = params.rotation_frequency_hz;
     let amp_xy = stage.xy_amplitude_mm * 1e-3;
     let amp_rot = stage.rotation_amplitude_deg.to_radians();
+    let window_s = measured_window_s(params);
     let mut contacts = Vec::new();
     let mut late = Vec::new();
     while session.time_s() - t0 < stage.duration_s {
@@ -151,7 +180,7 @@ fn collect_stage(
         if state.contact {
             contacts.push(state.peg);
         }
-        if t >= stage.duration_s - MEASURED_CENTRE_WINDOW_S {
+        if t >= stage.duration_s - window_s {
             late.push(primitives::measured_rel(session, frame));
         }
     }
@@ -210,7 +239,7 @@ pub struct Collection {
     pub contacts: Vec<Isometry3<f64>>,
     /// The frame stage 2 moved about.
     pub centre: Isometry3<f64>,
-    /// Where the walls held the peg over stage 2's last second: its mean measured axis and
+    /// Where the walls held the peg over stage 2's last oscillation period (at least a second): its mean measured axis and
     /// x, y at the hole's known mouth height (see [`measured_frame`]). The estimate the
     /// `measured` policy inserts along, with no manifold.
     pub measured: Isometry3<f64>,
@@ -264,9 +293,8 @@ pub fn collect_observations(
         },
         params,
     )?;
-    let mut contacts = stage1.contacts;
     let centre = match params.stage2_centre {
-        Stage2Centre::Registered if !contacts.is_empty() => {
+        Stage2Centre::Registered if !stage1.contacts.is_empty() => {
             let projection = projection.ok_or_else(|| {
                 Stop::Robot(crate::robot::RobotError::Backend(
                     "manifold_policy.collect.stage2_centre: registered needs the manifold's \
@@ -274,7 +302,7 @@ pub fn collect_observations(
                         .into(),
                 ))
             })?;
-            let first = downsample(&contacts, params.observations);
+            let first = downsample(&stage1.contacts, params.observations);
             register_timed(
                 &first,
                 hole_estimate,
@@ -302,7 +330,10 @@ pub fn collect_observations(
         },
         params,
     )?;
-    contacts.extend(stage2.contacts);
+    let contacts = match params.observed_stages {
+        ObservedStages::Both => [stage1.contacts, stage2.contacts].concat(),
+        ObservedStages::Second => stage2.contacts,
+    };
     let measured = measured_frame(&centre, &stage2.late);
     Ok(Collection {
         contacts,

@@ -19,7 +19,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::manifold::Pose6;
 use crate::pose::PoseVec;
-use crate::projection::{Projection, ProjectionError};
+use crate::projection::{Projection, ProjectionError, SurfacePoint};
 use crate::se3;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -31,10 +31,26 @@ pub enum Composition {
     Consistent,
 }
 
+/// How each iteration turns the projections into an update of the estimate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Solver {
+    /// The paper's Algorithm 1: the SE(3) mean of the misalignments to the projections.
+    Mean,
+    /// Gauss-Newton on the distances along the manifold's normal at each projection
+    /// (point-to-plane ICP): a misalignment along the manifold is not a residual. The
+    /// mean pulls the estimate towards each observation's projection, also along the
+    /// surface, where a projection's position is the sampling's, not the hole's: between
+    /// samples it is off by about their spacing, unevenly where samples are uneven, and
+    /// the estimate follows it (docs/manifold.md).
+    PointToPlane,
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RegistrationParams {
     pub iterations: usize,
+    pub solver: Solver,
     pub composition: Composition,
     /// Stop when the estimate has moved less than this (translation mm plus rotation
     /// deg) in each of the last `convergence_window` iterations. 0 runs every iteration.
@@ -56,6 +72,7 @@ impl Default for RegistrationParams {
     fn default() -> Self {
         Self {
             iterations: 50,
+            solver: Solver::Mean,
             composition: Composition::Consistent,
             // A thousandth of the paper's accuracy: stopping there moves the estimate
             // by less than the test's tolerance (tests/registration.rs).
@@ -90,6 +107,9 @@ pub fn register(
     projection: &dyn Projection,
     params: &RegistrationParams,
 ) -> Result<Registration, ProjectionError> {
+    if params.solver == Solver::PointToPlane {
+        return register_point_to_plane(observations, initial_estimate, projection, params);
+    }
     let mut estimate = *initial_estimate;
     let mut q: Vec<Isometry3<f64>> = observations
         .iter()
@@ -181,6 +201,132 @@ pub fn register(
             break;
         }
     }
+    Ok(Registration {
+        estimate,
+        iterations,
+        history,
+        residual,
+    })
+}
+
+/// Finite-difference step of the point-to-plane Jacobian, mm and deg.
+const JACOBIAN_STEP: f64 = 1e-4;
+/// Levenberg-Marquardt damping, relative to the normal matrix's diagonal: its start,
+/// bounds, and the factors it shrinks by after a step that lowers the cost and grows by
+/// after one that does not. A direction the observations leave unconstrained (one-sided
+/// tilt) then cannot run away, and the normals' jumps where the surface has a crease
+/// (two walls touched at once) cannot make the steps cycle.
+const DAMPING: (f64, f64, f64, f64, f64) = (1e-3, 1e-7, 1e7, 3.0, 4.0);
+/// The largest update one iteration takes, mm + deg: the planes are local.
+const MAX_STEP: f64 = 1.0;
+
+/// Observations in the frame `estimate`, as pose vectors, with their surface points.
+fn on_surface(
+    observations: &[Isometry3<f64>],
+    estimate: &Isometry3<f64>,
+    projection: &dyn Projection,
+) -> Result<(Vec<Isometry3<f64>>, Vec<Pose6>, Vec<SurfacePoint>, f64), ProjectionError> {
+    let q: Vec<Isometry3<f64>> = observations
+        .iter()
+        .map(|a| estimate.inverse() * a)
+        .collect();
+    let vecs: Vec<Pose6> = q.iter().map(to_pose6).collect();
+    let surface = projection.project_onto_surface(&vecs)?;
+    let cost = vecs
+        .iter()
+        .zip(&surface)
+        .map(|(v, s)| along_normal(v, s).powi(2))
+        .sum();
+    Ok((q, vecs, surface, cost))
+}
+
+/// The signed distance of `v` from the tangent plane at `s`.
+fn along_normal(v: &Pose6, s: &SurfacePoint) -> f64 {
+    Vector6::from(s.normal).dot(&(Vector6::from(*v) - Vector6::from(s.point)))
+}
+
+/// [`Solver::PointToPlane`]: Levenberg-Marquardt on the hole-frame correction `delta`
+/// (x, y, z, alpha, beta, gamma; z fixed when `known_z`) that minimises the sum of squared
+/// distances of the observations `v(delta^-1 q_i)` from the tangent planes at their
+/// projections. An iteration is one linearisation; it stops once an accepted step is
+/// shorter than `convergence_mm_deg` or no step lowers the cost.
+fn register_point_to_plane(
+    observations: &[Isometry3<f64>],
+    initial_estimate: &Isometry3<f64>,
+    projection: &dyn Projection,
+    params: &RegistrationParams,
+) -> Result<Registration, ProjectionError> {
+    let free: Vec<usize> = (0..6).filter(|&k| !(params.known_z && k == 2)).collect();
+    let dim = free.len();
+    let (start, lowest, highest, shrink, grow) = DAMPING;
+    let mut damping = start;
+    let mut estimate = *initial_estimate;
+    let (mut q, mut vecs, mut surface, mut cost) = on_surface(observations, &estimate, projection)?;
+    let mut history = Vec::with_capacity(params.iterations);
+    let mut iterations = 0;
+    while iterations < params.iterations {
+        iterations += 1;
+        let mut normal_matrix = nalgebra::DMatrix::<f64>::zeros(dim, dim);
+        let mut rhs = nalgebra::DVector::<f64>::zeros(dim);
+        for ((qi, vi), s) in q.iter().zip(&vecs).zip(&surface) {
+            let r = along_normal(vi, s);
+            let row: Vec<f64> = free
+                .iter()
+                .map(|&k| {
+                    let mut step = [0.0; 6];
+                    step[k] = JACOBIAN_STEP;
+                    let moved = to_pose6(&(PoseVec(step).to_isometry().inverse() * qi));
+                    (along_normal(&moved, s) - r) / JACOBIAN_STEP
+                })
+                .collect();
+            for i in 0..dim {
+                rhs[i] -= row[i] * r;
+                for j in 0..dim {
+                    normal_matrix[(i, j)] += row[i] * row[j];
+                }
+            }
+        }
+        let mut damped = normal_matrix.clone();
+        for i in 0..dim {
+            damped[(i, i)] += damping * normal_matrix[(i, i)] + 1e-12;
+        }
+        let Some(step) = damped.cholesky().map(|c| c.solve(&rhs)) else {
+            break; // no observations, or none that constrain anything
+        };
+        let length = step.norm();
+        let size = length.min(MAX_STEP);
+        let step = step * (size / length.max(f64::MIN_POSITIVE));
+        let mut correction = [0.0; 6];
+        for (i, &k) in free.iter().enumerate() {
+            correction[k] = step[i];
+        }
+        let mut candidate = estimate * PoseVec(correction).to_isometry();
+        candidate.rotation.renormalize();
+        if params.known_z {
+            candidate.translation.vector.z = initial_estimate.translation.vector.z;
+        }
+        let next = on_surface(observations, &candidate, projection)?;
+        if next.3 <= cost {
+            estimate = candidate;
+            (q, vecs, surface, cost) = next;
+            damping = (damping / shrink).max(lowest);
+            history.push(estimate);
+            if size < params.convergence_mm_deg {
+                break;
+            }
+        } else {
+            damping *= grow;
+            if damping > highest {
+                break;
+            }
+        }
+    }
+    let residual = vecs
+        .iter()
+        .zip(&surface)
+        .map(|(v, s)| along_normal(v, s).abs())
+        .sum::<f64>()
+        / vecs.len().max(1) as f64;
     Ok(Registration {
         estimate,
         iterations,

@@ -59,10 +59,12 @@ impl StandInRobot {
         }
     }
 
-    /// Places the tip at `start`, at rest, at time 0.
+    /// Places the tip at `start`, at rest, at time 0; the hole and the test settings
+    /// (contact threshold, fault injection) stay.
     pub fn reset(&mut self, start: Isometry3<f64>) -> RobotState {
         *self = Self {
             unstable_from_s: self.unstable_from_s,
+            contact_threshold_n: self.contact_threshold_n,
             ..Self::new(self.hole.clone(), start)
         };
         self.state.clone()

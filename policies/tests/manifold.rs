@@ -5,7 +5,9 @@
 
 use nalgebra::{Isometry3, Point3};
 use policies::manifold::geometric::GeometricSampler;
-use policies::manifold::{Manifold, ManifoldMeta, ManifoldSpec, Pose6, Region, Sampler, store};
+use policies::manifold::{
+    Manifold, ManifoldMeta, ManifoldSpec, Pose6, RayDirections, Region, Sampler, store,
+};
 use policies::part::{Part, PartKind, PartSpec, Prism};
 use policies::pose::{PoseVec, offset_pose};
 use policies::projection::kdtree::KdProjection;
@@ -351,4 +353,129 @@ fn manifold_file_round_trips_with_metadata() {
         ..ManifoldSpec::default()
     };
     assert_ne!(store::cache_path(dir.path(), &spec, &other).unwrap(), path);
+}
+
+/// The contact pose on the ray from the aligned pose at depth `z` along `direction` (x, y,
+/// alpha, beta, gamma), found by bisection with the exact collider; `None` if free to the
+/// end of the ray.
+fn boundary_along(sampler: &GeometricSampler, z: f64, direction: [f64; 5]) -> Option<Pose6> {
+    let at = |s: f64| -> Pose6 {
+        let d = direction.map(|v| v * s);
+        [d[0], d[1], z, d[2], d[3], d[4]]
+    };
+    if !sampler.collides(&at(1.0)) {
+        return None;
+    }
+    let (mut free, mut hit) = (0.0, 1.0);
+    for _ in 0..40 {
+        let mid = 0.5 * (free + hit);
+        if sampler.collides(&at(mid)) {
+            hit = mid;
+        } else {
+            free = mid;
+        }
+    }
+    Some(at(free))
+}
+
+#[test]
+fn the_manifold_covers_the_tilted_corners_of_the_boundary() {
+    // A collection that swings the peg against both walls observes it tilted to the
+    // limit, the tip pressed the other way: contact poses with a large alpha or beta and
+    // an x or y near the clearance. Rays drawn uniform in the region's box (5 mm against
+    // 8 deg) met the translation wall at a fraction of a degree, and these corners held
+    // few samples. Exact contact poses there, found independently of the sampler, must
+    // have a sample nearby with rays drawn in proportion to the free space (with 20,000
+    // samples the mean distance to the nearest was 1.10 mm + deg from the region's box,
+    // 0.50 in proportion to the free space).
+    let part = Part::build(&PartSpec::builtin(PartKind::Gear, 0.3)).unwrap();
+    let sampler = GeometricSampler::new(&part).unwrap();
+    let kd_with = |rays: RayDirections| {
+        let spec = ManifoldSpec {
+            count: 20_000,
+            seed: 3,
+            rays,
+            ..ManifoldSpec::default()
+        };
+        let poses = GeometricSampler::new(&part)
+            .unwrap()
+            .sample(&spec, &mut |_| {})
+            .unwrap();
+        KdProjection::new(poses, MetricScale::default()).unwrap()
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let mut corners = Vec::new();
+    while corners.len() < 200 {
+        let z = rng.random_range(-10.0..-6.0);
+        // Mostly tilt (up to 8 deg per axis), a little translation (up to 0.3 mm).
+        let direction = [
+            rng.random_range(-0.3..0.3),
+            rng.random_range(-0.3..0.3),
+            rng.random_range(-8.0..8.0),
+            rng.random_range(-8.0..8.0),
+            rng.random_range(-0.5..0.5),
+        ];
+        if let Some(pose) = boundary_along(&sampler, z, direction)
+            && pose[3].abs().max(pose[4].abs()) > 2.0
+        {
+            corners.push(pose);
+        }
+    }
+    let distance = |a: &Pose6, b: &Pose6| (0..6).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>().sqrt();
+    let mean_distance = |rays: RayDirections| {
+        let nearest = kd_with(rays).project(&corners).unwrap();
+        corners
+            .iter()
+            .zip(&nearest)
+            .map(|(a, b)| distance(a, b))
+            .sum::<f64>()
+            / corners.len() as f64
+    };
+    let (region, free_space) = (
+        mean_distance(RayDirections::Region),
+        mean_distance(RayDirections::FreeSpace),
+    );
+    eprintln!(
+        "200 tilted-corner contact poses, mean distance to the nearest sample: rays from the region's box {region:.3}, in proportion to the free space {free_space:.3}"
+    );
+    assert!(
+        free_space < 0.7,
+        "tilted corners are sparsely sampled: {free_space:.3} (mm + deg)"
+    );
+    assert!(
+        region > 1.5 * free_space,
+        "{region:.3} against {free_space:.3}"
+    );
+}
+
+#[test]
+fn the_exact_projection_keeps_contact_poses_and_points_its_normal_outward() {
+    // Every geometric sample is on the boundary, so the exact projection leaves it where
+    // it is, and a pose pushed further along its ray (into the block) comes back to it.
+    // The normal points out of the free space: along the ray, not against it.
+    for (kind, clearance) in BUILTIN_PARTS {
+        let part = Part::build(&PartSpec::builtin(kind, clearance)).unwrap();
+        let exact = policies::projection::exact::ExactProjection::new(&part);
+        let samples = sample(kind, clearance, 50, 8);
+        let pushed: Vec<Pose6> = samples
+            .iter()
+            .map(|p| std::array::from_fn(|k| if k == 2 { p[2] } else { p[k] * 1.02 }))
+            .collect();
+        let surface = exact.project_onto_surface(&pushed).unwrap();
+        for ((p, s), q) in samples.iter().zip(&surface).zip(&pushed) {
+            let off = (0..6)
+                .map(|k| (s.point[k] - p[k]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            assert!(off < 1e-4, "{kind:?}: {p:?} projected to {:?}", s.point);
+            let outward: f64 = (0..6).map(|k| s.normal[k] * (q[k] - p[k])).sum();
+            let norm: f64 = s.normal.iter().map(|n| n * n).sum::<f64>().sqrt();
+            assert!(
+                (norm - 1.0).abs() < 1e-9 && outward > 0.0,
+                "{kind:?}: normal {:?}",
+                s.normal
+            );
+        }
+        assert_eq!(exact.project(&samples).unwrap().len(), samples.len());
+    }
 }

@@ -10,7 +10,7 @@ use policies::part::{Part, PartKind, PartSpec};
 use policies::pose::PoseVec;
 use policies::projection::kdtree::KdProjection;
 use policies::projection::{MetricScale, Projection, ProjectionError};
-use policies::registration::{Composition, RegistrationParams, register};
+use policies::registration::{Composition, RegistrationParams, Solver, register};
 
 fn gear_manifold(count: usize) -> Vec<Pose6> {
     let part = Part::build(&PartSpec::builtin(PartKind::Gear, 0.3)).unwrap();
@@ -273,4 +273,99 @@ fn acceleration_reaches_the_same_estimate_in_fewer_iterations() {
     assert!(t < 2e-3 && rot < 2e-3, "{t} mm, {rot} deg apart");
     let (t, rot) = error(&fast.estimate, &c.truth);
     assert!(t < 0.05 && rot < 0.05, "{t} mm, {rot} deg from the truth");
+}
+
+/// 100 exact gear contact poses at the collection's depths (4-10 mm), mostly tilted (up
+/// to 8 deg per axis, 0.3 mm across), from every side: found by bisection with the exact
+/// collider along random rays, independently of any sampler, and seen from the base frame
+/// through `truth`.
+fn contact_poses_off_the_samples(truth: &Isometry3<f64>, seed: u64) -> Vec<Isometry3<f64>> {
+    use rand::{Rng, SeedableRng};
+    let part = Part::build(&PartSpec::builtin(PartKind::Gear, 0.3)).unwrap();
+    let sampler = GeometricSampler::new(&part).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut observations = Vec::new();
+    while observations.len() < 100 {
+        let z = rng.random_range(-10.0..-4.0);
+        let d: [f64; 5] = [
+            rng.random_range(-0.3..0.3),
+            rng.random_range(-0.3..0.3),
+            rng.random_range(-8.0..8.0),
+            rng.random_range(-8.0..8.0),
+            rng.random_range(-1.0..1.0),
+        ];
+        let at = |s: f64| -> Pose6 { [d[0] * s, d[1] * s, z, d[2] * s, d[3] * s, d[4] * s] };
+        if !sampler.collides(&at(1.0)) {
+            continue;
+        }
+        let (mut free, mut hit) = (0.0, 1.0);
+        for _ in 0..40 {
+            let mid = 0.5 * (free + hit);
+            if sampler.collides(&at(mid)) {
+                hit = mid;
+            } else {
+                free = mid;
+            }
+        }
+        observations.push(truth * PoseVec(at(free)).to_isometry());
+    }
+    observations
+}
+
+fn tilted_truth() -> Isometry3<f64> {
+    Isometry3::translation(0.55, 0.02, 0.10)
+        * PoseVec([0.0, 0.0, 0.0, 1.0, -2.0, 3.0]).to_isometry()
+}
+
+#[test]
+fn contact_poses_off_the_samples_register_near_the_truth() {
+    // Real observations are contact poses, not manifold samples: each lies some way from
+    // its nearest sample, and the registration's bias comes from there. From a start
+    // 0.5 mm / 0.5 deg off, the paper's mean over the nearest samples.
+    let kd = KdProjection::new(gear_manifold(40_000), MetricScale::default()).unwrap();
+    let truth = tilted_truth();
+    let observations = contact_poses_off_the_samples(&truth, 5);
+    let initial = truth * PoseVec([0.5, -0.5, 0.0, 0.5, -0.5, 0.5]).to_isometry();
+    let r = register(&observations, &initial, &kd, &RegistrationParams::default()).unwrap();
+    let e = PoseVec::from_isometry(&(truth.inverse() * r.estimate)).0;
+    eprintln!("estimate error {e:?} after {} iterations", r.iterations);
+    let tilt = e[3].abs().max(e[4].abs());
+    assert!(
+        e[0].abs().max(e[1].abs()) < 0.05 && tilt < 0.3 && e[5].abs() < 0.2,
+        "{e:?}"
+    );
+}
+
+#[test]
+fn the_exact_surface_and_point_to_plane_recover_the_hole_from_contact_poses() {
+    // No samples: the observations' distances from the boundary itself, minimised by
+    // Levenberg-Marquardt, from starts up to 2 deg off. The mean over nearest samples
+    // (above) leaves a tenth of a degree; this leaves the bisection's tolerance.
+    let part = Part::build(&PartSpec::builtin(PartKind::Gear, 0.3)).unwrap();
+    let exact = policies::projection::exact::ExactProjection::new(&part);
+    let truth = tilted_truth();
+    let observations = contact_poses_off_the_samples(&truth, 6);
+    let params = RegistrationParams {
+        solver: Solver::PointToPlane,
+        ..RegistrationParams::default()
+    };
+    for start in [
+        [0.0; 6],
+        [0.5, -0.5, 0.0, 0.5, -0.5, 0.5],
+        [-0.3, 0.2, 0.0, -2.0, 1.5, -1.0],
+    ] {
+        let initial = truth * PoseVec(start).to_isometry();
+        let r = register(&observations, &initial, &exact, &params).unwrap();
+        let e = PoseVec::from_isometry(&(truth.inverse() * r.estimate)).0;
+        eprintln!(
+            "from {start:?}: error {e:?} after {} iterations",
+            r.iterations
+        );
+        assert!(e[0].abs().max(e[1].abs()) < 0.005, "{start:?}: {e:?}");
+        assert!(
+            e[3].abs().max(e[4].abs()).max(e[5].abs()) < 0.02,
+            "{start:?}: {e:?}"
+        );
+        assert!(r.residual < 1e-3, "{start:?}: residual {}", r.residual);
+    }
 }

@@ -5,7 +5,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
-use policies::collect::CollectParams;
+use policies::collect::{CollectParams, ObservedStages};
 use policies::manifold::Pose6;
 use policies::policy::direct::{DirectParams, DirectPolicy};
 use policies::policy::manifold::{ManifoldPolicy, ManifoldPolicyParams};
@@ -276,4 +276,43 @@ fn an_unstable_robot_ends_the_policy_with_its_error() {
         matches!(&stop, Stop::Robot(policies::robot::RobotError::Unstable(m)) if m.contains("0.20")),
         "{stop:?}"
     );
+}
+
+#[test]
+fn registering_stage_two_alone_keeps_only_the_deep_observations() {
+    // Stage 1 works the tip from the partial insertion (about 5 mm here: the stand-in
+    // drops to the press target) down to 9 mm below it; stage 2 holds there.
+    let hole = hole_at(1.0, 1.0);
+    let observed_depths = |stages: ObservedStages| {
+        let mut r = robot(hole.clone());
+        r.contact_threshold_n = 0.1;
+        let (search, mut params) = (SearchParams::default(), ManifoldPolicyParams::default());
+        params.collect.observed_stages = stages;
+        let policy = ManifoldPolicy {
+            search: &search,
+            params: &params,
+            projection: &Identity,
+        };
+        let mut s = session(&mut r, limits(60.0, 60.0));
+        let mut belief = Belief::default();
+        let finish = policy.run(&mut s, &nominal(), &mut belief);
+        assert!(matches!(finish, Ok(Finish::Pushed { .. })), "{finish:?}");
+        belief
+            .observed
+            .iter()
+            .map(|p| -(hole.pose.inverse() * p).translation.z * 1e3)
+            .collect::<Vec<f64>>()
+    };
+    let both = observed_depths(ObservedStages::Both);
+    let second = observed_depths(ObservedStages::Second);
+    let shallowest = |d: &[f64]| d.iter().copied().fold(f64::INFINITY, f64::min);
+    assert!(
+        shallowest(&both) < 8.0,
+        "stage 1's observations are missing: {both:?}"
+    );
+    assert!(
+        shallowest(&second) > 12.0,
+        "a stage-1 observation was kept: {second:?}"
+    );
+    assert_eq!(second.len(), CollectParams::default().observations);
 }

@@ -77,6 +77,14 @@ pub struct TrialRecord {
     /// estimate is poorly constrained there (docs/manifold.md).
     #[serde(default)]
     pub observation_sides: Option<[f64; 5]>,
+    /// Where Algorithm 1 ends on the same observations when it starts from the true hole
+    /// instead of the policy's start (`null` without a registration): the error the
+    /// observations and the manifold leave even with a perfect start. Near zero, an
+    /// estimate's error comes from where registration started (a local minimum, one-sided
+    /// observations); as large as `estimate_error`, the observations disagree with the
+    /// manifold.
+    #[serde(default)]
+    pub registration_from_truth_error: Option<[f64; 6]>,
     /// Whether the policy made a hole estimate (`estimate_error` is then its error; else
     /// the nominal's).
     #[serde(default)]
@@ -180,6 +188,7 @@ impl TrialRecord {
             sim_time_s: 0.0,
             observations: 0,
             observation_sides: None,
+            registration_from_truth_error: None,
             estimated: false,
             registration_iterations: 0,
             partial_insertion: false,

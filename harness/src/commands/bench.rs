@@ -13,6 +13,10 @@
 //!    observations (contact poses, an initial error of 0.5 mm / 0.5 deg; every one of the
 //!    scenario's iterations, and with its convergence stop) with the kd-tree over the
 //!    scenario's manifold and with the MLP at the scenario's size.
+//! 4. Tilt response, per engine: the setpoint turned about x in a sinusoid, the peg's
+//!    measured tilt's gain, lag and range, free and aligned in the hole, over a grid of
+//!    rotational stiffness and frequency. A collection or search oscillation faster than
+//!    the compliant wrist can follow never reaches the far wall (issue 18).
 
 use std::path::Path;
 use std::process::Command;
@@ -63,6 +67,9 @@ pub fn run(ctx: &Ctx, args: &BenchArgs) -> Result<(), Failure> {
         println!("\n3. projection and registration (per trial: one registration)");
         projections(ctx, &scenario, &part)?;
     }
+    if wanted(BenchSection::Tilt) {
+        tilt(&args.scenario, &scenario, &part)?;
+    }
     let _ = std::fs::remove_dir_all(&tmp);
     Ok(())
 }
@@ -81,21 +88,9 @@ fn engines(
     let mut figures = Vec::new();
     let mut state_rates = Vec::new();
     for backend in Backend::ALL {
-        let mut on = scenario.clone();
-        on.backend = backend;
-        on.log.mcap = false;
-        // At the step the harness would require for this part on that engine.
-        let label =
-            if backend == Backend::Pybullet && on.pybullet_timestep_s() < on.physics.timestep_s {
-                on.physics.timestep_s = on.pybullet_timestep_s();
-                format!("{} ({:.6} s step)", backend.name(), on.physics.timestep_s)
-            } else {
-                backend.name().to_owned()
-            };
-        if let Err(e) = on.validate(&args.scenario) {
-            println!("{label:<28} refused: {e}");
+        let Some((on, label)) = on_engine(&args.scenario, scenario, backend) else {
             continue;
-        }
+        };
         let (f, rates) = engine(&on, part, args.trials, tmp)?;
         state_rates.push((label.clone(), rates));
         println!(
@@ -133,6 +128,88 @@ fn engines(
             fa.steps_per_s / fb.steps_per_s,
             fa.wall_per_trial_s / fb.wall_per_trial_s
         );
+    }
+    Ok(())
+}
+
+/// The scenario on `backend` at the step the harness would require for its part there,
+/// with a label naming both; `None` (said on stdout) where validation refuses it.
+fn on_engine(path: &Path, scenario: &Scenario, backend: Backend) -> Option<(Scenario, String)> {
+    let mut on = scenario.clone();
+    on.backend = backend;
+    on.log.mcap = false;
+    let label = if backend == Backend::Pybullet && on.pybullet_timestep_s() < on.physics.timestep_s
+    {
+        on.physics.timestep_s = on.pybullet_timestep_s();
+        format!("{} ({:.6} s step)", backend.name(), on.physics.timestep_s)
+    } else {
+        backend.name().to_owned()
+    };
+    match on.validate(path) {
+        Ok(()) => Some((on, label)),
+        Err(e) => {
+            println!("{label:<28} refused: {e}");
+            None
+        }
+    }
+}
+
+/// Rotational stiffnesses (N m/rad) and frequencies (Hz) of the tilt-response grid; the
+/// collection's own stage-2 setting is added to both.
+const TILT_STIFFNESS: [f64; 3] = [3.0, 15.0, 30.0];
+const TILT_FREQUENCY_HZ: [f64; 4] = [0.25, 0.5, 0.9, 1.3];
+
+/// Commanded against measured tilt about x (stage 2's amplitude, translation stiffness and
+/// depth), free 20 mm above the block and aligned in the hole: where the peg's wrist cannot
+/// follow an oscillation, a collection that relies on it never reaches the far wall.
+fn tilt(path: &Path, scenario: &Scenario, part: &policies::part::Part) -> Result<(), Failure> {
+    let collect = &scenario.manifold_policy.collect;
+    let stage2 = collect.stiffness[1];
+    let amplitude_deg = collect.rotation_amplitude_deg[1];
+    let own = (stage2[3], collect.rotation_frequency_hz[0]);
+    let depth_mm =
+        (scenario.search.engage_depth_mm + collect.target_depth_mm).min(part.spec.depth_mm - 1.0);
+    println!(
+        "\n4. tilt response: setpoint turned {amplitude_deg} deg x sin(2 pi f t) about x at the \
+         tip; translation stiffness {:?} N/m; in the hole at {depth_mm} mm, aligned; * marks \
+         the collection's stage 2 (alpha)",
+        [stage2[0], stage2[1], stage2[2]]
+    );
+    println!(
+        "{:<28} {:<12} {:>10} {:>6} {:>6} {:>8} {:>18} {:>8}",
+        "backend", "where", "k N m/rad", "f Hz", "gain", "lag ms", "tilt range deg", "peak N"
+    );
+    let with_own = |grid: &[f64], value: f64| {
+        let mut all = grid.to_vec();
+        if !all.iter().any(|g| (g - value).abs() < 1e-9) {
+            all.push(value);
+            all.sort_by(f64::total_cmp);
+        }
+        all
+    };
+    let stiffnesses = with_own(&TILT_STIFFNESS, own.0);
+    let frequencies = with_own(&TILT_FREQUENCY_HZ, own.1);
+    for backend in Backend::ALL {
+        let Some((on, label)) = on_engine(path, scenario, backend) else {
+            continue;
+        };
+        let env = PyEnv::new(&scene_config(&on, part).to_json())
+            .map_err(|e| Failure::Runtime(e.into()))?;
+        for (place, z_m) in [("free", 0.02), ("in the hole", -depth_mm * 1e-3)] {
+            for &k in &stiffnesses {
+                for &f in &frequencies {
+                    let (gain, lag_ms, lo, hi, peak) = env
+                        .tilt_response(z_m, [stage2[0], stage2[1], stage2[2]], k, f, amplitude_deg)
+                        .map_err(|e| Failure::Runtime(e.into()))?;
+                    let mark = if (k, f) == own { "*" } else { "" };
+                    println!(
+                        "{label:<28} {place:<12} {k:>10.1} {f:>6.2} {gain:>6.2} {lag_ms:>8.0} \
+                         {:>18} {peak:>8.1}{mark}",
+                        format!("[{lo:+.2}, {hi:+.2}]")
+                    );
+                }
+            }
+        }
     }
     Ok(())
 }

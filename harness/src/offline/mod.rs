@@ -142,6 +142,7 @@ pub fn projection(
                 scenario.projection.scale,
             )?)
         }
+        ProjectionKind::Exact => Box::new(policies::projection::exact::ExactProjection::new(part)),
         ProjectionKind::Mlp => Box::new(
             trained_mlp(scenario, part, cache_dir, progress, summary)?
                 .1

@@ -108,6 +108,36 @@ impl PyEnv {
         })
     }
 
+    /// How far the peg's tilt follows a commanded sinusoid (`insertion_envs.bench.tilt_response`):
+    /// (gain, lag ms, min deg, max deg, peak force N).
+    pub fn tilt_response(
+        &self,
+        z_m: f64,
+        translation_stiffness: [f64; 3],
+        rotation_stiffness: f64,
+        frequency_hz: f64,
+        amplitude_deg: f64,
+    ) -> Result<(f64, f64, f64, f64, f64), EnvError> {
+        Python::attach(|py| {
+            let response = || -> PyResult<(f64, f64, f64, f64, f64)> {
+                py.import("insertion_envs.bench")?
+                    .call_method1(
+                        "tilt_response",
+                        (
+                            self.env.bind(py),
+                            z_m,
+                            translation_stiffness.to_vec(),
+                            rotation_stiffness,
+                            frequency_hz,
+                            amplitude_deg,
+                        ),
+                    )?
+                    .extract()
+            };
+            response().map_err(|e| EnvError::Build(describe(py, &e)))
+        })
+    }
+
     fn state_from(
         &self,
         py: Python<'_>,

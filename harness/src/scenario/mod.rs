@@ -168,8 +168,13 @@ fn default_policies() -> Vec<PolicyKind> {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ProjectionKind {
+    /// Nearest sample of the manifold (kiddo kd-tree).
     Kdtree,
+    /// The paper's learned projection, trained on kd-tree targets.
     Mlp,
+    /// Onto the contact boundary itself, from the part's geometry (no manifold samples);
+    /// use with `registration.solver: point_to_plane`.
+    Exact,
 }
 
 /// The projection onto the manifold used online.

@@ -59,8 +59,22 @@ pub struct ManifoldSpec {
     pub count: usize,
     pub region: Region,
     pub seed: u64,
+    /// How the geometric sampler draws its rays (`sampler: geometric` only).
+    pub rays: RayDirections,
     /// Settings of the paper's (simulated) sampler, used when `sampler: contact`.
     pub contact: contact::ContactSamplerParams,
+}
+
+/// How the geometric sampler draws the direction of each ray from the aligned pose.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RayDirections {
+    /// Uniform in the region's box (5 mm against 8 deg): nearly every ray meets the
+    /// translation wall first, at a fraction of a degree of tilt.
+    Region,
+    /// Uniform in the box of how far the peg is free along each offset alone at the ray's
+    /// depth: the tilted corners of the boundary get their share of samples.
+    FreeSpace,
 }
 
 impl Default for ManifoldSpec {
@@ -70,6 +84,7 @@ impl Default for ManifoldSpec {
             count: 80_000,
             region: Region::default(),
             seed: 0,
+            rays: RayDirections::Region,
             contact: contact::ContactSamplerParams::default(),
         }
     }

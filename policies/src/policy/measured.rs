@@ -1,6 +1,6 @@
 //! A control for the paper's method: the same search and observation collection as the
 //! manifold policy, then insertion along the axis the walls have held the peg at (its mean
-//! measured pose over the collection's last second), with no manifold and no
+//! measured pose over the collection's last oscillation period, at least a second), with no manifold and no
 //! registration. Paired with the manifold policy on the same draws, it measures what
 //! registering the observations adds over trusting the peg's own pose.
 

@@ -2,13 +2,21 @@
 
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 
-use super::{MetricScale, Projection, ProjectionError};
+use nalgebra::Vector6;
+
+use super::{MetricScale, Projection, ProjectionError, SurfacePoint, extreme_eigenvector};
 use crate::manifold::Pose6;
+
+/// Samples a local plane is fitted to when the projection is asked for the surface.
+pub const SURFACE_NEIGHBOURS: usize = 24;
 
 pub struct KdProjection {
     tree: ImmutableKdTree<f64, 6>,
     poses: Vec<Pose6>,
     scale: MetricScale,
+    /// Project onto the plane fitted to this many nearest samples instead of onto the
+    /// nearest sample (see [`Self::with_local_plane`]); `None`: the nearest sample.
+    local_plane: Option<usize>,
 }
 
 impl std::fmt::Debug for KdProjection {
@@ -27,7 +35,54 @@ impl KdProjection {
         let scaled: Vec<Pose6> = poses.iter().map(|p| scale.apply(p)).collect();
         let tree = ImmutableKdTree::new_from_slice(&scaled)
             .map_err(|e| ProjectionError::KdTree(format!("{e:?}")))?;
-        Ok(Self { tree, poses, scale })
+        Ok(Self {
+            tree,
+            poses,
+            scale,
+            local_plane: None,
+        })
+    }
+
+    /// Projects onto the hyperplane fitted (least squares, in the scaled metric) to the
+    /// `neighbours` nearest samples: M is a 5-D surface in pose space, and between its
+    /// samples the nearest one is off the surface by about the sample spacing, in a
+    /// direction that does not average out where the samples are unevenly spread.
+    pub fn with_local_plane(mut self, neighbours: usize) -> Self {
+        self.local_plane = (neighbours >= 7).then_some(neighbours);
+        self
+    }
+
+    /// The projection of `query` onto the plane through its `k` nearest samples (fitted in
+    /// the scaled metric), with the plane's unit normal in pose coordinates.
+    fn on_local_plane(&self, query: &Pose6, k: usize) -> SurfacePoint {
+        let scaled = self.scale.apply(query);
+        let found = self
+            .tree
+            .query(&scaled)
+            .nearest_n::<SquaredEuclidean<f64>>(
+                std::num::NonZeroUsize::new(k).unwrap_or(std::num::NonZeroUsize::MIN),
+            )
+            .execute();
+        let points: Vec<Vector6<f64>> = found
+            .iter()
+            .map(|hit| Vector6::from(self.scale.apply(&self.poses[hit.item as usize])))
+            .collect();
+        let n = points.len().max(1) as f64;
+        let mean = points.iter().fold(Vector6::zeros(), |a, p| a + p) / n;
+        let covariance = points.iter().fold(nalgebra::Matrix6::zeros(), |a, p| {
+            let d = p - mean;
+            a + d * d.transpose()
+        });
+        let normal = Vector6::from(extreme_eigenvector(covariance, false));
+        let q = Vector6::from(scaled);
+        let on_plane = q - normal * normal.dot(&(q - mean));
+        // The plane n . (S x - mean) = 0 has the normal S n in pose coordinates.
+        let unscaled = Vector6::from_fn(|i, _| normal[i] * self.scale.0[i]);
+        let unscaled = unscaled / unscaled.norm().max(f64::MIN_POSITIVE);
+        SurfacePoint {
+            point: std::array::from_fn(|i| on_plane[i] / self.scale.0[i]),
+            normal: std::array::from_fn(|i| unscaled[i]),
+        }
     }
 
     pub fn nearest(&self, query: &Pose6) -> Pose6 {
@@ -115,7 +170,13 @@ fn squared(a: &Pose6, b: &Pose6) -> f64 {
 
 impl Projection for KdProjection {
     fn project(&self, queries: &[Pose6]) -> Result<Vec<Pose6>, ProjectionError> {
-        Ok(queries.iter().map(|q| self.nearest(q)).collect())
+        Ok(match self.local_plane {
+            Some(k) => queries
+                .iter()
+                .map(|q| self.on_local_plane(q, k).point)
+                .collect(),
+            None => queries.iter().map(|q| self.nearest(q)).collect(),
+        })
     }
 
     fn project_near(
@@ -123,7 +184,7 @@ impl Projection for KdProjection {
         queries: &[Pose6],
         previous: &[Pose6],
     ) -> Result<Vec<Pose6>, ProjectionError> {
-        if previous.len() != queries.len() {
+        if previous.len() != queries.len() || self.local_plane.is_some() {
             return self.project(queries);
         }
         Ok(queries
@@ -131,6 +192,16 @@ impl Projection for KdProjection {
             .zip(previous)
             .map(|(q, known)| self.nearest_near(q, known))
             .collect())
+    }
+
+    /// The plane through the nearest [`SURFACE_NEIGHBOURS`] samples (or the configured
+    /// local-plane count): a nearest sample alone has no normal.
+    fn project_onto_surface(
+        &self,
+        queries: &[Pose6],
+    ) -> Result<Vec<SurfacePoint>, ProjectionError> {
+        let k = self.local_plane.unwrap_or(SURFACE_NEIGHBOURS);
+        Ok(queries.iter().map(|q| self.on_local_plane(q, k)).collect())
     }
 
     fn name(&self) -> &'static str {

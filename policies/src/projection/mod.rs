@@ -1,15 +1,19 @@
 //! Metric projection F(pose) -> nearest pose on the contact manifold M.
 //!
-//! Two implementations behind [`Projection`]:
+//! Three implementations behind [`Projection`]:
 //! - [`kdtree::KdProjection`]: exact nearest neighbour (kiddo `ImmutableKdTree`) in the
-//!   scaled metric. The reference; cost grows with M.
+//!   scaled metric over the sampled M. The reference for the MLP; cost grows with M.
 //! - [`mlp::MlpProjection`]: the paper's learned projection, an MLP (candle) trained on
 //!   kd-tree targets. Constant cost per query, batchable; approximate.
+//! - [`exact::ExactProjection`]: onto the contact boundary itself, from the part's
+//!   geometry, no samples: what the sampled projections approximate, for measuring how
+//!   much of an estimate's error is the sampling's. Slowest (bisections per query).
 //!
 //! The metric is Euclidean on `[x, y, z, alpha, beta, gamma]` with a per-dimension scale
 //! (default 1 mm = 1 deg, as in the paper), valid within the small-angle offsets the
 //! online phase sees.
 
+pub mod exact;
 pub mod kdtree;
 pub mod mlp;
 
@@ -77,5 +81,79 @@ pub trait Projection {
         let _ = previous;
         self.project(queries)
     }
+    /// Each query's projection and the manifold's unit normal there (in pose
+    /// coordinates, mm and deg), for registration by least squares on the distance along the
+    /// normal ([`crate::registration::Solver::PointToPlane`]). The default differentiates
+    /// [`Self::project`]: for a nearest-point map onto a surface its Jacobian is the
+    /// projector onto the tangent space, so the normal is the eigenvector of
+    /// `I - sym(J)` with the largest eigenvalue. A piecewise-constant projection (a nearest
+    /// sample) has no useful Jacobian and must override this.
+    fn project_onto_surface(
+        &self,
+        queries: &[Pose6],
+    ) -> Result<Vec<SurfacePoint>, ProjectionError> {
+        // Forward differences of 0.05 mm / deg: above the MLP's float32 noise, below the
+        // manifold's curvature.
+        const STEP: f64 = 0.05;
+        let mut batch = Vec::with_capacity(queries.len() * 7);
+        for q in queries {
+            batch.push(*q);
+            for k in 0..6 {
+                let mut moved = *q;
+                moved[k] += STEP;
+                batch.push(moved);
+            }
+        }
+        let projected = self.project(&batch)?;
+        Ok(projected
+            .chunks(7)
+            .map(|rows| {
+                let mut jacobian = nalgebra::Matrix6::<f64>::zeros();
+                for k in 0..6 {
+                    for i in 0..6 {
+                        jacobian[(i, k)] = (rows[k + 1][i] - rows[0][i]) / STEP;
+                    }
+                }
+                let off_surface =
+                    nalgebra::Matrix6::identity() - 0.5 * (jacobian + jacobian.transpose());
+                SurfacePoint {
+                    point: rows[0],
+                    normal: largest_eigenvector(off_surface),
+                }
+            })
+            .collect())
+    }
     fn name(&self) -> &'static str;
+}
+
+/// A projection onto the manifold with the manifold's unit normal there (pose
+/// coordinates).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SurfacePoint {
+    pub point: Pose6,
+    pub normal: [f64; 6],
+}
+
+/// The unit eigenvector of the symmetric `m` with the largest eigenvalue.
+pub fn largest_eigenvector(m: nalgebra::Matrix6<f64>) -> [f64; 6] {
+    extreme_eigenvector(m, true)
+}
+
+/// The unit eigenvector of the symmetric `m` with the largest (`largest`) or the smallest
+/// eigenvalue.
+pub fn extreme_eigenvector(m: nalgebra::Matrix6<f64>, largest: bool) -> [f64; 6] {
+    let eigen = nalgebra::SymmetricEigen::new(m);
+    let mut best = 0;
+    for i in 1..6 {
+        let better = if largest {
+            eigen.eigenvalues[i] > eigen.eigenvalues[best]
+        } else {
+            eigen.eigenvalues[i] < eigen.eigenvalues[best]
+        };
+        if better {
+            best = i;
+        }
+    }
+    let v = eigen.eigenvectors.column(best);
+    std::array::from_fn(|i| v[i])
 }

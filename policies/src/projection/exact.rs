@@ -1,0 +1,165 @@
+//! Exact projection: onto the contact boundary itself, from the part's geometry
+//! ([`PrismCollider`]), with no sampling.
+//!
+//! The kd-tree and the MLP project onto a sampled manifold; between samples the nearest
+//! one lies about the sample spacing off the surface, and Algorithm 1 follows that
+//! offset (measured in docs/manifold.md: registered from the true hole, simulated gear
+//! observations ended 0.6-2 deg off with the kd-tree over 80,000 or 320,000 samples,
+//! 0.07 deg with this projection). This is the limit those approximate: the manifold
+//! policy with `projection: {kind: exact}` shows what the observations themselves allow.
+//!
+//! A pose `q` at depth `z` is projected along the ray from the aligned pose at that depth
+//! (free: the clearance surrounds it), as the geometric sampler draws its samples: the
+//! boundary point is where the ray first meets the block, found by bisection. That foot
+//! is not the nearest boundary point in the metric, so use it with
+//! [`crate::registration::Solver::PointToPlane`], which only needs a point on the surface
+//! and the normal there: the normal is the gradient of the distance along the ray beyond
+//! the boundary, by forward differences.
+
+use super::{Projection, ProjectionError, SurfacePoint};
+use crate::manifold::Pose6;
+use crate::part::Part;
+use crate::part::collide::PrismCollider;
+
+/// Bisection stops when the bracket is this short along the ray, mm + deg.
+const TOLERANCE: f64 = 1e-7;
+/// Forward-difference step of the normal, mm and deg.
+const NORMAL_STEP: f64 = 1e-3;
+/// A ray is followed out to this many times its length before it counts as free.
+const MAX_REACH: f64 = 64.0;
+/// Queries per thread below which a batch stays on one core.
+const PER_THREAD_MIN: usize = 16;
+
+#[derive(Debug, Clone)]
+pub struct ExactProjection {
+    collider: PrismCollider,
+}
+
+/// Where a ray meets the boundary: the point, and how far beyond it the query lies along
+/// the ray (mm + deg; negative when the query is free, short of the boundary).
+#[derive(Debug, Clone, Copy)]
+struct Crossing {
+    point: Pose6,
+    beyond: f64,
+    /// The crossing's parameter along the ray (query at 1), to start a nearby search.
+    at: f64,
+}
+
+impl ExactProjection {
+    pub fn new(part: &Part) -> Self {
+        Self {
+            collider: PrismCollider::for_part(part),
+        }
+    }
+
+    /// The first contact on the ray from the aligned pose at `q`'s depth through `q`,
+    /// searched near the parameter `hint` first when given.
+    fn crossing(&self, q: &Pose6, hint: Option<f64>) -> Crossing {
+        let anchor: Pose6 = [0.0, 0.0, q[2], 0.0, 0.0, 0.0];
+        let at = |s: f64| -> Pose6 { std::array::from_fn(|i| anchor[i] + s * (q[i] - anchor[i])) };
+        let length = (0..6)
+            .map(|i| (q[i] - anchor[i]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        if length == 0.0 || self.collider.intersects_at(&anchor) {
+            // On the axis (no ray) or below a blind hole's floor: the query stands for
+            // its own projection.
+            return Crossing {
+                point: *q,
+                beyond: 0.0,
+                at: 1.0,
+            };
+        }
+        let tolerance = TOLERANCE / length;
+        let bracket = hint.and_then(|h| {
+            let (lo, hi) = (h * (1.0 - 1e-2), h * (1.0 + 1e-2));
+            (!self.collider.intersects_at(&at(lo)) && self.collider.intersects_at(&at(hi)))
+                .then_some((lo, hi))
+        });
+        let (mut free, mut hit) = match bracket {
+            Some(b) => b,
+            None => {
+                let mut hit = 1.0;
+                while !self.collider.intersects_at(&at(hit)) && hit < MAX_REACH {
+                    hit *= 2.0;
+                }
+                (0.0, hit)
+            }
+        };
+        while hit - free > tolerance {
+            let mid = 0.5 * (free + hit);
+            if self.collider.intersects_at(&at(mid)) {
+                hit = mid;
+            } else {
+                free = mid;
+            }
+        }
+        Crossing {
+            point: at(free),
+            beyond: (1.0 - free) * length,
+            at: free,
+        }
+    }
+
+    fn surface_point(&self, q: &Pose6) -> SurfacePoint {
+        let here = self.crossing(q, None);
+        let mut gradient = [0.0; 6];
+        for (k, slope) in gradient.iter_mut().enumerate() {
+            let mut moved = *q;
+            moved[k] += NORMAL_STEP;
+            *slope = (self.crossing(&moved, Some(here.at)).beyond - here.beyond) / NORMAL_STEP;
+        }
+        let norm = gradient.iter().map(|g| g * g).sum::<f64>().sqrt();
+        SurfacePoint {
+            point: here.point,
+            normal: if norm > 0.0 {
+                gradient.map(|g| g / norm)
+            } else {
+                [0.0; 6]
+            },
+        }
+    }
+
+    /// `f` of every query, on every core for batches worth it; in the queries' order.
+    fn each<T: Send>(&self, queries: &[Pose6], f: impl Fn(&Pose6) -> T + Sync) -> Vec<T> {
+        let threads = std::thread::available_parallelism()
+            .map_or(1, usize::from)
+            .min(queries.len() / PER_THREAD_MIN)
+            .max(1);
+        if threads == 1 {
+            return queries.iter().map(&f).collect();
+        }
+        let per = queries.len().div_ceil(threads);
+        let f = &f;
+        std::thread::scope(|scope| {
+            let parts: Vec<_> = queries
+                .chunks(per)
+                .map(|chunk| scope.spawn(move || chunk.iter().map(f).collect::<Vec<T>>()))
+                .collect();
+            parts
+                .into_iter()
+                .flat_map(|part| match part.join() {
+                    Ok(done) => done,
+                    Err(panic) => std::panic::resume_unwind(panic),
+                })
+                .collect()
+        })
+    }
+}
+
+impl Projection for ExactProjection {
+    fn project(&self, queries: &[Pose6]) -> Result<Vec<Pose6>, ProjectionError> {
+        Ok(self.each(queries, |q| self.crossing(q, None).point))
+    }
+
+    fn project_onto_surface(
+        &self,
+        queries: &[Pose6],
+    ) -> Result<Vec<SurfacePoint>, ProjectionError> {
+        Ok(self.each(queries, |q| self.surface_point(q)))
+    }
+
+    fn name(&self) -> &'static str {
+        "exact"
+    }
+}
