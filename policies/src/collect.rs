@@ -104,16 +104,25 @@ impl Default for CollectParams {
             target_depth_mm: 9.0,
             press_force_n: 5.0,
             xy_amplitude_mm: [1.0, 0.4],
-            rotation_amplitude_deg: [6.0, 7.0],
-            rotation_frequency_hz: [0.9, 1.3, 0.6],
+            // Stage 1 at 3 deg: at these frequencies the wrist follows twice as far as at
+            // the old 0.9-1.3 Hz, and a 6 deg swing tilted a gear 1 mm deep out of the
+            // hole (seed 1, trial 11); 3 deg moves it as far as 6 deg did then.
+            rotation_amplitude_deg: [3.0, 7.0],
+            // Within the compliant wrist's bandwidth (`harness bench --only tilt`): at
+            // 15 N m/rad the peg follows 0.25-0.5 Hz with a gain of 0.6-0.85 and reaches
+            // both tilt walls deep in the hole; at 3 N m/rad and 0.9-1.3 Hz it followed
+            // with 0.05-0.1 and stayed in one corner.
+            rotation_frequency_hz: [0.4, 0.55, 0.3],
             spiral_period_s: 1.1,
             observations: 100,
             stiffness: [
                 [500.0, 500.0, 1000.0, 15.0, 15.0, 15.0],
-                [2000.0, 2000.0, 1000.0, 3.0, 3.0, 3.0],
+                // Yaw stays soft: a stiff 7 deg yaw swing against the cross's +-0.44 deg
+                // of yaw freedom would press its arms with over 100 N.
+                [2000.0, 2000.0, 1000.0, 15.0, 15.0, 3.0],
             ],
             stage2_centre: Stage2Centre::Measured,
-            observed_stages: ObservedStages::Both,
+            observed_stages: ObservedStages::Second,
         }
     }
 }
@@ -340,4 +349,26 @@ pub fn collect_observations(
         centre,
         measured,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_measured_window_covers_the_slowest_oscillation_and_at_least_a_second() {
+        let with = |rotation_frequency_hz: [f64; 3]| {
+            measured_window_s(&CollectParams {
+                rotation_frequency_hz,
+                ..CollectParams::default()
+            })
+        };
+        // The slowest of 0.4, 0.55 and 0.3 Hz has a 3.33 s period.
+        assert!((with([0.4, 0.55, 0.3]) - 1.0 / 0.3).abs() < 1e-12);
+        // Fast oscillations: the one-second floor.
+        assert!((with([2.0, 3.0, 2.5]) - 1.0).abs() < 1e-12);
+        // An axis that does not oscillate (0 Hz) sets no period.
+        assert!((with([0.0, 0.5, 0.0]) - 2.0).abs() < 1e-12);
+        assert!((with([0.0; 3]) - 1.0).abs() < 1e-12);
+    }
 }

@@ -72,7 +72,7 @@ impl Default for RegistrationParams {
     fn default() -> Self {
         Self {
             iterations: 50,
-            solver: Solver::Mean,
+            solver: Solver::PointToPlane,
             composition: Composition::Consistent,
             // A thousandth of the paper's accuracy: stopping there moves the estimate
             // by less than the test's tolerance (tests/registration.rs).
@@ -220,18 +220,20 @@ const DAMPING: (f64, f64, f64, f64, f64) = (1e-3, 1e-7, 1e7, 3.0, 4.0);
 /// The largest update one iteration takes, mm + deg: the planes are local.
 const MAX_STEP: f64 = 1.0;
 
-/// Observations in the frame `estimate`, as pose vectors, with their surface points.
+/// Observations in the frame `estimate`, as pose vectors, with their surface points
+/// (searched near `previous`, the last evaluation's).
 fn on_surface(
     observations: &[Isometry3<f64>],
     estimate: &Isometry3<f64>,
     projection: &dyn Projection,
+    previous: &[SurfacePoint],
 ) -> Result<(Vec<Isometry3<f64>>, Vec<Pose6>, Vec<SurfacePoint>, f64), ProjectionError> {
     let q: Vec<Isometry3<f64>> = observations
         .iter()
         .map(|a| estimate.inverse() * a)
         .collect();
     let vecs: Vec<Pose6> = q.iter().map(to_pose6).collect();
-    let surface = projection.project_onto_surface(&vecs)?;
+    let surface = projection.project_onto_surface_near(&vecs, previous)?;
     let cost = vecs
         .iter()
         .zip(&surface)
@@ -261,7 +263,8 @@ fn register_point_to_plane(
     let (start, lowest, highest, shrink, grow) = DAMPING;
     let mut damping = start;
     let mut estimate = *initial_estimate;
-    let (mut q, mut vecs, mut surface, mut cost) = on_surface(observations, &estimate, projection)?;
+    let (mut q, mut vecs, mut surface, mut cost) =
+        on_surface(observations, &estimate, projection, &[])?;
     let mut history = Vec::with_capacity(params.iterations);
     let mut iterations = 0;
     while iterations < params.iterations {
@@ -305,7 +308,7 @@ fn register_point_to_plane(
         if params.known_z {
             candidate.translation.vector.z = initial_estimate.translation.vector.z;
         }
-        let next = on_surface(observations, &candidate, projection)?;
+        let next = on_surface(observations, &candidate, projection, &surface)?;
         if next.3 <= cost {
             estimate = candidate;
             (q, vecs, surface, cost) = next;
@@ -315,6 +318,9 @@ fn register_point_to_plane(
                 break;
             }
         } else {
+            // Rejected: the estimate stays, and the history says so (one entry per
+            // iteration, as the logs count them).
+            history.push(estimate);
             damping *= grow;
             if damping > highest {
                 break;

@@ -12,6 +12,15 @@ use policies::projection::kdtree::KdProjection;
 use policies::projection::{MetricScale, Projection, ProjectionError};
 use policies::registration::{Composition, RegistrationParams, Solver, register};
 
+/// The defaults with the paper's solver (the SE(3) mean of the misalignments), which
+/// these tests are about unless they say otherwise.
+fn mean_solver() -> RegistrationParams {
+    RegistrationParams {
+        solver: Solver::Mean,
+        ..Default::default()
+    }
+}
+
 fn gear_manifold(count: usize) -> Vec<Pose6> {
     let part = Part::build(&PartSpec::builtin(PartKind::Gear, 0.3)).unwrap();
     let spec = ManifoldSpec {
@@ -72,7 +81,7 @@ fn consistent_composition_recovers_the_hole_and_the_paper_form_does_not() {
         let initial = error(&c.initial, &c.truth);
         let consistent = RegistrationParams {
             composition: Composition::Consistent,
-            ..RegistrationParams::default()
+            ..mean_solver()
         };
         let r = register(&c.observations, &c.initial, &kd, &consistent).unwrap();
         let (t, rot) = error(&r.estimate, &c.truth);
@@ -85,7 +94,7 @@ fn consistent_composition_recovers_the_hole_and_the_paper_form_does_not() {
 
         let paper = RegistrationParams {
             composition: Composition::Paper,
-            ..RegistrationParams::default()
+            ..mean_solver()
         };
         let r = register(&c.observations, &c.initial, &kd, &paper).unwrap();
         let (t, rot) = error(&r.estimate, &c.truth);
@@ -102,19 +111,13 @@ fn zero_error_stays_put() {
     let manifold = gear_manifold(5_000);
     let kd = KdProjection::new(manifold.clone(), MetricScale::default()).unwrap();
     let c = case(&manifold, PoseVec([0.0; 6]));
-    let r = register(
-        &c.observations,
-        &c.initial,
-        &kd,
-        &RegistrationParams::default(),
-    )
-    .unwrap();
+    let r = register(&c.observations, &c.initial, &kd, &mean_solver()).unwrap();
     let (t, rot) = error(&r.estimate, &c.truth);
     assert!(t < 1e-9 && rot < 1e-9, "{t} {rot}");
     // Still from the first iteration: it stops after the window's worth.
     assert_eq!(
         r.iterations,
-        RegistrationParams::default().convergence_window,
+        mean_solver().convergence_window,
         "converged at once"
     );
 }
@@ -130,7 +133,7 @@ fn long_runs_keep_the_estimate_a_rigid_motion() {
     let params = RegistrationParams {
         iterations: 300,
         convergence_mm_deg: 0.0,
-        ..RegistrationParams::default()
+        ..mean_solver()
     };
     let r = register(&c.observations, &c.initial, &kd, &params).unwrap();
     assert_eq!(r.iterations, 300);
@@ -162,7 +165,7 @@ fn tilt_needs_observations_from_both_sides_of_the_tilt_range() {
             .take(100)
             .map(|p| truth * PoseVec(**p).to_isometry())
             .collect();
-        let r = register(&observations, &initial, &kd, &RegistrationParams::default()).unwrap();
+        let r = register(&observations, &initial, &kd, &mean_solver()).unwrap();
         PoseVec::from_isometry(&(truth.inverse() * r.estimate)).0
     };
     let all_sides =
@@ -187,16 +190,10 @@ fn convergence_stop_stops_early_where_more_iterations_change_nothing() {
     let kd = KdProjection::new(manifold.clone(), MetricScale::default()).unwrap();
     for hole_error in HOLE_ERRORS {
         let c = case(&manifold, hole_error);
-        let stopped = register(
-            &c.observations,
-            &c.initial,
-            &kd,
-            &RegistrationParams::default(),
-        )
-        .unwrap();
+        let stopped = register(&c.observations, &c.initial, &kd, &mean_solver()).unwrap();
         let all = RegistrationParams {
             convergence_mm_deg: 0.0,
-            ..RegistrationParams::default()
+            ..mean_solver()
         };
         let full = register(&c.observations, &c.initial, &kd, &all).unwrap();
         assert_eq!(full.iterations, 50);
@@ -250,7 +247,7 @@ fn acceleration_reaches_the_same_estimate_in_fewer_iterations() {
         let params = RegistrationParams {
             iterations: 400,
             accelerate,
-            ..RegistrationParams::default()
+            ..mean_solver()
         };
         register(&c.observations, &c.initial, &creeping, &params).unwrap()
     };
@@ -326,7 +323,7 @@ fn contact_poses_off_the_samples_register_near_the_truth() {
     let truth = tilted_truth();
     let observations = contact_poses_off_the_samples(&truth, 5);
     let initial = truth * PoseVec([0.5, -0.5, 0.0, 0.5, -0.5, 0.5]).to_isometry();
-    let r = register(&observations, &initial, &kd, &RegistrationParams::default()).unwrap();
+    let r = register(&observations, &initial, &kd, &mean_solver()).unwrap();
     let e = PoseVec::from_isometry(&(truth.inverse() * r.estimate)).0;
     eprintln!("estimate error {e:?} after {} iterations", r.iterations);
     let tilt = e[3].abs().max(e[4].abs());
@@ -347,7 +344,7 @@ fn the_exact_surface_and_point_to_plane_recover_the_hole_from_contact_poses() {
     let observations = contact_poses_off_the_samples(&truth, 6);
     let params = RegistrationParams {
         solver: Solver::PointToPlane,
-        ..RegistrationParams::default()
+        ..mean_solver()
     };
     for start in [
         [0.0; 6],
@@ -367,5 +364,10 @@ fn the_exact_surface_and_point_to_plane_recover_the_hole_from_contact_poses() {
             "{start:?}: {e:?}"
         );
         assert!(r.residual < 1e-3, "{start:?}: residual {}", r.residual);
+        assert_eq!(
+            r.history.len(),
+            r.iterations,
+            "one logged estimate per iteration"
+        );
     }
 }

@@ -12,7 +12,8 @@
 //! 3. Projection of 100 poses (1 mm / 1 deg off the manifold) and registration of 100
 //!    observations (contact poses, an initial error of 0.5 mm / 0.5 deg; every one of the
 //!    scenario's iterations, and with its convergence stop) with the kd-tree over the
-//!    scenario's manifold and with the MLP at the scenario's size.
+//!    scenario's manifold and with the MLP at the scenario's size (both with the paper's
+//!    mean solver), and with the exact projection (point-to-plane).
 //! 4. Tilt response, per engine: the setpoint turned about x in a sinusoid, the peg's
 //!    measured tilt's gain, lag and range, free and aligned in the hole, over a grid of
 //!    rotational stiffness and frequency. A collection or search oscillation faster than
@@ -35,7 +36,8 @@ use harness::scene::scene_config;
 use policies::manifold::Pose6;
 use policies::pose::{PoseVec, offset_pose};
 use policies::projection::Projection;
-use policies::registration::{RegistrationParams, register};
+use policies::projection::exact::ExactProjection;
+use policies::registration::{RegistrationParams, Solver, register};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -349,23 +351,34 @@ fn projections(ctx: &Ctx, scenario: &Scenario, part: &policies::part::Part) -> R
         .map(|p| truth * PoseVec(offset_pose(&mut rng, p, 0.02, 0.02)).to_isometry())
         .collect();
     let initial = truth * PoseVec([0.5, -0.3, 0.0, 0.5, 0.3, -0.4]).to_isometry();
-    let defaults = scenario.manifold_policy.registration.clone();
-    let every_iteration = RegistrationParams {
-        convergence_mm_deg: 0.0,
-        ..defaults.clone()
+    // The sampled projections with the paper's solver (the figures issue 14 set targets
+    // for), the exact one with the solver it needs.
+    let mean = RegistrationParams {
+        solver: Solver::Mean,
+        ..scenario.manifold_policy.registration.clone()
     };
+    let point_to_plane = RegistrationParams {
+        solver: Solver::PointToPlane,
+        ..mean.clone()
+    };
+    let every = |params: &RegistrationParams| RegistrationParams {
+        convergence_mm_deg: 0.0,
+        ..params.clone()
+    };
+    let exact = ExactProjection::new(part);
     println!(
         "{:<24} {:>14} {:>24} {:>30}",
         "projection",
         "100 poses, ms",
-        format!("register x {} iters, ms", every_iteration.iterations),
+        format!("register x {} iters, ms", mean.iterations),
         "register, convergence stop, ms"
     );
     let mut times = Vec::new();
-    for (name, projection) in [
+    for (name, projection, params) in [
         (
             format!("kd-tree ({} poses)", poses.len()),
             &kd as &dyn Projection,
+            &mean,
         ),
         (
             format!(
@@ -373,6 +386,12 @@ fn projections(ctx: &Ctx, scenario: &Scenario, part: &policies::part::Part) -> R
                 scenario.projection.mlp.hidden_layers, scenario.projection.mlp.width
             ),
             &mlp as &dyn Projection,
+            &mean,
+        ),
+        (
+            "exact, point-to-plane".to_owned(),
+            &exact as &dyn Projection,
+            &point_to_plane,
         ),
     ] {
         let project = mean_ms(20, || {
@@ -390,8 +409,8 @@ fn projections(ctx: &Ctx, scenario: &Scenario, part: &policies::part::Part) -> R
             })?;
             Ok::<_, Failure>((ms, iterations))
         };
-        let (all, _) = register_ms(&every_iteration)?;
-        let (stopped, iterations) = register_ms(&defaults)?;
+        let (all, _) = register_ms(&every(params))?;
+        let (stopped, iterations) = register_ms(params)?;
         println!(
             "{name:<24} {project:>14.3} {all:>24.1} {:>30}",
             format!("{stopped:.1} ({iterations} iters)")
@@ -403,7 +422,7 @@ fn projections(ctx: &Ctx, scenario: &Scenario, part: &policies::part::Part) -> R
          iterations each)",
         times[1].0 / times[0].0,
         times[1].1 / times[0].1,
-        every_iteration.iterations
+        mean.iterations
     );
     Ok(())
 }

@@ -190,7 +190,7 @@ pub struct ProjectionSpec {
 impl Default for ProjectionSpec {
     fn default() -> Self {
         Self {
-            kind: ProjectionKind::Mlp,
+            kind: ProjectionKind::Exact,
             scale: MetricScale::default(),
             mlp: MlpConfig::default(),
         }

@@ -22,7 +22,7 @@ use crate::part::Part;
 use crate::part::collide::PrismCollider;
 
 /// Bisection stops when the bracket is this short along the ray, mm + deg.
-const TOLERANCE: f64 = 1e-7;
+const TOLERANCE: f64 = 1e-6;
 /// Forward-difference step of the normal, mm and deg.
 const NORMAL_STEP: f64 = 1e-3;
 /// A ray is followed out to this many times its length before it counts as free.
@@ -101,8 +101,21 @@ impl ExactProjection {
         }
     }
 
-    fn surface_point(&self, q: &Pose6) -> SurfacePoint {
-        let here = self.crossing(q, None);
+    /// The crossing's ray parameter for `q` if its boundary point were `point`.
+    fn parameter_of(q: &Pose6, point: &Pose6) -> Option<f64> {
+        let along = |p: &Pose6| {
+            (0..6)
+                .filter(|&i| i != 2)
+                .map(|i| p[i] * p[i])
+                .sum::<f64>()
+                .sqrt()
+        };
+        let length = along(q);
+        (length > 0.0).then(|| along(point) / length)
+    }
+
+    fn surface_point(&self, q: &Pose6, hint: Option<f64>) -> SurfacePoint {
+        let here = self.crossing(q, hint);
         let mut gradient = [0.0; 6];
         for (k, slope) in gradient.iter_mut().enumerate() {
             let mut moved = *q;
@@ -121,7 +134,7 @@ impl ExactProjection {
     }
 
     /// `f` of every query, on every core for batches worth it; in the queries' order.
-    fn each<T: Send>(&self, queries: &[Pose6], f: impl Fn(&Pose6) -> T + Sync) -> Vec<T> {
+    fn each<I: Sync, T: Send>(&self, queries: &[I], f: impl Fn(&I) -> T + Sync) -> Vec<T> {
         let threads = std::thread::available_parallelism()
             .map_or(1, usize::from)
             .min(queries.len() / PER_THREAD_MIN)
@@ -156,7 +169,25 @@ impl Projection for ExactProjection {
         &self,
         queries: &[Pose6],
     ) -> Result<Vec<SurfacePoint>, ProjectionError> {
-        Ok(self.each(queries, |q| self.surface_point(q)))
+        Ok(self.each(queries, |q| self.surface_point(q, None)))
+    }
+
+    /// Starts each crossing's search near the previous one's (the bracket is checked, so
+    /// a hint that is off only costs the full search).
+    fn project_onto_surface_near(
+        &self,
+        queries: &[Pose6],
+        previous: &[SurfacePoint],
+    ) -> Result<Vec<SurfacePoint>, ProjectionError> {
+        if previous.len() != queries.len() {
+            return self.project_onto_surface(queries);
+        }
+        let hinted: Vec<(Pose6, Option<f64>)> = queries
+            .iter()
+            .zip(previous)
+            .map(|(q, p)| (*q, Self::parameter_of(q, &p.point)))
+            .collect();
+        Ok(self.each(&hinted, |(q, hint)| self.surface_point(q, *hint)))
     }
 
     fn name(&self) -> &'static str {

@@ -123,6 +123,18 @@ pub trait Projection {
             })
             .collect())
     }
+    /// [`Self::project_onto_surface`], given each query's surface point from the call
+    /// before (the registration's previous evaluation; the queries move little between
+    /// them). The result is the same up to the search's tolerance; a search may start
+    /// from `previous`.
+    fn project_onto_surface_near(
+        &self,
+        queries: &[Pose6],
+        previous: &[SurfacePoint],
+    ) -> Result<Vec<SurfacePoint>, ProjectionError> {
+        let _ = previous;
+        self.project_onto_surface(queries)
+    }
     fn name(&self) -> &'static str;
 }
 
