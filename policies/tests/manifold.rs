@@ -355,29 +355,6 @@ fn manifold_file_round_trips_with_metadata() {
     assert_ne!(store::cache_path(dir.path(), &spec, &other).unwrap(), path);
 }
 
-/// The contact pose on the ray from the aligned pose at depth `z` along `direction` (x, y,
-/// alpha, beta, gamma), found by bisection with the exact collider; `None` if free to the
-/// end of the ray.
-fn boundary_along(sampler: &GeometricSampler, z: f64, direction: [f64; 5]) -> Option<Pose6> {
-    let at = |s: f64| -> Pose6 {
-        let d = direction.map(|v| v * s);
-        [d[0], d[1], z, d[2], d[3], d[4]]
-    };
-    if !sampler.collides(&at(1.0)) {
-        return None;
-    }
-    let (mut free, mut hit) = (0.0, 1.0);
-    for _ in 0..40 {
-        let mid = 0.5 * (free + hit);
-        if sampler.collides(&at(mid)) {
-            hit = mid;
-        } else {
-            free = mid;
-        }
-    }
-    Some(at(free))
-}
-
 #[test]
 fn the_manifold_covers_the_tilted_corners_of_the_boundary() {
     // A collection that swings the peg against both walls observes it tilted to the
@@ -390,6 +367,7 @@ fn the_manifold_covers_the_tilted_corners_of_the_boundary() {
     // 0.50 in proportion to the free space).
     let part = Part::build(&PartSpec::builtin(PartKind::Gear, 0.3)).unwrap();
     let sampler = GeometricSampler::new(&part).unwrap();
+    let exact = policies::projection::exact::ExactProjection::new(&part);
     let kd_with = |rays: RayDirections| {
         let spec = ManifoldSpec {
             count: 20_000,
@@ -415,9 +393,20 @@ fn the_manifold_covers_the_tilted_corners_of_the_boundary() {
             rng.random_range(-8.0..8.0),
             rng.random_range(-0.5..0.5),
         ];
-        if let Some(pose) = boundary_along(&sampler, z, direction)
-            && pose[3].abs().max(pose[4].abs()) > 2.0
-        {
+        let q: Pose6 = [
+            direction[0],
+            direction[1],
+            z,
+            direction[2],
+            direction[3],
+            direction[4],
+        ];
+        if !sampler.collides(&q) {
+            continue; // free to the end of the ray
+        }
+        // Where the ray from the aligned pose through `q` meets the block.
+        let pose = exact.project(&[q]).unwrap()[0];
+        if pose[3].abs().max(pose[4].abs()) > 2.0 {
             corners.push(pose);
         }
     }

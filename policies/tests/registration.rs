@@ -273,13 +273,14 @@ fn acceleration_reaches_the_same_estimate_in_fewer_iterations() {
 }
 
 /// 100 exact gear contact poses at the collection's depths (4-10 mm), mostly tilted (up
-/// to 8 deg per axis, 0.3 mm across), from every side: found by bisection with the exact
-/// collider along random rays, independently of any sampler, and seen from the base frame
-/// through `truth`.
+/// to 8 deg per axis, 0.3 mm across), from every side: where random rays from the aligned
+/// pose meet the block (the exact projection's bisection on the collider), not manifold
+/// samples, seen from the base frame through `truth`.
 fn contact_poses_off_the_samples(truth: &Isometry3<f64>, seed: u64) -> Vec<Isometry3<f64>> {
     use rand::{Rng, SeedableRng};
     let part = Part::build(&PartSpec::builtin(PartKind::Gear, 0.3)).unwrap();
     let sampler = GeometricSampler::new(&part).unwrap();
+    let exact = policies::projection::exact::ExactProjection::new(&part);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let mut observations = Vec::new();
     while observations.len() < 100 {
@@ -291,20 +292,13 @@ fn contact_poses_off_the_samples(truth: &Isometry3<f64>, seed: u64) -> Vec<Isome
             rng.random_range(-8.0..8.0),
             rng.random_range(-1.0..1.0),
         ];
-        let at = |s: f64| -> Pose6 { [d[0] * s, d[1] * s, z, d[2] * s, d[3] * s, d[4] * s] };
-        if !sampler.collides(&at(1.0)) {
-            continue;
+        let q: Pose6 = [d[0], d[1], z, d[2], d[3], d[4]];
+        if !sampler.collides(&q) {
+            continue; // free to the end of the ray
         }
-        let (mut free, mut hit) = (0.0, 1.0);
-        for _ in 0..40 {
-            let mid = 0.5 * (free + hit);
-            if sampler.collides(&at(mid)) {
-                hit = mid;
-            } else {
-                free = mid;
-            }
-        }
-        observations.push(truth * PoseVec(at(free)).to_isometry());
+        // Where the ray from the aligned pose through `q` meets the block.
+        let contact = exact.project(&[q]).unwrap()[0];
+        observations.push(truth * PoseVec(contact).to_isometry());
     }
     observations
 }
