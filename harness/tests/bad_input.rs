@@ -244,7 +244,10 @@ fn scenario_cases() -> Vec<(&'static str, String, &'static str)> {
         ),
         (
             "observations below the manifold",
-            with("policies: [manifold]\nmanifold_policy: {collect: {target_depth_mm: 14}}"),
+            with(
+                "policies: [manifold]\nprojection: {kind: kdtree}\n\
+                 manifold_policy: {collect: {target_depth_mm: 14}}",
+            ),
             "target_depth_mm",
         ),
         (

@@ -164,7 +164,9 @@ impl Scenario {
             let deepest =
                 self.search.engage_depth_mm + self.manifold_policy.collect.target_depth_mm;
             let region = self.manifold.region.max_depth_mm;
-            if deepest > region {
+            // Only a sampled manifold has an edge; the exact projection has none.
+            let sampled = self.projection.kind != super::ProjectionKind::Exact;
+            if sampled && deepest > region {
                 return Err(invalid(
                     "manifold_policy.collect.target_depth_mm",
                     format!(
@@ -339,7 +341,7 @@ mod tests {
         parse(&ok).unwrap();
         let deep = format!(
             "{base}manifold_policy: {{collect: {{target_depth_mm: 12}}}}\n\
-             manifold: {{region: {{max_depth_mm: 8}}}}\n"
+             manifold: {{region: {{max_depth_mm: 8}}}}\nprojection: {{kind: kdtree}}\n"
         );
         let err = parse(&deep).unwrap_err().to_string();
         assert!(
@@ -348,7 +350,9 @@ mod tests {
                 && err.contains("Lower target_depth_mm to 7"),
             "{err}"
         );
-        // The direct policy alone does not collect: no constraint.
+        // The direct policy alone does not collect, and the exact projection has no
+        // sampled region: no constraint.
         parse(&deep.replace("[manifold]", "[direct]")).unwrap();
+        parse(&deep.replace("{kind: kdtree}", "{kind: exact}")).unwrap();
     }
 }
