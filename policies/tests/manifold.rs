@@ -468,3 +468,42 @@ fn the_exact_projection_keeps_contact_poses_and_points_its_normal_outward() {
         assert_eq!(exact.project(&samples).unwrap().len(), samples.len());
     }
 }
+
+#[test]
+fn the_kd_tree_surface_is_the_plane_through_its_nearest_samples() {
+    // Samples on the hyperplane x + alpha = 1 (mm + deg): a query off it projects onto
+    // the plane, not onto a sample, with the plane's normal (either sign).
+    let mut rng = ChaCha8Rng::seed_from_u64(2);
+    let poses: Vec<Pose6> = (0..4000)
+        .map(|_| {
+            let x = rng.random_range(-2.0..2.0);
+            [
+                x,
+                rng.random_range(-2.0..2.0),
+                rng.random_range(-2.0..2.0),
+                1.0 - x,
+                rng.random_range(-2.0..2.0),
+                rng.random_range(-2.0..2.0),
+            ]
+        })
+        .collect();
+    let kd = KdProjection::new(poses, MetricScale::default()).unwrap();
+    let query: Pose6 = [0.3, 0.1, -0.2, 0.9, 0.0, 0.4]; // x + alpha = 1.2
+    let s = kd.project_onto_surface(&[query]).unwrap()[0];
+    let on_plane = s.point[0] + s.point[3];
+    assert!((on_plane - 1.0).abs() < 1e-6, "{:?}", s.point);
+    // The foot of the perpendicular: 0.1 back along the normal in x and alpha.
+    assert!(
+        (s.point[0] - 0.2).abs() < 1e-6 && (s.point[3] - 0.8).abs() < 1e-6,
+        "{:?}",
+        s.point
+    );
+    let expected = 1.0 / 2f64.sqrt();
+    assert!(
+        (s.normal[0].abs() - expected).abs() < 1e-6 && (s.normal[3] - s.normal[0]).abs() < 1e-6,
+        "{:?}",
+        s.normal
+    );
+    // The nearest sample itself is somewhere else on the plane.
+    assert!(kd.nearest(&query) != s.point);
+}

@@ -14,9 +14,6 @@ pub struct KdProjection {
     tree: ImmutableKdTree<f64, 6>,
     poses: Vec<Pose6>,
     scale: MetricScale,
-    /// Project onto the plane fitted to this many nearest samples instead of onto the
-    /// nearest sample (see [`Self::with_local_plane`]); `None`: the nearest sample.
-    local_plane: Option<usize>,
 }
 
 impl std::fmt::Debug for KdProjection {
@@ -35,21 +32,7 @@ impl KdProjection {
         let scaled: Vec<Pose6> = poses.iter().map(|p| scale.apply(p)).collect();
         let tree = ImmutableKdTree::new_from_slice(&scaled)
             .map_err(|e| ProjectionError::KdTree(format!("{e:?}")))?;
-        Ok(Self {
-            tree,
-            poses,
-            scale,
-            local_plane: None,
-        })
-    }
-
-    /// Projects onto the hyperplane fitted (least squares, in the scaled metric) to the
-    /// `neighbours` nearest samples: M is a 5-D surface in pose space, and between its
-    /// samples the nearest one is off the surface by about the sample spacing, in a
-    /// direction that does not average out where the samples are unevenly spread.
-    pub fn with_local_plane(mut self, neighbours: usize) -> Self {
-        self.local_plane = (neighbours >= 7).then_some(neighbours);
-        self
+        Ok(Self { tree, poses, scale })
     }
 
     /// The projection of `query` onto the plane through its `k` nearest samples (fitted in
@@ -170,13 +153,7 @@ fn squared(a: &Pose6, b: &Pose6) -> f64 {
 
 impl Projection for KdProjection {
     fn project(&self, queries: &[Pose6]) -> Result<Vec<Pose6>, ProjectionError> {
-        Ok(match self.local_plane {
-            Some(k) => queries
-                .iter()
-                .map(|q| self.on_local_plane(q, k).point)
-                .collect(),
-            None => queries.iter().map(|q| self.nearest(q)).collect(),
-        })
+        Ok(queries.iter().map(|q| self.nearest(q)).collect())
     }
 
     fn project_near(
@@ -184,7 +161,7 @@ impl Projection for KdProjection {
         queries: &[Pose6],
         previous: &[Pose6],
     ) -> Result<Vec<Pose6>, ProjectionError> {
-        if previous.len() != queries.len() || self.local_plane.is_some() {
+        if previous.len() != queries.len() {
             return self.project(queries);
         }
         Ok(queries
@@ -194,14 +171,17 @@ impl Projection for KdProjection {
             .collect())
     }
 
-    /// The plane through the nearest [`SURFACE_NEIGHBOURS`] samples (or the configured
-    /// local-plane count): a nearest sample alone has no normal.
+    /// The plane through the nearest [`SURFACE_NEIGHBOURS`] samples: a nearest sample
+    /// alone has no normal, and between samples it lies off the surface by about their
+    /// spacing.
     fn project_onto_surface(
         &self,
         queries: &[Pose6],
     ) -> Result<Vec<SurfacePoint>, ProjectionError> {
-        let k = self.local_plane.unwrap_or(SURFACE_NEIGHBOURS);
-        Ok(queries.iter().map(|q| self.on_local_plane(q, k)).collect())
+        Ok(queries
+            .iter()
+            .map(|q| self.on_local_plane(q, SURFACE_NEIGHBOURS))
+            .collect())
     }
 
     fn name(&self) -> &'static str {
