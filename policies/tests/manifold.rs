@@ -507,3 +507,16 @@ fn the_kd_tree_surface_is_the_plane_through_its_nearest_samples() {
     // The nearest sample itself is somewhere else on the plane.
     assert!(kd.nearest(&query) != s.point);
 }
+
+#[test]
+fn a_ray_that_meets_nothing_leaves_the_query_where_it_is_with_no_normal() {
+    // 20 mm above the mouth the peg touches nothing along any small offset: the exact
+    // projection has no boundary to offer, and a zero normal keeps the query out of the
+    // registration's sums.
+    let part = Part::build(&PartSpec::builtin(PartKind::Gear, 0.3)).unwrap();
+    let exact = policies::projection::exact::ExactProjection::new(&part);
+    let above: Pose6 = [0.2, -0.1, 20.0, 1.0, 0.5, 0.0];
+    let s = exact.project_onto_surface(&[above]).unwrap()[0];
+    assert_eq!(s.point, above);
+    assert_eq!(s.normal, [0.0; 6]);
+}

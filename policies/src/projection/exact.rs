@@ -80,7 +80,16 @@ impl ExactProjection {
             Some(b) => b,
             None => {
                 let mut hit = 1.0;
-                while !self.collider.intersects_at(&at(hit)) && hit < MAX_REACH {
+                while !self.collider.intersects_at(&at(hit)) {
+                    if hit >= MAX_REACH {
+                        // Free as far as it goes (above the mouth, say): no boundary on
+                        // this ray, so the query constrains nothing (a zero normal).
+                        return Crossing {
+                            point: *q,
+                            beyond: 0.0,
+                            at: 1.0,
+                        };
+                    }
                     hit *= 2.0;
                 }
                 (0.0, hit)
