@@ -17,3 +17,9 @@ success:
   time_limit_s: 60
   jam_force_n: 60
 policies: [direct, manifold]
+manifold_policy:
+  collect:
+    # Stage 2 swings 10 deg, not 7: 10 mm deep the 1.0 mm clearance leaves about +-6 deg
+    # of tilt, and 7 deg reached both walls in only 56 % of the registered trials (seed 2:
+    # 0.29 deg rotation MAE; 10 deg: 100 %, 0.01 deg). docs/results.md.
+    rotation_amplitude_deg: [3.0, 10.0]
