@@ -16,7 +16,7 @@
 //! and the normal there: the normal is the gradient of the distance along the ray beyond
 //! the boundary, by forward differences.
 
-use super::{Projection, ProjectionError, SurfacePoint};
+use super::{Projection, ProjectionError, SurfacePoint, map_on_cores};
 use crate::manifold::Pose6;
 use crate::part::Part;
 use crate::part::collide::PrismCollider;
@@ -141,44 +141,22 @@ impl ExactProjection {
             },
         }
     }
-
-    /// `f` of every query, on every core for batches worth it; in the queries' order.
-    fn each<I: Sync, T: Send>(&self, queries: &[I], f: impl Fn(&I) -> T + Sync) -> Vec<T> {
-        let threads = std::thread::available_parallelism()
-            .map_or(1, usize::from)
-            .min(queries.len() / PER_THREAD_MIN)
-            .max(1);
-        if threads == 1 {
-            return queries.iter().map(&f).collect();
-        }
-        let per = queries.len().div_ceil(threads);
-        let f = &f;
-        std::thread::scope(|scope| {
-            let parts: Vec<_> = queries
-                .chunks(per)
-                .map(|chunk| scope.spawn(move || chunk.iter().map(f).collect::<Vec<T>>()))
-                .collect();
-            parts
-                .into_iter()
-                .flat_map(|part| match part.join() {
-                    Ok(done) => done,
-                    Err(panic) => std::panic::resume_unwind(panic),
-                })
-                .collect()
-        })
-    }
 }
 
 impl Projection for ExactProjection {
     fn project(&self, queries: &[Pose6]) -> Result<Vec<Pose6>, ProjectionError> {
-        Ok(self.each(queries, |q| self.crossing(q, None).point))
+        Ok(map_on_cores(queries, PER_THREAD_MIN, |q| {
+            self.crossing(q, None).point
+        }))
     }
 
     fn project_onto_surface(
         &self,
         queries: &[Pose6],
     ) -> Result<Vec<SurfacePoint>, ProjectionError> {
-        Ok(self.each(queries, |q| self.surface_point(q, None)))
+        Ok(map_on_cores(queries, PER_THREAD_MIN, |q| {
+            self.surface_point(q, None)
+        }))
     }
 
     /// Starts each crossing's search near the previous one's (the bracket is checked, so
@@ -196,7 +174,9 @@ impl Projection for ExactProjection {
             .zip(previous)
             .map(|(q, p)| (*q, Self::parameter_of(q, &p.point)))
             .collect();
-        Ok(self.each(&hinted, |(q, hint)| self.surface_point(q, *hint)))
+        Ok(map_on_cores(&hinted, PER_THREAD_MIN, |(q, hint)| {
+            self.surface_point(q, *hint)
+        }))
     }
 
     fn name(&self) -> &'static str {

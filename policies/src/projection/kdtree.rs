@@ -4,7 +4,9 @@ use kiddo::{ImmutableKdTree, SquaredEuclidean};
 
 use nalgebra::Vector6;
 
-use super::{MetricScale, Projection, ProjectionError, SurfacePoint, extreme_eigenvector};
+use super::{
+    MetricScale, Projection, ProjectionError, SurfacePoint, extreme_eigenvector, map_on_cores,
+};
 use crate::manifold::Pose6;
 
 /// Samples a local plane is fitted to when the projection is asked for the surface.
@@ -99,39 +101,7 @@ impl KdProjection {
     /// [`Self::nearest_near`] of every query and its known manifold pose, on every core
     /// for large batches (the MLP's training targets); in the queries' order.
     pub fn nearest_all(&self, queries: &[(Pose6, Pose6)]) -> Vec<Pose6> {
-        const PER_THREAD_MIN: usize = 4096;
-        let threads = std::thread::available_parallelism()
-            .map_or(1, usize::from)
-            .min(queries.len() / PER_THREAD_MIN)
-            .max(1);
-        if threads == 1 {
-            return queries
-                .iter()
-                .map(|(q, k)| self.nearest_near(q, k))
-                .collect();
-        }
-        let per = queries.len().div_ceil(threads);
-        std::thread::scope(|scope| {
-            let parts: Vec<_> = queries
-                .chunks(per)
-                .map(|chunk| {
-                    scope.spawn(move || {
-                        chunk
-                            .iter()
-                            .map(|(q, k)| self.nearest_near(q, k))
-                            .collect::<Vec<_>>()
-                    })
-                })
-                .collect();
-            parts
-                .into_iter()
-                .flat_map(|part| match part.join() {
-                    Ok(found) => found,
-                    // A panic in `nearest` is a bug in kiddo; re-raise it here.
-                    Err(panic) => std::panic::resume_unwind(panic),
-                })
-                .collect()
-        })
+        map_on_cores(queries, 4096, |(q, k)| self.nearest_near(q, k))
     }
 
     pub fn len(&self) -> usize {

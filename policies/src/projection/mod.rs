@@ -138,6 +138,37 @@ pub trait Projection {
     fn name(&self) -> &'static str;
 }
 
+/// `f` of every item, split over the cores when there are at least `per_thread_min`
+/// items per thread; in the items' order. A panic in `f` is re-raised here.
+pub fn map_on_cores<I: Sync, T: Send>(
+    items: &[I],
+    per_thread_min: usize,
+    f: impl Fn(&I) -> T + Sync,
+) -> Vec<T> {
+    let threads = std::thread::available_parallelism()
+        .map_or(1, usize::from)
+        .min(items.len() / per_thread_min.max(1))
+        .max(1);
+    if threads == 1 {
+        return items.iter().map(&f).collect();
+    }
+    let per = items.len().div_ceil(threads);
+    let f = &f;
+    std::thread::scope(|scope| {
+        let parts: Vec<_> = items
+            .chunks(per)
+            .map(|chunk| scope.spawn(move || chunk.iter().map(f).collect::<Vec<T>>()))
+            .collect();
+        parts
+            .into_iter()
+            .flat_map(|part| match part.join() {
+                Ok(done) => done,
+                Err(panic) => std::panic::resume_unwind(panic),
+            })
+            .collect()
+    })
+}
+
 /// A projection onto the manifold with the manifold's unit normal there (pose
 /// coordinates).
 #[derive(Debug, Clone, Copy, PartialEq)]
