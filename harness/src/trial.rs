@@ -10,6 +10,7 @@ use policies::policy::{Belief, Finish, Policy};
 use policies::pose::{PoseVec, uniform_symmetric};
 use policies::projection::Projection;
 use policies::registration;
+use policies::search::Search;
 use policies::robot::{Robot, RobotError};
 use policies::session::{Limits, Session, Stop};
 use rand::SeedableRng;
@@ -108,13 +109,17 @@ pub fn policy_for<'a>(
     kind: PolicyKind,
     scenario: &'a Scenario,
     projection: Option<&'a dyn Projection>,
+    part: &'a Part,
     true_hole: Isometry3<f64>,
 ) -> Option<Box<dyn Policy + 'a>> {
     if kind.needs_projection(scenario.manifold_policy.collect.stage2_centre) && projection.is_none()
     {
         return None;
     }
-    let search = &scenario.search;
+    let search = Search {
+        params: &scenario.search,
+        part,
+    };
     Some(match kind {
         PolicyKind::Direct => Box::new(DirectPolicy {
             search,
@@ -177,7 +182,7 @@ pub fn run_trial(
         initial,
     );
     let mut belief = Belief::default();
-    let result = match policy_for(policy, scenario, projection, true_hole) {
+    let result = match policy_for(policy, scenario, projection, part, true_hole) {
         Some(runner) => runner.run(&mut session, &estimate, &mut belief),
         None => {
             record.reason = format!(
@@ -224,6 +229,15 @@ pub fn run_trial(
             record.engaged_depth_mm = Some(depth_mm);
             record.false_detection = depth_mm < scenario.search.engage_depth_mm / 2.0;
         }
+        record.probe = outcome.probe.as_ref().map(|p| reports::record::ProbeRecord {
+            face_touches: p.face_touches,
+            wall_contacts: p.wall_contacts,
+            fit_rms_mm: p.fit.map(|f| f.rms_mm),
+            fit_error: p
+                .hole_estimate
+                .map(|e| PoseVec::from_isometry(&(true_hole.inverse() * e)).0),
+            fit_trusted: p.trusted,
+        });
     }
     let depth_mm = -(true_hole.inverse() * session.state.peg).translation.z * 1e3;
     let full_mm = part.spec.depth_mm - scenario.success.depth_tolerance_mm;

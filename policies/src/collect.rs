@@ -221,7 +221,7 @@ pub fn register_timed(
 pub fn search_then_collect(
     session: &mut Session<'_>,
     hole_estimate: &Isometry3<f64>,
-    search: &crate::search::SearchParams,
+    search: &crate::search::Search<'_>,
     params: &CollectParams,
     projection: Option<&dyn Projection>,
     registration_params: &RegistrationParams,

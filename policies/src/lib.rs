@@ -8,6 +8,7 @@ pub mod part;
 pub mod policy;
 pub mod pose;
 pub mod primitives;
+pub mod prism_standin;
 pub mod projection;
 pub mod registration;
 pub mod robot;

@@ -13,11 +13,27 @@ use policies::policy::{Belief, Finish, Policy};
 use policies::pose::local_translation;
 use policies::primitives::{self, PushParams};
 use policies::projection::{Projection, ProjectionError};
-use policies::search::{self, SearchParams};
+use policies::part::{Part, PartKind, PartSpec};
+use policies::search::{self, Search, SearchKind, SearchParams};
 use policies::session::{Limits, Session, Stop};
 use policies::standin::{StandInHole, StandInRobot};
 
 const PERIOD_S: f64 = 0.004;
+
+/// The spiral search: the point-like stand-in has no part geometry for the probe search
+/// to trace (tests/probe_search.rs runs that against the prism stand-in).
+fn spiral() -> SearchParams {
+    SearchParams {
+        kind: SearchKind::Spiral,
+        ..SearchParams::default()
+    }
+}
+
+/// The part the policies are given (the spiral search does not look at it).
+fn gear() -> &'static Part {
+    static GEAR: std::sync::OnceLock<Part> = std::sync::OnceLock::new();
+    GEAR.get_or_init(|| Part::build(&PartSpec::builtin(PartKind::Gear, 0.3)).unwrap())
+}
 
 fn hole_at(x_mm: f64, y_mm: f64) -> StandInHole {
     StandInHole {
@@ -46,7 +62,7 @@ fn limits(jam_force_n: f64, time_limit_s: f64) -> Limits {
 
 /// A robot over `hole`, its tip 5 mm above the nominal mouth.
 fn robot(hole: StandInHole) -> StandInRobot {
-    StandInRobot::new(hole, SearchParams::default().start_pose(&nominal()))
+    StandInRobot::new(hole, spiral().start_pose(&nominal()))
 }
 
 fn session(robot: &mut StandInRobot, limits: Limits) -> Session<'_> {
@@ -132,7 +148,7 @@ fn the_search_finds_an_offset_hole_and_records_when() {
         let mut r = robot(hole.clone());
         let mut s = session(&mut r, limits(60.0, 60.0));
         let found =
-            search::reach_partial_insertion(&mut s, &nominal(), &SearchParams::default()).unwrap();
+            search::reach_partial_insertion(&mut s, &nominal(), &Search { params: &spiral(), part: gear() }).unwrap();
         assert!(found, "hole at ({x}, {y}) mm");
         let at = s.partial_insertion_at_s.unwrap();
         assert_eq!(at, s.time_s());
@@ -145,8 +161,8 @@ fn the_search_gives_up_on_a_hole_beyond_its_radius_within_its_budget() {
     let hole = hole_at(9.5, 0.0); // spiral turns back at 8 mm
     let mut r = robot(hole.clone());
     let mut s = session(&mut r, limits(60.0, 60.0));
-    let params = SearchParams::default();
-    let found = search::reach_partial_insertion(&mut s, &nominal(), &params).unwrap();
+    let params = spiral();
+    let found = search::reach_partial_insertion(&mut s, &nominal(), &Search { params: &params, part: gear() }).unwrap();
     assert!(!found);
     assert_eq!(s.partial_insertion_at_s, None);
     // Descent (about 0.5 s) plus the spiral's budget.
@@ -175,10 +191,10 @@ fn the_push_stops_when_the_peg_stalls_on_the_floor() {
 fn the_direct_policy_inserts_an_offset_hole_and_jams_on_a_low_limit() {
     // On the spiral's path (its radius is 2 mm at angle 0): the search finds it.
     let hole = hole_at(2.0, 0.0);
-    let search = SearchParams::default();
+    let search = spiral();
     let params = DirectParams::default();
     let policy = DirectPolicy {
-        search: &search,
+        search: Search { params: &search, part: gear() },
         params: &params,
     };
     let mut r = robot(hole.clone());
@@ -215,9 +231,9 @@ fn run_manifold(
     mut robot: StandInRobot,
     hole: &StandInHole,
 ) -> (Result<Finish, Stop>, Belief, Option<f64>, f64) {
-    let (search, params) = (SearchParams::default(), ManifoldPolicyParams::default());
+    let (search, params) = (spiral(), ManifoldPolicyParams::default());
     let policy = ManifoldPolicy {
-        search: &search,
+        search: Search { params: &search, part: gear() },
         params: &params,
         projection: &Identity,
     };
@@ -262,10 +278,10 @@ fn a_manifold_policy_that_senses_nothing_says_so() {
 fn an_unstable_robot_ends_the_policy_with_its_error() {
     let mut r = robot(hole_at(0.0, 0.0));
     r.unstable_from_s = Some(0.2);
-    let search = SearchParams::default();
+    let search = spiral();
     let params = DirectParams::default();
     let policy = DirectPolicy {
-        search: &search,
+        search: Search { params: &search, part: gear() },
         params: &params,
     };
     let mut s = session(&mut r, limits(60.0, 60.0));
@@ -286,10 +302,10 @@ fn registering_stage_two_alone_keeps_only_the_deep_observations() {
     let observed_depths = |stages: ObservedStages| {
         let mut r = robot(hole.clone());
         r.contact_threshold_n = 0.1;
-        let (search, mut params) = (SearchParams::default(), ManifoldPolicyParams::default());
+        let (search, mut params) = (spiral(), ManifoldPolicyParams::default());
         params.collect.observed_stages = stages;
         let policy = ManifoldPolicy {
-            search: &search,
+            search: Search { params: &search, part: gear() },
             params: &params,
             projection: &Identity,
         };

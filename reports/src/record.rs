@@ -108,6 +108,21 @@ pub struct TrialRecord {
     /// depth into the true hole: a detection the truth does not bear out.
     #[serde(default)]
     pub false_detection: bool,
+    /// The probe search (`search.kind: probe`): face touches and wall contacts it
+    /// measured, the residual of its mouth fit (mm), and the error of the hole pose it
+    /// fitted (true hole frame, mm and deg), when it got that far.
+    #[serde(default)]
+    pub probe: Option<ProbeRecord>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ProbeRecord {
+    pub face_touches: usize,
+    pub wall_contacts: usize,
+    pub fit_rms_mm: Option<f64>,
+    pub fit_error: Option<[f64; 6]>,
+    /// Whether the fit was trusted (residual below `search.probe.max_fit_rms_mm`).
+    pub fit_trusted: bool,
 }
 
 /// Share of `poses` (x, y, z mm, alpha, beta, gamma deg in the true hole frame) on the
@@ -189,6 +204,7 @@ impl TrialRecord {
             observations: 0,
             observation_sides: None,
             registration_from_truth_error: None,
+            probe: None,
             estimated: false,
             registration_iterations: 0,
             partial_insertion: false,

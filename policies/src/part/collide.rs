@@ -137,7 +137,7 @@ impl PrismCollider {
 /// The xy of the prism's part between the planes `z_min` and `z_max`: its corners inside
 /// the slab and its edges' crossings of the planes. `corners` is the bottom ring, then the
 /// top ring, as [`Prism::vertices`] orders them.
-fn projected_section(corners: &[Point3<f64>], z_min: f64, z_max: f64, out: &mut Vec<Point2>) {
+pub(crate) fn projected_section(corners: &[Point3<f64>], z_min: f64, z_max: f64, out: &mut Vec<Point2>) {
     out.clear();
     let n = corners.len() / 2;
     out.extend(
@@ -164,7 +164,7 @@ fn projected_section(corners: &[Point3<f64>], z_min: f64, z_max: f64, out: &mut 
 
 /// Andrew's monotone chain; `hull` gets the counter-clockwise hull of `points` (one point
 /// or two for degenerate input). Sorts `points`.
-fn convex_hull(points: &mut [Point2], hull: &mut Vec<Point2>) {
+pub(crate) fn convex_hull(points: &mut [Point2], hull: &mut Vec<Point2>) {
     hull.clear();
     points.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
     if points.len() < 3 {

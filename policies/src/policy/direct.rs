@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{Belief, Finish, Policy};
 use crate::primitives::{self, PushParams, WiggleParams};
-use crate::search::{self, SearchParams};
+use crate::search::{self, Search};
 use crate::session::{Session, Stop};
 
 /// Scenario section `direct`: what the baseline does after the shared search.
@@ -35,7 +35,7 @@ impl Default for DirectParams {
 
 #[derive(Debug, Clone, Copy)]
 pub struct DirectPolicy<'a> {
-    pub search: &'a SearchParams,
+    pub search: Search<'a>,
     pub params: &'a DirectParams,
 }
 
@@ -46,7 +46,7 @@ impl Policy for DirectPolicy<'_> {
         hole_estimate: &Isometry3<f64>,
         _belief: &mut Belief,
     ) -> Result<Finish, Stop> {
-        if !search::reach_partial_insertion(session, hole_estimate, self.search)? {
+        if !search::reach_partial_insertion(session, hole_estimate, &self.search)? {
             return Ok(Finish::SearchFailed);
         }
         let stiffness = self.params.insert_stiffness;

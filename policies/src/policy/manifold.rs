@@ -10,7 +10,7 @@ use crate::collect::{self, CollectParams};
 use crate::primitives::{self, PushParams};
 use crate::projection::Projection;
 use crate::registration::RegistrationParams;
-use crate::search::SearchParams;
+use crate::search::Search;
 use crate::session::{Session, Stop};
 
 /// Scenario section `manifold_policy`: what the method does after the shared search.
@@ -38,7 +38,7 @@ impl Default for ManifoldPolicyParams {
 
 #[derive(Debug, Clone, Copy)]
 pub struct ManifoldPolicy<'a> {
-    pub search: &'a SearchParams,
+    pub search: Search<'a>,
     pub params: &'a ManifoldPolicyParams,
     /// The projection onto the contact manifold (kd-tree or MLP).
     pub projection: &'a dyn Projection,
@@ -54,7 +54,7 @@ impl Policy for ManifoldPolicy<'_> {
         let Some(collection) = collect::search_then_collect(
             session,
             hole_estimate,
-            self.search,
+            &self.search,
             &self.params.collect,
             Some(self.projection),
             &self.params.registration,

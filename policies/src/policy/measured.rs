@@ -10,14 +10,14 @@ use super::manifold::ManifoldPolicyParams;
 use super::{Belief, Finish, Policy};
 use crate::collect;
 use crate::primitives;
-use crate::search::SearchParams;
+use crate::search::Search;
 use crate::session::{Session, Stop};
 
 /// Its settings are the manifold policy's (`manifold_policy`), so the two differ only in
 /// the estimate.
 #[derive(Debug, Clone, Copy)]
 pub struct MeasuredPolicy<'a> {
-    pub search: &'a SearchParams,
+    pub search: Search<'a>,
     pub params: &'a ManifoldPolicyParams,
     /// Needed only when the collection's stage 2 centres on a registration
     /// (`manifold_policy.collect.stage2_centre: registered`).
@@ -34,7 +34,7 @@ impl Policy for MeasuredPolicy<'_> {
         let Some(collection) = collect::search_then_collect(
             session,
             hole_estimate,
-            self.search,
+            &self.search,
             &self.params.collect,
             self.projection,
             &self.params.registration,

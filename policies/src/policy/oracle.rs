@@ -13,12 +13,12 @@ use super::manifold::ManifoldPolicyParams;
 use super::{Belief, Finish, Policy};
 use crate::collect;
 use crate::primitives;
-use crate::search::SearchParams;
+use crate::search::Search;
 use crate::session::{Session, Stop};
 
 #[derive(Debug, Clone, Copy)]
 pub struct OraclePolicy<'a> {
-    pub search: &'a SearchParams,
+    pub search: Search<'a>,
     pub params: &'a ManifoldPolicyParams,
     /// Needed only when the collection's stage 2 centres on a registration
     /// (`manifold_policy.collect.stage2_centre: registered`).
@@ -39,7 +39,7 @@ impl Policy for OraclePolicy<'_> {
         let collected = collect::search_then_collect(
             session,
             hole_estimate,
-            self.search,
+            &self.search,
             &self.params.collect,
             self.projection,
             &self.params.registration,

@@ -9,9 +9,13 @@
 
 use std::f64::consts::TAU;
 
+pub mod mouth;
+pub mod probe;
+
 use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};
 
+use crate::part::Part;
 use crate::pose::local_translation;
 use crate::primitives::{self, measured_rel};
 use crate::session::{Session, Stop};
@@ -20,6 +24,8 @@ use crate::session::{Session, Stop};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SearchParams {
+    /// Which search runs: the probe search ([`probe`]) or the spiral alone.
+    pub kind: SearchKind,
     /// Height of the tip above the estimated mouth at the start of a trial.
     pub approach_height_mm: f64,
     pub approach_speed_mm_s: f64,
@@ -43,11 +49,31 @@ pub struct SearchParams {
     /// The search succeeds once the tip is this far below the mouth (task frame).
     pub engage_depth_mm: f64,
     pub max_time_s: f64,
+    /// The probe search's settings (`kind: probe`).
+    pub probe: probe::ProbeParams,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SearchKind {
+    /// Measure the face, trace the mouth with a corner of the tilted peg, fit the hole
+    /// pose to the traces, insert there ([`probe`]).
+    Probe,
+    /// Descend and spiral with oscillating tilt and yaw until the peg drops in.
+    Spiral,
+}
+
+/// A search as a policy runs it: its settings and the part it looks for.
+#[derive(Debug, Clone, Copy)]
+pub struct Search<'a> {
+    pub params: &'a SearchParams,
+    pub part: &'a Part,
 }
 
 impl Default for SearchParams {
     fn default() -> Self {
         Self {
+            kind: SearchKind::Probe,
             approach_height_mm: 5.0,
             approach_speed_mm_s: 10.0,
             stiffness: [1000.0, 1000.0, 1000.0, 30.0, 30.0, 30.0],
@@ -58,7 +84,8 @@ impl Default for SearchParams {
             tilt_amplitude_deg: [2.0, 2.0, 6.5],
             tilt_frequency_hz: [0.9, 1.3, 0.7],
             engage_depth_mm: 1.0,
-            max_time_s: 20.0,
+            max_time_s: 45.0,
+            probe: probe::ProbeParams::default(),
         }
     }
 }
@@ -71,7 +98,7 @@ impl SearchParams {
 }
 
 /// How the search went, for the trial's record.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct SearchOutcome {
     /// Sim time the search took: to the partial insertion, or until it gave up, s.
     pub duration_s: f64,
@@ -79,6 +106,8 @@ pub struct SearchOutcome {
     /// checks it against the true hole (a false detection is one the truth does not bear
     /// out).
     pub engaged_at: Option<Isometry3<f64>>,
+    /// What the probe search measured, when it ran.
+    pub probe: Option<probe::ProbeReport>,
 }
 
 /// Approach and search for a partial insertion; records how it went in `session.search`
@@ -87,13 +116,25 @@ pub struct SearchOutcome {
 pub fn reach_partial_insertion(
     session: &mut Session<'_>,
     hole_estimate: &Isometry3<f64>,
-    params: &SearchParams,
+    search: &Search<'_>,
 ) -> Result<bool, Stop> {
     let started = session.time_s();
-    let reached = search(session, hole_estimate, params)?;
+    let params = search.params;
+    let mut probe_report = None;
+    let reached = match params.kind {
+        SearchKind::Spiral => spiral_from_above(session, hole_estimate, params)?,
+        SearchKind::Probe => {
+            let mut report = probe::ProbeReport::default();
+            let reached =
+                probe::probe_search(session, hole_estimate, params, search.part, &mut report);
+            probe_report = Some(report);
+            reached?
+        }
+    };
     session.search = Some(SearchOutcome {
         duration_s: session.time_s() - started,
         engaged_at: reached.then_some(session.state.peg),
+        probe: probe_report,
     });
     if reached {
         session.partial_insertion_at_s = Some(session.time_s());
@@ -101,7 +142,8 @@ pub fn reach_partial_insertion(
     Ok(reached)
 }
 
-fn search(
+/// Descends onto the estimated mouth, then spirals (the `spiral` search).
+fn spiral_from_above(
     session: &mut Session<'_>,
     hole_estimate: &Isometry3<f64>,
     params: &SearchParams,

@@ -1,0 +1,615 @@
+//! The hole's mouth in the plane of the block's top face, for the probe search
+//! ([`super::probe`]): which part of the peg is below that face at a measured pose, how
+//! far it is from the mouth's walls for a given hole pose in the face, and the hole pose
+//! that best explains a set of such poses, some touching the walls and some free.
+//!
+//! The walls are vertical prisms below the face (z = 0 in the face frame), so a peg whose
+//! part below the face is shallower than the hole touches them exactly when the
+//! xy-projection of that part meets the block's cross-section outside the hole outline
+//! (the argument of [`crate::part::collide`]). The projection is a set of convex hulls,
+//! one per peg piece, computed once per observation in the face frame; a candidate hole
+//! pose `(x, y, yaw)` in the face only moves the outline. All lengths are mm.
+
+use nalgebra::{Isometry3, Point3, Vector3};
+
+use crate::part::Part;
+use crate::part::collide::{convex_hull, projected_section};
+use crate::part::profile::{Point2, contains};
+use crate::part::solid::Prism;
+
+/// The peg's part below the top face at one pose, projected onto the face (face frame).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Section {
+    hulls: Vec<Vec<Point2>>,
+}
+
+impl Section {
+    pub fn is_empty(&self) -> bool {
+        self.hulls.is_empty()
+    }
+}
+
+/// One pose of the probe, as the fit reads it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MouthObservation {
+    pub section: Section,
+    /// Pressed against a wall (clearance zero), or moving freely (clearance at least zero).
+    pub touching: bool,
+}
+
+/// A hole pose in the face frame: x, y (mm) and yaw (deg) about the face normal.
+pub type FacePose = [f64; 3];
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MouthFit {
+    pub hole_in_face: FacePose,
+    /// Root mean square of the residuals at the fit, mm.
+    pub rms_mm: f64,
+    /// Candidate poses evaluated (grid and refinement).
+    pub evaluations: usize,
+    /// Touching observations left out as outliers.
+    pub dropped: usize,
+    /// The best distinct other minimum and its residual (mm): when that is as small as
+    /// the best's, the observations do not tell the two apart.
+    pub runner_up: Option<(FacePose, f64)>,
+}
+
+impl MouthFit {
+    /// Whether another pose explains the observations about as well (within `rms_mm`).
+    pub fn ambiguous(&self, rms_mm: f64) -> bool {
+        self.runner_up.is_some_and(|(_, rms)| rms <= rms_mm)
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct MouthModel {
+    peg: Vec<Prism>,
+    /// The hole's cross-section, hole frame, counter-clockwise.
+    outline: Vec<Point2>,
+    depth_mm: f64,
+}
+
+impl MouthModel {
+    pub fn new(part: &Part) -> Self {
+        Self {
+            peg: part.peg_prisms(),
+            outline: part.hole_outline.vertices().to_vec(),
+            depth_mm: part.spec.depth_mm,
+        }
+    }
+
+    /// The part of the peg at `peg_in_face` (peg frame in the face frame, mm) below the
+    /// face and above the hole's floor, projected onto the face.
+    pub fn section(&self, peg_in_face: &Isometry3<f64>) -> Section {
+        let mut hulls = Vec::new();
+        let mut points = Vec::new();
+        for prism in &self.peg {
+            let corners: Vec<Point3<f64>> = [prism.z_min, prism.z_max]
+                .into_iter()
+                .flat_map(|z| {
+                    prism
+                        .outline
+                        .iter()
+                        .map(move |p| peg_in_face * Point3::new(p[0], p[1], z))
+                })
+                .collect();
+            projected_section(&corners, -self.depth_mm, 0.0, &mut points);
+            if points.is_empty() {
+                continue;
+            }
+            let mut hull = Vec::new();
+            convex_hull(&mut points, &mut hull);
+            hulls.push(hull);
+        }
+        Section { hulls }
+    }
+
+    /// The hole outline placed at `hole` in the face frame.
+    fn placed_outline(&self, hole: &FacePose) -> Vec<Point2> {
+        let (s, c) = hole[2].to_radians().sin_cos();
+        self.outline
+            .iter()
+            .map(|p| [hole[0] + c * p[0] - s * p[1], hole[1] + s * p[0] + c * p[1]])
+            .collect()
+    }
+
+    /// How far the section is from the walls with the hole at `hole` (face frame): the
+    /// gap when it lies inside the outline, minus the depth of the deepest vertex when it
+    /// overlaps them (a vertex-edge measure: the closest features of two polygons are a
+    /// vertex of one and an edge of the other). An empty section is free (infinity).
+    pub fn clearance(&self, section: &Section, hole: &FacePose) -> f64 {
+        clearance_to(&self.placed_outline(hole), section)
+    }
+
+    /// Sum of squared residuals: a touching observation's clearance, a free one's
+    /// overlap (free ones only when `with_free`).
+    fn cost(&self, observations: &[MouthObservation], hole: &FacePose, with_free: bool) -> f64 {
+        let outline = self.placed_outline(hole);
+        observations
+            .iter()
+            .filter(|o| with_free || o.touching)
+            .map(|o| {
+                let c = clearance_to(&outline, &o.section);
+                let r = if o.touching { c } else { c.min(0.0) };
+                if r.is_finite() { r * r } else { 0.0 }
+            })
+            .sum()
+    }
+
+    /// The hole pose in the face that explains `observations` best, searched over
+    /// `start ± half_range` on a grid of `step` (mm, mm, deg) against the touching ones,
+    /// the best few grid points refined by Nelder-Mead against all.
+    pub fn fit(
+        &self,
+        observations: &[MouthObservation],
+        start: FacePose,
+        half_range: FacePose,
+        step: FacePose,
+    ) -> MouthFit {
+        let counts: [usize; 3] = std::array::from_fn(|k| {
+            if step[k] > 0.0 {
+                (half_range[k] / step[k]).floor() as usize
+            } else {
+                0
+            }
+        });
+        let mut grid: Vec<(f64, FacePose)> = Vec::new();
+        let axis = |k: usize, i: usize| start[k] + (i as f64 - counts[k] as f64) * step[k];
+        for i in 0..=2 * counts[0] {
+            for j in 0..=2 * counts[1] {
+                for l in 0..=2 * counts[2] {
+                    let pose = [axis(0, i), axis(1, j), axis(2, l)];
+                    grid.push((self.cost(observations, &pose, false), pose));
+                }
+            }
+        }
+        let mut evaluations = grid.len();
+        grid.sort_by(|a, b| a.0.total_cmp(&b.0));
+        // Seeds from distinct basins: a grid point within two steps of a better seed is
+        // the same basin.
+        let mut seeds: Vec<FacePose> = Vec::new();
+        for (_, pose) in &grid {
+            if seeds.len() == REFINED_SEEDS {
+                break;
+            }
+            let near = |s: &FacePose| (0..3).all(|k| (s[k] - pose[k]).abs() <= 2.0 * step[k] + 1e-9);
+            if !seeds.iter().any(near) {
+                seeds.push(*pose);
+            }
+        }
+        let mut refined: Vec<(f64, FacePose)> = Vec::new();
+        for seed in &seeds {
+            let (cost, pose, used) =
+                nelder_mead(|p| self.cost(observations, p, true), *seed, step, REFINE_TOLERANCE);
+            evaluations += used;
+            refined.push((cost, pose));
+        }
+        refined.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut best = refined.first().copied().unwrap_or((f64::INFINITY, start));
+        // The best other explanation: a minimum away from the best by more than
+        // `DISTINCT` (mm, mm, deg) in some coordinate.
+        let runner_up = refined
+            .iter()
+            .find(|(_, pose)| (0..3).any(|k| (pose[k] - best.1[k]).abs() > DISTINCT[k]))
+            .map(|(_, pose)| *pose);
+        // Outliers (a contact the walls cannot explain: the peg caught on something the
+        // model leaves out) are dropped one at a time, worst first, and the rest refitted.
+        let mut kept: Vec<MouthObservation> = observations.to_vec();
+        let mut dropped = 0;
+        let touching_total = observations.iter().filter(|o| o.touching).count();
+        loop {
+            let residuals: Vec<(usize, f64)> = kept
+                .iter()
+                .enumerate()
+                .filter(|(_, o)| o.touching)
+                .map(|(i, o)| (i, self.clearance(&o.section, &best.1)))
+                .filter(|(_, c)| c.is_finite())
+                .collect();
+            let n = residuals.len().max(1) as f64;
+            let Some(&(worst, c)) = residuals.iter().max_by(|a, b| a.1.abs().total_cmp(&b.1.abs())) else {
+                break;
+            };
+            let rest = (residuals.iter().map(|r| r.1 * r.1).sum::<f64>() - c * c) / (n - 1.0).max(1.0);
+            let limit = (OUTLIER_FACTOR * rest.sqrt()).max(OUTLIER_MIN_MM);
+            if c.abs() <= limit || (dropped + 1) as f64 > MAX_DROPPED_SHARE * touching_total as f64 {
+                break;
+            }
+            kept.remove(worst);
+            dropped += 1;
+            let (cost, pose, used) =
+                nelder_mead(|p| self.cost(&kept, p, true), best.1, step, REFINE_TOLERANCE);
+            evaluations += used;
+            best = (cost, pose);
+        }
+        let touching = kept.iter().filter(|o| o.touching).count().max(1);
+        let rms = |pose: &FacePose| (self.cost(&kept, pose, true) / touching as f64).sqrt();
+        MouthFit {
+            hole_in_face: best.1,
+            rms_mm: rms(&best.1),
+            runner_up: runner_up.map(|pose| (pose, rms(&pose))),
+            evaluations,
+            dropped,
+        }
+    }
+}
+
+/// The peg's corner to trace with when tilted towards a direction within `window_deg` of
+/// `around_deg` (peg frame): the direction, in whole degrees, whose lowest corner has the
+/// nearest other vertices within `cap_mm` of it along the direction closest (a sharp,
+/// lone corner), the first on ties. Returns the direction and the corner (mm).
+pub fn stylus(profile: &[Point2], cap_mm: f64, around_deg: f64, window_deg: f64) -> (Vector3<f64>, Point2) {
+    let mut best: Option<(f64, Vector3<f64>, Point2)> = None;
+    let steps = (2.0 * window_deg).round().max(0.0) as usize;
+    for step in 0..=steps {
+        let a = (around_deg - window_deg + step as f64).to_radians();
+        let d = [a.cos(), a.sin()];
+        let along = |v: &Point2| v[0] * d[0] + v[1] * d[1];
+        let (corner, reach) = profile
+            .iter()
+            .map(|v| (*v, along(v)))
+            .fold(([0.0, 0.0], f64::NEG_INFINITY), |b, c| if c.1 > b.1 { c } else { b });
+        // The cap's spread: how far the vertices within the cap lie from the corner.
+        let spread = profile
+            .iter()
+            .filter(|v| along(v) > reach - cap_mm)
+            .map(|v| (v[0] - corner[0]).hypot(v[1] - corner[1]))
+            .fold(0.0, f64::max);
+        if best.as_ref().is_none_or(|b| spread < b.0 - 1e-9) {
+            best = Some((spread, Vector3::new(d[0], d[1], 0.0), corner));
+        }
+    }
+    let (_, d, corner) = best.unwrap_or((0.0, Vector3::x(), [0.0, 0.0]));
+    (d, corner)
+}
+
+/// The cap spread of the corner leading towards `degrees` (see [`stylus`]).
+fn cap_spread(profile: &[Point2], cap_mm: f64, degrees: f64) -> f64 {
+    let a = degrees.to_radians();
+    let along = |v: &Point2| v[0] * a.cos() + v[1] * a.sin();
+    let Some(corner) = profile.iter().max_by(|p, q| along(p).total_cmp(&along(q))) else {
+        return 0.0;
+    };
+    let reach = along(corner);
+    profile
+        .iter()
+        .filter(|v| along(v) > reach - cap_mm)
+        .map(|v| (v[0] - corner[0]).hypot(v[1] - corner[1]))
+        .fold(0.0, f64::max)
+}
+
+/// Trace directions for a part, as two sets of four at right angles (deg, peg frame):
+/// the rotation of the set whose leading corners are sharpest (the worst cap spread
+/// smallest), and the best one at least 20 deg from it, for when the first leaves the
+/// fit ambiguous.
+pub fn trace_directions(profile: &[Point2], cap_mm: f64) -> (Vec<f64>, Vec<f64>) {
+    let set = |offset: f64| -> Vec<f64> { (0..4).map(|k| offset + 90.0 * f64::from(k)).collect() };
+    let worst = |offset: f64| {
+        set(offset)
+            .into_iter()
+            .map(|d| cap_spread(profile, cap_mm, d))
+            .fold(0.0, f64::max)
+    };
+    let mut offsets: Vec<(f64, f64)> = (0..90).map(|o| (worst(f64::from(o)), f64::from(o))).collect();
+    offsets.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    let first = offsets[0].1;
+    let apart = |o: f64| {
+        let d = (o - first).rem_euclid(90.0);
+        d.min(90.0 - d) >= 20.0
+    };
+    let second = offsets.iter().find(|(_, o)| apart(*o)).map_or(first + 45.0, |(_, o)| *o);
+    (set(first), set(second))
+}
+
+/// Grid points refined: the cost has local minima a grid step apart where a contact can
+/// be explained by a neighbouring wall.
+const REFINED_SEEDS: usize = 6;
+/// Minima farther apart than this (mm, mm, deg) are distinct explanations.
+const DISTINCT: FacePose = [0.2, 0.2, 0.5];
+/// A touching observation is an outlier when its residual exceeds this many times the
+/// others' root mean square, and this much (mm) ...
+const OUTLIER_FACTOR: f64 = 4.0;
+const OUTLIER_MIN_MM: f64 = 0.02;
+/// ... and at most this share of them is dropped.
+const MAX_DROPPED_SHARE: f64 = 0.25;
+/// Refinement stops when the simplex's costs agree to this (mm squared).
+const REFINE_TOLERANCE: f64 = 1e-12;
+
+/// Clearances beyond this (mm) are not resolved: they count as this much, with their
+/// sign. A wall farther than this from every section vertex is not looked at, which keeps
+/// a candidate pose's cost to the few walls near each observation.
+const NEAR_MM: f64 = 2.0;
+
+fn clearance_to(outline: &[Point2], section: &Section) -> f64 {
+    let n = outline.len();
+    let mut least = f64::INFINITY;
+    let mut near: Vec<usize> = Vec::with_capacity(32);
+    for hull in &section.hulls {
+        let (mut lo, mut hi) = hull_bounds(hull);
+        for k in 0..2 {
+            lo[k] -= NEAR_MM;
+            hi[k] += NEAR_MM;
+        }
+        near.clear();
+        near.extend((0..n).filter(|&i| {
+            let (a, b) = (outline[i], outline[(i + 1) % n]);
+            a[0].max(b[0]) >= lo[0]
+                && a[0].min(b[0]) <= hi[0]
+                && a[1].max(b[1]) >= lo[1]
+                && a[1].min(b[1]) <= hi[1]
+        }));
+        for v in hull {
+            least = least.min(signed_gap(outline, &near, *v));
+        }
+        // A corner of the walls poking into the hull (the section can straddle it with
+        // every vertex inside the outline).
+        for &i in &near {
+            let u = outline[i];
+            if u[0] < lo[0] || u[0] > hi[0] || u[1] < lo[1] || u[1] > hi[1] {
+                continue;
+            }
+            let d = distance_to_boundary(hull, u).min(NEAR_MM);
+            least = least.min(if inside_convex(hull, u) { -d } else { d });
+        }
+        // A wall crossed with no vertex of either inside the other (a hull across a
+        // tooth): deep, whatever the vertices say.
+        if least > 0.0 && crosses(hull, outline, &near) {
+            least = -NEAR_MM;
+        }
+    }
+    least
+}
+
+/// Whether an edge of `hull` properly crosses one of the outline's edges `near`.
+fn crosses(hull: &[Point2], outline: &[Point2], near: &[usize]) -> bool {
+    let (m, n) = (hull.len(), outline.len());
+    let side = |a: Point2, b: Point2, p: Point2| (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]);
+    (0..m).any(|j| {
+        let (a, b) = (hull[j], hull[(j + 1) % m]);
+        near.iter().any(|&i| {
+            let (c, d) = (outline[i], outline[(i + 1) % n]);
+            side(a, b, c) * side(a, b, d) < 0.0 && side(c, d, a) * side(c, d, b) < 0.0
+        })
+    })
+}
+
+fn hull_bounds(hull: &[Point2]) -> (Point2, Point2) {
+    hull.iter().fold(
+        ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]),
+        |(lo, hi), p| ([lo[0].min(p[0]), lo[1].min(p[1])], [hi[0].max(p[0]), hi[1].max(p[1])]),
+    )
+}
+
+/// Distance from `p` to the outline's boundary, positive inside the outline, looking only
+/// at the edges `near` (indices of their first vertex): beyond [`NEAR_MM`] it is
+/// `NEAR_MM` with the sign of a full inside test. Near the boundary the sign is the
+/// nearest edge's side; at a vertex, outside means outside either edge of a convex
+/// vertex, or both edges of a reflex one (the outline is counter-clockwise).
+fn signed_gap(outline: &[Point2], near: &[usize], p: Point2) -> f64 {
+    let n = outline.len();
+    let mut best = (f64::INFINITY, 0usize, 0.0);
+    for &i in near {
+        let (a, b) = (outline[i], outline[(i + 1) % n]);
+        let (d, s) = segment_distance_at(a, b, p);
+        if d < best.0 {
+            best = (d, i, s);
+        }
+    }
+    let (d, i, s) = best;
+    if d >= NEAR_MM {
+        return if contains(outline, p) { NEAR_MM } else { -NEAR_MM };
+    }
+    let right_of = |j: usize| {
+        let (a, b) = (outline[j % n], outline[(j + 1) % n]);
+        (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]) < 0.0
+    };
+    let outside = if s > 0.0 && s < 1.0 {
+        right_of(i)
+    } else {
+        // The nearest point is vertex `v`, between edges `v - 1` and `v`.
+        let v = if s <= 0.0 { i } else { (i + 1) % n };
+        let (before, after) = ((v + n - 1) % n, v);
+        let (a, o, b) = (outline[before], outline[v], outline[(v + 1) % n]);
+        let convex = (o[0] - a[0]) * (b[1] - o[1]) - (o[1] - a[1]) * (b[0] - o[0]) > 0.0;
+        if convex {
+            right_of(before) || right_of(after)
+        } else {
+            right_of(before) && right_of(after)
+        }
+    };
+    if outside { -d } else { d }
+}
+
+fn distance_to_boundary(polygon: &[Point2], p: Point2) -> f64 {
+    let n = polygon.len();
+    (0..n)
+        .map(|i| segment_distance(polygon[i], polygon[(i + 1) % n], p))
+        .fold(f64::INFINITY, f64::min)
+}
+
+fn segment_distance(a: Point2, b: Point2, p: Point2) -> f64 {
+    segment_distance_at(a, b, p).0
+}
+
+/// Distance from `p` to the segment `a b`, and the parameter of its nearest point.
+fn segment_distance_at(a: Point2, b: Point2, p: Point2) -> (f64, f64) {
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let len2 = dx * dx + dy * dy;
+    let s = if len2 > 0.0 {
+        (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    ((p[0] - a[0] - s * dx).hypot(p[1] - a[1] - s * dy), s)
+}
+
+/// Inside (or on) a counter-clockwise convex polygon.
+fn inside_convex(hull: &[Point2], p: Point2) -> bool {
+    let n = hull.len();
+    n >= 3
+        && (0..n).all(|i| {
+            let (a, b) = (hull[i], hull[(i + 1) % n]);
+            (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]) >= 0.0
+        })
+}
+
+/// Minimises `f` from `start` with an initial simplex of `scale` per coordinate; returns
+/// the cost, the point and the evaluations used.
+fn nelder_mead(
+    f: impl Fn(&FacePose) -> f64,
+    start: FacePose,
+    scale: FacePose,
+    tolerance: f64,
+) -> (f64, FacePose, usize) {
+    const MAX_EVALUATIONS: usize = 600;
+    let mut simplex: Vec<(f64, FacePose)> = (0..4)
+        .map(|k| {
+            let mut p = start;
+            if k > 0 {
+                p[k - 1] += scale[k - 1] * 0.5;
+            }
+            (f(&p), p)
+        })
+        .collect();
+    let mut used = 4;
+    let towards = |a: &FacePose, b: &FacePose, t: f64| -> FacePose {
+        std::array::from_fn(|i| a[i] + t * (b[i] - a[i]))
+    };
+    while used < MAX_EVALUATIONS {
+        simplex.sort_by(|a, b| a.0.total_cmp(&b.0));
+        if simplex[3].0 - simplex[0].0 <= tolerance {
+            break;
+        }
+        let centroid: FacePose =
+            std::array::from_fn(|i| (simplex[0].1[i] + simplex[1].1[i] + simplex[2].1[i]) / 3.0);
+        let worst = simplex[3];
+        let reflected = towards(&centroid, &worst.1, -1.0);
+        let fr = f(&reflected);
+        used += 1;
+        if fr < simplex[0].0 {
+            let expanded = towards(&centroid, &worst.1, -2.0);
+            let fe = f(&expanded);
+            used += 1;
+            simplex[3] = if fe < fr { (fe, expanded) } else { (fr, reflected) };
+        } else if fr < simplex[2].0 {
+            simplex[3] = (fr, reflected);
+        } else {
+            let contracted = towards(&centroid, &worst.1, 0.5);
+            let fc = f(&contracted);
+            used += 1;
+            if fc < worst.0 {
+                simplex[3] = (fc, contracted);
+            } else {
+                let best = simplex[0].1;
+                for vertex in simplex.iter_mut().skip(1) {
+                    let p = towards(&best, &vertex.1, 0.5);
+                    *vertex = (f(&p), p);
+                    used += 1;
+                }
+            }
+        }
+    }
+    simplex.sort_by(|a, b| a.0.total_cmp(&b.0));
+    (simplex[0].0, simplex[0].1, used)
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+
+    use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    use super::*;
+    use crate::part::collide::PrismCollider;
+    use crate::part::{PartKind, PartSpec};
+
+    fn part(kind: PartKind, clearance_mm: f64) -> Part {
+        Part::build(&PartSpec::builtin(kind, clearance_mm)).unwrap()
+    }
+
+    /// A tilted peg whose lowest corner is near the mouth's edge, at a random place.
+    fn peg_near_the_mouth(rng: &mut ChaCha8Rng) -> Isometry3<f64> {
+        let tilt = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), rng.random_range(0.25..0.4))
+            * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), rng.random_range(-0.1..0.1));
+        let corner = tilt * Vector3::new(13.0, 0.0, 0.0);
+        let at = Vector3::new(rng.random_range(-15.0..15.0), rng.random_range(-15.0..15.0), rng.random_range(-1.5..0.5));
+        Isometry3::from_parts(Translation3::from(at - corner), tilt)
+    }
+
+    /// The 2-D clearance agrees in sign with the exact 3-D collider (an independent
+    /// implementation), for the hole at a pose in the face, on every built-in part.
+    #[test]
+    fn the_clearance_says_what_the_collider_says() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        for (kind, clearance) in [(PartKind::Cross, 0.1), (PartKind::Gear, 0.3), (PartKind::Extrusion, 1.0)] {
+            let part = part(kind, clearance);
+            let model = MouthModel::new(&part);
+            let collider = PrismCollider::for_part(&part);
+            let hole: FacePose = [0.7, -1.3, 2.5];
+            let hole_iso = Isometry3::from_parts(
+                Translation3::new(hole[0], hole[1], 0.0),
+                UnitQuaternion::from_axis_angle(&Vector3::z_axis(), hole[2].to_radians()),
+            );
+            let (mut free, mut touching, mut decided) = (0, 0, 0);
+            for _ in 0..3000 {
+                let peg_in_face = peg_near_the_mouth(&mut rng);
+                let section = model.section(&peg_in_face);
+                if section.is_empty() {
+                    continue;
+                }
+                let c = model.clearance(&section, &hole);
+                if c.abs() < 1e-6 {
+                    continue; // touching to rounding: either answer is right
+                }
+                let hit = collider.intersects(&(hole_iso.inverse() * peg_in_face));
+                assert_eq!(hit, c < 0.0, "{kind:?}: clearance {c} but collider says {hit}");
+                decided += 1;
+                if hit { touching += 1 } else { free += 1 }
+            }
+            // Both answers occur, so the check is not one-sided.
+            assert!(free > 50 && touching > 50 && decided > 1000, "{kind:?}: {free} free, {touching} touching");
+        }
+    }
+
+    /// Poses found touching the exact walls (bisection with the collider along random
+    /// moves) give back the hole pose they were made with.
+    #[test]
+    fn the_fit_recovers_the_hole_from_exact_contacts() {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        for (kind, clearance) in [(PartKind::Cross, 0.1), (PartKind::Gear, 0.3), (PartKind::Extrusion, 1.0)] {
+            let part = part(kind, clearance);
+            let model = MouthModel::new(&part);
+            let collider = PrismCollider::for_part(&part);
+            let truth: FacePose = [rng.random_range(-4.0..4.0), rng.random_range(-4.0..4.0), rng.random_range(-4.0..4.0)];
+            let hole_iso = Isometry3::from_parts(
+                Translation3::new(truth[0], truth[1], 0.0),
+                UnitQuaternion::from_axis_angle(&Vector3::z_axis(), truth[2].to_radians()),
+            );
+            let mut observations = Vec::new();
+            let (direction, corner) = stylus(part.profile.vertices(), 2.0, 0.0, 180.0);
+            let axis = nalgebra::Unit::new_normalize(Vector3::z().cross(&direction));
+            let tilt = UnitQuaternion::from_axis_angle(&axis, 0.35);
+            let corner = tilt * Vector3::new(corner[0], corner[1], 0.0);
+            for k in 0..12 {
+                // From the mouth's centre outwards until the peg meets a wall.
+                let a = f64::from(k) * 30f64.to_radians();
+                let direction = Vector3::new(a.cos(), a.sin(), 0.0);
+                let start = hole_iso * nalgebra::Point3::new(0.0, 0.0, -0.6);
+                let at = |s: f64| Isometry3::from_parts(Translation3::from(start.coords + direction * s - corner), tilt);
+                let (mut lo, mut hi) = (0.0, 30.0);
+                assert!(!collider.intersects(&(hole_iso.inverse() * at(lo))));
+                for _ in 0..50 {
+                    let mid = 0.5 * (lo + hi);
+                    if collider.intersects(&(hole_iso.inverse() * at(mid))) { hi = mid } else { lo = mid }
+                }
+                observations.push(MouthObservation { section: model.section(&at(lo)), touching: true });
+            }
+            let fit = model.fit(&observations, [0.0; 3], [7.0, 7.0, 7.0], [0.5, 0.5, 1.0]);
+            let [x, y, yaw] = fit.hole_in_face;
+            assert!((x - truth[0]).abs() < 0.01 && (y - truth[1]).abs() < 0.01, "{kind:?}: {fit:?} vs {truth:?}");
+            assert!((yaw - truth[2]).abs() < 0.05, "{kind:?}: {fit:?} vs {truth:?}");
+            assert!(fit.rms_mm < 0.005, "{kind:?}: {fit:?}");
+        }
+    }
+}

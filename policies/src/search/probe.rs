@@ -1,0 +1,673 @@
+//! The probe search: measure the block's top face, trace the mouth with one corner of the
+//! tilted peg, fit the hole pose to the traced walls, then insert there.
+//!
+//! 1. **Face.** With the peg tilted by `tilt_deg`, its lowest point is one corner of its
+//!    end face; that corner touches the top face at points around the hole (beyond the
+//!    outline by `touch_margin_mm`, so never over the mouth). The same body point touches
+//!    each time, so the touches give the face's plane: the hole's tilt and the mouth's
+//!    height, to the touches' precision (about 0.02 mm over 40 mm), whatever the error.
+//! 2. **Traces.** Tilted against that plane, the chosen corner (a sharp one: the stylus)
+//!    dips `dip_depth_mm` below the face at the estimated centre; every other point of
+//!    the peg stays above the face. Held at that depth, the stylus moves out along each of
+//!    `directions_deg` until the sensed force in the face marks a wall, backs off, and
+//!    moves sideways both ways to the next walls. The measured peg pose at each wall is an
+//!    observation; poses sampled on the way are free ones.
+//! 3. **Fit.** [`MouthModel::fit`]: the hole's x, y and yaw in the face for which every
+//!    traced pose touches (and no free one overlaps) the walls.
+//! 4. **Insert.** The peg, upright on the fitted axis, descends onto the mouth; if it does
+//!    not drop in, a small spiral around the fit continues for the rest of the budget.
+//!
+//! Only the measured pose and wrench are used; the part's geometry is the policy's prior,
+//! as the manifold is the paper's.
+
+use std::f64::consts::FRAC_PI_2;
+
+use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+
+use super::mouth::{MouthFit, MouthModel, MouthObservation, stylus, trace_directions};
+use super::{SearchParams, spiral_search};
+use crate::part::Part;
+use crate::part::profile::Point2;
+use crate::pose::local_translation;
+use crate::primitives::{self, measured_rel};
+use crate::session::{Session, Stop};
+
+/// Scenario section `search.probe`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ProbeParams {
+    /// Tilt of the peg against the face while touching and tracing, deg: larger than the
+    /// hole's tilt error, so the same corner stays lowest.
+    pub tilt_deg: f64,
+    /// Touches on the top face that measure its plane: 3 or 4, on the estimate's
+    /// diagonals.
+    pub face_touches: usize,
+    /// How far beyond the hole outline's farthest vertex the touches land, mm: more than
+    /// the position error plus the corner's shift under the tilt error.
+    pub touch_margin_mm: f64,
+    /// Depth of the stylus corner below the face while tracing, mm.
+    pub dip_depth_mm: f64,
+    /// Directions of the traces from the estimated centre, deg in the estimate's frame;
+    /// empty (the default): four at right angles, turned so the corners that lead are
+    /// the part's sharpest ([`super::mouth::trace_directions`]).
+    pub directions_deg: Vec<f64>,
+    /// More directions, traced only when the first ones leave the fit ambiguous
+    /// (another pose explains them within `max_fit_rms_mm`); empty: the next best four.
+    pub extra_directions_deg: Vec<f64>,
+    /// Longest trace outwards, mm, and sideways, mm.
+    pub max_trace_mm: f64,
+    pub max_sideways_mm: f64,
+    pub trace_speed_mm_s: f64,
+    /// Speed of the moves between touches and traces.
+    pub move_speed_mm_s: f64,
+    /// Sensed force in the face's plane that marks a wall, N.
+    pub wall_force_n: f64,
+    /// How far the stylus backs off from each wall, mm.
+    pub back_off_mm: f64,
+    /// Impedance while touching and tracing, tool frame.
+    pub stiffness: [f64; 6],
+    /// The fit's search box around the estimate (x mm, y mm, yaw deg) and its grid step.
+    pub fit_range: [f64; 3],
+    pub fit_step: [f64; 3],
+    /// The fit is trusted when its residual is below this, mm; otherwise the search falls
+    /// back to the spiral about the original estimate.
+    pub max_fit_rms_mm: f64,
+    /// The spiral about the fit when the upright peg does not drop in: pitch and radius
+    /// (mm), yaw oscillation (deg).
+    pub fine_pitch_mm: f64,
+    pub fine_radius_mm: f64,
+    pub fine_yaw_deg: f64,
+}
+
+impl Default for ProbeParams {
+    fn default() -> Self {
+        Self {
+            tilt_deg: 20.0,
+            face_touches: 3,
+            touch_margin_mm: 12.0,
+            dip_depth_mm: 1.0,
+            directions_deg: Vec::new(),
+            extra_directions_deg: Vec::new(),
+            max_trace_mm: 25.0,
+            max_sideways_mm: 12.0,
+            trace_speed_mm_s: 8.0,
+            move_speed_mm_s: 40.0,
+            wall_force_n: 1.2,
+            back_off_mm: 0.3,
+            stiffness: [1000.0, 1000.0, 4000.0, 100.0, 100.0, 100.0],
+            fit_range: [7.0, 7.0, 7.0],
+            fit_step: [0.5, 0.5, 1.0],
+            max_fit_rms_mm: 0.05,
+            fine_pitch_mm: 0.1,
+            fine_radius_mm: 0.6,
+            fine_yaw_deg: 0.5,
+        }
+    }
+}
+
+/// What the probe search learnt, for the trial's record and log.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ProbeReport {
+    /// The face's plane: its measured normal (base frame) and the touches used.
+    pub face_touches: usize,
+    pub wall_contacts: usize,
+    /// The wall contacts' peg poses (base frame), in the order traced.
+    pub contacts: Vec<Isometry3<f64>>,
+    pub fit: Option<MouthFit>,
+    /// The hole estimate the fit gave (base frame), trusted or not.
+    pub hole_estimate: Option<Isometry3<f64>>,
+    /// Whether the fit's residual was small enough to insert on it.
+    pub trusted: bool,
+}
+
+/// Rotation tilting the peg by `tilt` so that its points along `direction` go down.
+fn tilt_towards(direction: &Vector3<f64>, tilt: f64) -> UnitQuaternion<f64> {
+    let axis = Vector3::z().cross(direction);
+    match Unit::try_new(axis, 1e-12) {
+        Some(axis) => UnitQuaternion::from_axis_angle(&axis, tilt),
+        None => UnitQuaternion::identity(),
+    }
+}
+
+/// The plane through `points` (least squares), normal towards `up`: `(normal, offset)`
+/// with `normal . p = offset` on the plane.
+fn fit_plane(points: &[Vector3<f64>], up: &Vector3<f64>) -> (Vector3<f64>, f64) {
+    let centroid = points.iter().sum::<Vector3<f64>>() / points.len().max(1) as f64;
+    let scatter: Matrix3<f64> = points
+        .iter()
+        .map(|p| (p - centroid) * (p - centroid).transpose())
+        .sum();
+    let eigen = scatter.symmetric_eigen();
+    let smallest = eigen.eigenvalues.imin();
+    let mut normal: Vector3<f64> = eigen.eigenvectors.column(smallest).into_owned();
+    if normal.dot(up) < 0.0 {
+        normal = -normal;
+    }
+    (normal, normal.dot(&centroid))
+}
+
+/// The frame on the plane `normal . p = offset` under the estimate's origin, with z the
+/// normal and x the estimate's x projected onto the plane.
+fn face_frame(estimate: &Isometry3<f64>, normal: &Vector3<f64>, offset: f64) -> Isometry3<f64> {
+    let o = estimate.translation.vector;
+    let origin = o - normal * (normal.dot(&o) - offset);
+    let ex = estimate.rotation * Vector3::x();
+    let x = (ex - normal * ex.dot(normal)).normalize();
+    let y = normal.cross(&x);
+    let rotation = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, *normal]));
+    Isometry3::from_parts(
+        Translation3::from(origin),
+        UnitQuaternion::from_rotation_matrix(&rotation),
+    )
+}
+
+struct Prober<'p> {
+    params: &'p ProbeParams,
+    search: &'p SearchParams,
+    /// The stylus corner, peg frame (mm), and the peg's orientation in the frame that
+    /// makes it lowest (see [`Self::aim`]).
+    corner: Vector3<f64>,
+    rotation: UnitQuaternion<f64>,
+    tilt_rad: f64,
+    cap_mm: f64,
+    /// The peg's end-face outline, peg frame (mm).
+    profile: Vec<Point2>,
+    deadline_s: f64,
+    free: Vec<Isometry3<f64>>,
+}
+
+/// How a glide ended.
+enum Glide {
+    Arrived,
+    /// Stopped by contact; the measured peg pose (base frame) and the sensed force in the
+    /// glide's frame.
+    Stopped(Isometry3<f64>, Vector3<f64>),
+    OutOfTime,
+}
+
+#[derive(Clone, Copy)]
+enum Halt {
+    Never,
+    /// The contact flag (any direction).
+    Contact,
+    /// Sensed force in the frame's xy plane above this, N.
+    Wall(f64),
+}
+
+impl Prober<'_> {
+    /// Chooses the stylus for tracing along `direction_deg` (frame): the corner that
+    /// leads with the peg tilted that way. (Tracing away from the tilt, the rising end
+    /// face would meet the mouth's edge first and ride up onto the face.) The peg keeps
+    /// its yaw: turning it about its axis as well, which would let a sharper corner lead,
+    /// left the arm tens of millimetres off its target in MuJoCo.
+    fn aim(&mut self, direction_deg: f64) {
+        let (d, corner) = stylus(&self.profile, self.cap_mm, direction_deg, AIM_WINDOW_DEG);
+        let turn = direction_deg.to_radians() - d.y.atan2(d.x);
+        self.rotation = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), turn) * tilt_towards(&d, self.tilt_rad);
+        self.corner = Vector3::new(corner[0], corner[1], 0.0);
+    }
+
+    /// The peg tip's pose (frame-relative, m) that puts the stylus corner at `point` (mm).
+    fn stylus_rel(&self, point: &Vector3<f64>) -> Isometry3<f64> {
+        let tip = (point - self.rotation * self.corner) * 1e-3;
+        Isometry3::from_parts(Translation3::from(tip), self.rotation)
+    }
+
+    /// The stylus corner's measured position in `frame` (mm).
+    fn stylus_at(&self, session: &Session<'_>, frame: &Isometry3<f64>) -> Vector3<f64> {
+        let peg = measured_rel(session, frame);
+        (peg * Point3::from(self.corner * 1e-3)).coords * 1e3
+    }
+
+    /// Moves the stylus target in a straight line to `to` (mm, `frame`) at `speed_mm_s`,
+    /// stopping early on `halt`; samples the free poses on the way when `record_free`.
+    fn glide(
+        &mut self,
+        session: &mut Session<'_>,
+        frame: &Isometry3<f64>,
+        to: Vector3<f64>,
+        speed_mm_s: f64,
+        halt: Halt,
+        record_free: bool,
+    ) -> Result<Glide, Stop> {
+        let start = frame.inverse() * session.target;
+        let goal = self.stylus_rel(&to);
+        // A turn counts as the distance a point 25 mm out travels.
+        let distance = ((goal.translation.vector - start.translation.vector).norm() * 1e3)
+            .max(start.rotation.angle_to(&goal.rotation) * 25.0);
+        let steps = ((distance / speed_mm_s) / session.control_period_s).ceil().max(1.0) as usize;
+        let sample_every = ((FREE_SAMPLE_S / session.control_period_s).round() as usize).max(1);
+        for k in 1..=steps {
+            if session.time_s() > self.deadline_s {
+                return Ok(Glide::OutOfTime);
+            }
+            let rel = start.lerp_slerp(&goal, k as f64 / steps as f64);
+            let state = session.impedance(frame * rel, self.params.stiffness)?;
+            let force = frame.rotation.inverse()
+                * Vector3::new(state.wrench[0], state.wrench[1], state.wrench[2]);
+            let stopped = match halt {
+                Halt::Never => false,
+                Halt::Contact => state.contact,
+                // A stylus riding up the mouth's edge shows as vertical force first.
+                Halt::Wall(limit) => force.xy().norm() > limit || force.z.abs() > EDGE_FACTOR * limit,
+            };
+            if stopped {
+                if std::env::var_os("HARNESS_PROBE_DEBUG").is_some() {
+                    let st = self.stylus_at(session, frame);
+                    eprintln!("probe stop t={:.3} stylus {:.3} {:.3} {:.3} force {:.2} {:.2} {:.2}", session.time_s(), st.x, st.y, st.z, force.x, force.y, force.z);
+                }
+                return Ok(Glide::Stopped(session.state.peg, force));
+            }
+            if record_free && k % sample_every == 0 {
+                self.free.push(session.state.peg);
+            }
+        }
+        Ok(Glide::Arrived)
+    }
+
+    fn hold(&self, session: &mut Session<'_>, seconds: f64) -> Result<(), Stop> {
+        let target = session.target;
+        for _ in 0..(seconds / session.control_period_s).ceil() as usize {
+            session.impedance(target, self.params.stiffness)?;
+        }
+        Ok(())
+    }
+
+    /// Touches the face with the stylus around the estimate; the contact points (base
+    /// frame, m, the lowest corner under the plane found) and the plane.
+    fn measure_face(
+        &mut self,
+        session: &mut Session<'_>,
+        estimate: &Isometry3<f64>,
+        touch_radius_mm: f64,
+    ) -> Result<Option<(Vector3<f64>, f64, usize)>, Stop> {
+        let p = self.params;
+        let above = TOUCH_START_MM;
+        let mut touches: Vec<Isometry3<f64>> = Vec::new();
+        // On the diagonals, where a square block reaches farthest (three or four of them).
+        for k in 0..p.face_touches.clamp(3, 4) {
+            let a = (45.0 + 90.0 * k as f64).to_radians();
+            let point = Vector3::new(touch_radius_mm * a.cos(), touch_radius_mm * a.sin(), above);
+            let here = self.stylus_at(session, estimate);
+            let lifted = here.z.max(above);
+            if let Glide::OutOfTime = self.glide(
+                session, estimate, Vector3::new(here.x, here.y, lifted), p.move_speed_mm_s, Halt::Never, false,
+            )? {
+                return Ok(None);
+            }
+            if let Glide::OutOfTime =
+                self.glide(session, estimate, point, p.move_speed_mm_s, Halt::Never, false)?
+            {
+                return Ok(None);
+            }
+            let bottom = point - Vector3::new(0.0, 0.0, above + TOUCH_BELOW_MM);
+            let went = self.glide(session, estimate, bottom, TOUCH_SPEED_MM_S, Halt::Contact, false)?;
+            if std::env::var_os("HARNESS_PROBE_DEBUG").is_some() {
+                let st = self.stylus_at(session, estimate);
+                eprintln!("probe touch {k}: planned {:.2} {:.2} stylus {:.3} {:.3} {:.3} tip {:?} arrived {}", point.x, point.y, st.x, st.y, st.z, crate::pose::PoseVec::from_isometry(&measured_rel(session, estimate)).0, matches!(went, Glide::Arrived));
+            }
+            match went {
+                Glide::OutOfTime => return Ok(None),
+                Glide::Arrived => continue, // nothing there (off the block): skip it
+                Glide::Stopped(..) => {
+                    self.hold(session, TOUCH_SETTLE_S)?;
+                    touches.push(session.state.peg);
+                }
+            }
+            self.glide(session, estimate, point, p.move_speed_mm_s, Halt::Never, false)?;
+        }
+        if touches.len() < 3 {
+            return Ok(None);
+        }
+        // The same corner touched every time; which one is lowest depends on the plane,
+        // so find both together.
+        let profile: Vec<Vector3<f64>> = self
+            .profile
+            .iter()
+            .map(|v| Vector3::new(v[0], v[1], 0.0) * 1e-3)
+            .collect();
+        let mut normal = estimate.rotation * Vector3::z();
+        let mut offset = 0.0;
+        for _ in 0..3 {
+            let points: Vec<Vector3<f64>> = touches
+                .iter()
+                .map(|t| {
+                    profile
+                        .iter()
+                        .map(|v| (t * Point3::from(*v)).coords)
+                        .min_by(|a, b| a.dot(&normal).total_cmp(&b.dot(&normal)))
+                        .unwrap_or(t.translation.vector)
+                })
+                .collect();
+            (normal, offset) = fit_plane(&points, &(estimate.rotation * Vector3::z()));
+        }
+        Ok(Some((normal, offset, touches.len())))
+    }
+}
+
+/// A trace also stops when the vertical force exceeds this many times the wall force.
+const EDGE_FACTOR: f64 = 2.0;
+/// Hold above each dip point before lowering the stylus, so that it dips where planned
+/// (the compliant arm lags a fast move by millimetres), s.
+const DIP_SETTLE_S: f64 = 0.3;
+/// Sim time between the free poses sampled while tracing, s.
+const FREE_SAMPLE_S: f64 = 0.25;
+/// Height above the estimated face at which each touch starts, and how far below it
+/// it may go, mm: the face under a touch point 25 mm out is up to 3 mm off the
+/// estimate's for a 7 deg tilt error.
+const TOUCH_START_MM: f64 = 6.0;
+const TOUCH_BELOW_MM: f64 = 6.0;
+const TOUCH_SPEED_MM_S: f64 = 10.0;
+/// Hold at each touch before reading the pose, s.
+const TOUCH_SETTLE_S: f64 = 0.15;
+/// Where the stylus dips first and, if the face is there (a corner of the estimate's
+/// error box outside a narrow mouth), next: face-frame offsets from the centre, mm.
+const DIP_POINTS: [[f64; 2]; 5] = [[0.0, 0.0], [2.5, 0.0], [-2.5, 0.0], [0.0, 2.5], [0.0, -2.5]];
+/// How far (deg) the stylus direction may turn from a trace direction.
+const AIM_WINDOW_DEG: f64 = 0.0;
+/// How far from its planned depth a lowered stylus may be, mm.
+const DEPTH_TOLERANCE_MM: f64 = 0.15;
+/// Height of the stylus above the face when it moves over it, mm.
+const CLEAR_MM: f64 = 1.5;
+
+/// Runs the probe search from the session's state; returns whether a partial insertion
+/// was reached, and what it learnt.
+pub fn probe_search(
+    session: &mut Session<'_>,
+    hole_estimate: &Isometry3<f64>,
+    search: &SearchParams,
+    part: &Part,
+    report: &mut ProbeReport,
+) -> Result<bool, Stop> {
+    let p = &search.probe;
+    let tilt = p.tilt_deg.to_radians();
+    let cap_mm = p.dip_depth_mm / tilt.tan().max(1e-6) + 0.5;
+    let profile = part.profile.vertices().to_vec();
+    let mut prober = Prober {
+        params: p,
+        search,
+        corner: Vector3::zeros(),
+        rotation: UnitQuaternion::identity(),
+        tilt_rad: tilt,
+        cap_mm,
+        profile,
+        deadline_s: session.time_s() + search.max_time_s,
+        free: Vec::new(),
+    };
+    let (auto_first, auto_extra) = trace_directions(&prober.profile, cap_mm);
+    let or_auto = |given: &Vec<f64>, auto: Vec<f64>| if given.is_empty() { auto } else { given.clone() };
+    let directions = or_auto(&p.directions_deg, auto_first);
+    let extra_directions = or_auto(&p.extra_directions_deg, auto_extra);
+    prober.aim(directions[0]);
+    let reach = part
+        .hole_outline
+        .vertices()
+        .iter()
+        .map(|v| v[0].hypot(v[1]))
+        .fold(0.0, f64::max);
+    let face = match prober.measure_face(session, hole_estimate, reach + p.touch_margin_mm)? {
+        Some((normal, offset, touches)) => {
+            report.face_touches = touches;
+            face_frame(hole_estimate, &normal, offset)
+        }
+        None => return prober.fall_back(session, hole_estimate),
+    };
+    let model = MouthModel::new(part);
+    // Dip and trace; a dip point against a wall (every trace stops where it starts)
+    // gives one contact many times: then the next point.
+    let mut contacts = Vec::new();
+    let mut fit = None;
+    let mut centre = None;
+    let mut next = 0;
+    while next < DIP_POINTS.len() {
+        let Some((used, at)) = prober.dip(session, &face, &DIP_POINTS[next..])? else {
+            break;
+        };
+        next += used + 1;
+        centre = Some(at);
+        contacts.extend(prober.trace(session, &face, at, &directions)?);
+        fit = prober.fit(&model, &face, &contacts);
+        if fit.is_some() || session.time_s() > prober.deadline_s {
+            break;
+        }
+    }
+    let Some(centre) = centre else {
+        return prober.fall_back(session, hole_estimate);
+    };
+    if fit.is_none_or(|f| f.rms_mm > p.max_fit_rms_mm || f.ambiguous(p.max_fit_rms_mm)) {
+        contacts.extend(prober.trace(session, &face, centre, &extra_directions)?);
+        fit = prober.fit(&model, &face, &contacts);
+    }
+    report.wall_contacts = contacts.len();
+    report.contacts.clone_from(&contacts);
+    let Some(fit) = fit else {
+        return prober.fall_back(session, hole_estimate);
+    };
+    report.fit = Some(fit);
+    let [x, y, yaw] = fit.hole_in_face;
+    let estimate = face
+        * Isometry3::from_parts(
+            Translation3::new(x * 1e-3, y * 1e-3, 0.0),
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw.to_radians()),
+        );
+    report.hole_estimate = Some(estimate);
+    if fit.rms_mm > p.max_fit_rms_mm {
+        return prober.fall_back(session, hole_estimate);
+    }
+    report.trusted = true;
+    prober.insert(session, &face, &estimate)
+}
+
+/// A wall pushes mostly sideways; a stop with more vertical force than that is the peg
+/// riding on the mouth's edge, which the walls-only fit would misread: the trace stops
+/// there, but the pose is not used.
+fn is_wall(force_in_face: &Vector3<f64>) -> bool {
+    force_in_face.xy().norm() > force_in_face.z.abs()
+}
+
+/// Contacts whose tips are closer than this are one contact, m.
+const SAME_CONTACT_M: f64 = 2e-5;
+
+/// Contacts the fit needs at least: three unknowns.
+const MIN_CONTACTS: usize = 4;
+
+impl Prober<'_> {
+    /// The mouth fit to `contacts` and the free poses seen so far; none with fewer than
+    /// [`MIN_CONTACTS`].
+    fn fit(&self, model: &MouthModel, face: &Isometry3<f64>, contacts: &[Isometry3<f64>]) -> Option<MouthFit> {
+        // The same contact twice (a stylus that could not move off a wall) says nothing
+        // new and would outweigh the others.
+        let mut distinct: Vec<Isometry3<f64>> = Vec::new();
+        for c in contacts {
+            if distinct
+                .iter()
+                .all(|d| (d.translation.vector - c.translation.vector).norm() > SAME_CONTACT_M)
+            {
+                distinct.push(*c);
+            }
+        }
+        let contacts = distinct;
+        if contacts.len() < MIN_CONTACTS {
+            return None;
+        }
+        let in_face = |pose: &Isometry3<f64>| {
+            let mut rel = face.inverse() * pose;
+            rel.translation.vector *= 1e3;
+            model.section(&rel)
+        };
+        let observations: Vec<MouthObservation> = contacts
+            .iter()
+            .map(|c| MouthObservation { section: in_face(c), touching: true })
+            .chain(self.free.iter().map(|f| MouthObservation { section: in_face(f), touching: false }))
+            .collect();
+        let p = self.params;
+        Some(model.fit(&observations, [0.0; 3], p.fit_range, p.fit_step))
+    }
+
+    /// From the dipped stylus at `centre`, traces the walls along `directions` (deg, face
+    /// frame) and sideways from each; the contact poses (base frame). Ends at `centre`.
+    fn trace(
+        &mut self,
+        session: &mut Session<'_>,
+        face: &Isometry3<f64>,
+        centre: Vector3<f64>,
+        directions: &[f64],
+    ) -> Result<Vec<Isometry3<f64>>, Stop> {
+        let p = self.params;
+        let dip = -p.dip_depth_mm;
+        let mut contacts = Vec::new();
+        for degrees in directions {
+            // Lift, turn the stylus towards the trace, dip again at the centre.
+            let here = self.stylus_at(session, face);
+            self.glide(session, face, Vector3::new(here.x, here.y, CLEAR_MM), p.move_speed_mm_s, Halt::Never, false)?;
+            self.aim(*degrees);
+            let Some(centre) = self.lower(session, face, [centre.x, centre.y])? else {
+                continue; // the cap would sit on the face here: skip this direction
+            };
+            let a = degrees.to_radians();
+            let out = Vector3::new(a.cos(), a.sin(), 0.0);
+            let side = Vector3::new((a + FRAC_PI_2).cos(), (a + FRAC_PI_2).sin(), 0.0);
+            let far = centre + out * p.max_trace_mm;
+            let wall = match self.glide(session, face, far, p.trace_speed_mm_s, Halt::Wall(p.wall_force_n), true)? {
+                Glide::OutOfTime => return Ok(contacts),
+                Glide::Arrived => None,
+                Glide::Stopped(pose, force) => Some((pose, force)),
+            };
+            let Some((pose, force)) = wall else {
+                self.glide(session, face, centre, p.move_speed_mm_s, Halt::Never, false)?;
+                continue;
+            };
+            if is_wall(&force) {
+                contacts.push(pose);
+            }
+            let mut at_wall = self.stylus_at(session, face) - out * p.back_off_mm;
+            at_wall.z = dip;
+            self.glide(session, face, at_wall, p.trace_speed_mm_s, Halt::Never, false)?;
+            for sign in [1.0, -1.0] {
+                let to = at_wall + side * (sign * p.max_sideways_mm);
+                match self.glide(session, face, to, p.trace_speed_mm_s, Halt::Wall(p.wall_force_n), true)? {
+                    Glide::OutOfTime => return Ok(contacts),
+                    Glide::Arrived => {}
+                    Glide::Stopped(pose, force) => {
+                        if is_wall(&force) {
+                            contacts.push(pose);
+                        }
+                        let mut off = self.stylus_at(session, face) - side * (sign * p.back_off_mm);
+                        off.z = dip;
+                        self.glide(session, face, off, p.trace_speed_mm_s, Halt::Never, false)?;
+                    }
+                }
+                self.glide(session, face, at_wall, p.move_speed_mm_s, Halt::Never, false)?;
+            }
+            self.glide(session, face, centre, p.move_speed_mm_s, Halt::Never, false)?;
+        }
+        Ok(contacts)
+    }
+
+    /// Lowers the stylus below the face at the first of `points` where the mouth lets
+    /// it; returns that point's index and where the stylus is (mm, face frame, at the dip
+    /// depth).
+    fn dip(
+        &mut self,
+        session: &mut Session<'_>,
+        face: &Isometry3<f64>,
+        points: &[[f64; 2]],
+    ) -> Result<Option<(usize, Vector3<f64>)>, Stop> {
+        let p = self.params;
+        for (index, &[x, y]) in points.iter().enumerate() {
+            let here = self.stylus_at(session, face);
+            let lift = Vector3::new(here.x, here.y, here.z.max(CLEAR_MM));
+            self.glide(session, face, lift, p.move_speed_mm_s, Halt::Never, false)?;
+            if session.time_s() > self.deadline_s {
+                return Ok(None);
+            }
+            if let Some(at) = self.lower(session, face, [x, y])? {
+                return Ok(Some((index, at)));
+            }
+        }
+        Ok(None)
+    }
+
+    /// Moves the stylus (lifted) over `xy` and lowers it to the dip depth; where it is
+    /// then (mm, face frame, at the planned depth), or none if the face or the mouth's
+    /// edge held it up.
+    fn lower(
+        &mut self,
+        session: &mut Session<'_>,
+        face: &Isometry3<f64>,
+        [x, y]: [f64; 2],
+    ) -> Result<Option<Vector3<f64>>, Stop> {
+        let p = self.params;
+        let above = Vector3::new(x, y, CLEAR_MM);
+        if let Glide::OutOfTime = self.glide(session, face, above, p.move_speed_mm_s, Halt::Never, false)? {
+            return Ok(None);
+        }
+        self.hold(session, DIP_SETTLE_S)?;
+        let down = Vector3::new(x, y, -p.dip_depth_mm);
+        if !matches!(self.glide(session, face, down, TOUCH_SPEED_MM_S, Halt::Contact, false)?, Glide::Arrived) {
+            return Ok(None);
+        }
+        self.hold(session, TOUCH_SETTLE_S)?;
+        let at = self.stylus_at(session, face);
+        // Resting on the mouth's edge reads as a stylus short of its depth, with or
+        // without enough force to set the contact flag.
+        if session.state.contact || (at.z + p.dip_depth_mm).abs() > DEPTH_TOLERANCE_MM {
+            return Ok(None);
+        }
+        Ok(Some(Vector3::new(at.x, at.y, -p.dip_depth_mm)))
+    }
+
+    /// Lifts the stylus, stands the peg upright on the estimate's axis above the mouth,
+    /// and lowers it in; a small spiral about the estimate if it does not drop.
+    fn insert(
+        &mut self,
+        session: &mut Session<'_>,
+        face: &Isometry3<f64>,
+        estimate: &Isometry3<f64>,
+    ) -> Result<bool, Stop> {
+        let p = self.params;
+        let s = self.search;
+        let here = self.stylus_at(session, face);
+        self.glide(session, face, Vector3::new(here.x, here.y, CLEAR_MM), p.move_speed_mm_s, Halt::Never, false)?;
+        let above = local_translation(0.0, 0.0, (CLEAR_MM + 1.0) * 1e-3);
+        primitives::move_to(session, estimate, &above, p.move_speed_mm_s * 1e-3, 0.2, s.stiffness)?;
+        let travel = above.translation.z + (s.engage_depth_mm + 2.0) * 1e-3;
+        primitives::descend_until_contact(session, estimate, &above, s.approach_speed_mm_s * 1e-3, travel, s.stiffness)?;
+        let engage = s.engage_depth_mm * 1e-3;
+        if measured_rel(session, estimate).translation.z < -engage {
+            return Ok(true);
+        }
+        let remaining = self.deadline_s - session.time_s();
+        if remaining <= 0.0 {
+            return Ok(false);
+        }
+        let fine = SearchParams {
+            pitch_mm: p.fine_pitch_mm,
+            max_radius_mm: p.fine_radius_mm,
+            speed_mm_s: FINE_SPEED_MM_S,
+            tilt_amplitude_deg: [0.0, 0.0, p.fine_yaw_deg],
+            max_time_s: remaining,
+            ..s.clone()
+        };
+        spiral_search(session, estimate, &fine)
+    }
+
+    /// The spiral about the original estimate for what is left of the budget.
+    fn fall_back(&mut self, session: &mut Session<'_>, hole_estimate: &Isometry3<f64>) -> Result<bool, Stop> {
+        let remaining = self.deadline_s - session.time_s();
+        if remaining <= 0.0 {
+            return Ok(false);
+        }
+        let start = self.search.start_pose(hole_estimate);
+        primitives::move_to(session, &Isometry3::identity(), &start, self.params.move_speed_mm_s * 1e-3, 0.2, self.search.stiffness)?;
+        let rest = SearchParams {
+            max_time_s: self.deadline_s - session.time_s(),
+            ..self.search.clone()
+        };
+        super::spiral_from_above(session, hole_estimate, &rest)
+    }
+}
+
+/// Speed along the fine spiral, mm/s: it crosses the gear's 0.6 mm capture in 0.2 s.
+const FINE_SPEED_MM_S: f64 = 3.0;
