@@ -224,6 +224,7 @@ pub fn run_trial(
     record.partial_insertion = session.partial_insertion_at_s.is_some();
     if let Some(outcome) = &session.search {
         record.search_time_s = Some(outcome.duration_s);
+        record.search_max_penetration_mm = Some(outcome.max_penetration_m * 1e3);
         if let Some(tip) = &outcome.engaged_at {
             let depth_mm = -(true_hole.inverse() * tip).translation.z * 1e3;
             record.engaged_depth_mm = Some(depth_mm);

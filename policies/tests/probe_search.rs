@@ -64,11 +64,35 @@ fn run(part: &Part, error: &PoseVec) -> Outcome {
     }
 }
 
+/// The paper's three parts and the two held-out polygons of tests/part_geometry.rs.
+fn parts() -> Vec<(&'static str, Part)> {
+    let builtin = |kind, clearance| Part::build(&PartSpec::builtin(kind, clearance)).unwrap();
+    let polygon = |points: Vec<[f64; 2]>, clearance| {
+        let mut spec = PartSpec::builtin(PartKind::Polygon, clearance);
+        spec.polygon = Some(points);
+        Part::build(&spec).unwrap()
+    };
+    let hexagon = (0..6)
+        .map(|k| {
+            let a = f64::from(k) * std::f64::consts::PI / 3.0;
+            [12.0 * a.cos(), 12.0 * a.sin()]
+        })
+        .collect();
+    let ell = vec![[-10.0, -10.0], [10.0, -10.0], [10.0, -2.0], [-2.0, -2.0], [-2.0, 10.0], [-10.0, 10.0]];
+    vec![
+        ("cross", builtin(PartKind::Cross, 0.1)),
+        ("gear", builtin(PartKind::Gear, 0.3)),
+        ("extrusion", builtin(PartKind::Extrusion, 1.0)),
+        ("hexagon", polygon(hexagon, 0.2)),
+        ("ell", polygon(ell, 0.5)),
+    ]
+}
+
 #[test]
 fn the_probe_search_reaches_a_partial_insertion_from_anywhere_in_the_error_box() {
     let mut rng = ChaCha8Rng::seed_from_u64(17);
-    for (kind, clearance) in [(PartKind::Cross, 0.1), (PartKind::Gear, 0.3), (PartKind::Extrusion, 1.0)] {
-        let part = Part::build(&PartSpec::builtin(kind, clearance)).unwrap();
+    for (kind, part) in parts() {
+        let clearance = part.spec.clearance_mm;
         for draw in 0..6 {
             let mut u = |h: f64| uniform_symmetric(&mut rng, h);
             let error = PoseVec([u(5.0), u(5.0), 0.0, u(5.0), u(5.0), u(5.0)]);

@@ -113,6 +113,10 @@ pub struct TrialRecord {
     /// fitted (true hole frame, mm and deg), when it got that far.
     #[serde(default)]
     pub probe: Option<ProbeRecord>,
+    /// Deepest interpenetration during the search, mm (`null` when the trial ended before
+    /// the search did).
+    #[serde(default)]
+    pub search_max_penetration_mm: Option<f64>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -205,6 +209,7 @@ impl TrialRecord {
             observation_sides: None,
             registration_from_truth_error: None,
             probe: None,
+            search_max_penetration_mm: None,
             estimated: false,
             registration_iterations: 0,
             partial_insertion: false,

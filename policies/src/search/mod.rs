@@ -108,6 +108,9 @@ pub struct SearchOutcome {
     pub engaged_at: Option<Isometry3<f64>>,
     /// What the probe search measured, when it ran.
     pub probe: Option<probe::ProbeReport>,
+    /// Deepest peg/hole interpenetration from the trial's start to the search's end, m
+    /// (the search is a trial's first phase).
+    pub max_penetration_m: f64,
 }
 
 /// Approach and search for a partial insertion; records how it went in `session.search`
@@ -135,6 +138,7 @@ pub fn reach_partial_insertion(
         duration_s: session.time_s() - started,
         engaged_at: reached.then_some(session.state.peg),
         probe: probe_report,
+        max_penetration_m: session.peak_penetration_m,
     });
     if reached {
         session.partial_insertion_at_s = Some(session.time_s());

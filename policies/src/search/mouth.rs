@@ -277,27 +277,39 @@ fn cap_spread(profile: &[Point2], cap_mm: f64, degrees: f64) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// Trace directions for a part, as two sets of four at right angles (deg, peg frame):
-/// the rotation of the set whose leading corners are sharpest (the worst cap spread
-/// smallest), and the best one at least 20 deg from it, for when the first leaves the
-/// fit ambiguous.
+/// Trace directions for a part (deg, peg frame): four spread round the part whose
+/// leading corners are sharpest (smallest cap spread first, each at least 70 deg from
+/// those taken, 45 if that leaves fewer than four), and four more at least 30 deg from
+/// all of those, for when the first leave the fit ambiguous.
 pub fn trace_directions(profile: &[Point2], cap_mm: f64) -> (Vec<f64>, Vec<f64>) {
-    let set = |offset: f64| -> Vec<f64> { (0..4).map(|k| offset + 90.0 * f64::from(k)).collect() };
-    let worst = |offset: f64| {
-        set(offset)
-            .into_iter()
-            .map(|d| cap_spread(profile, cap_mm, d))
-            .fold(0.0, f64::max)
+    let mut candidates: Vec<(f64, f64)> = (0..360)
+        .map(|d| (cap_spread(profile, cap_mm, f64::from(d)), f64::from(d)))
+        .collect();
+    candidates.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    let apart = |a: f64, b: f64| {
+        let d = (a - b).rem_euclid(360.0);
+        d.min(360.0 - d)
     };
-    let mut offsets: Vec<(f64, f64)> = (0..90).map(|o| (worst(f64::from(o)), f64::from(o))).collect();
-    offsets.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
-    let first = offsets[0].1;
-    let apart = |o: f64| {
-        let d = (o - first).rem_euclid(90.0);
-        d.min(90.0 - d) >= 20.0
+    let pick = |taken: &[f64], avoid: &[f64], separation: f64| -> Vec<f64> {
+        let mut chosen: Vec<f64> = Vec::new();
+        for (_, d) in &candidates {
+            if chosen.len() == 4 {
+                break;
+            }
+            if chosen.iter().chain(taken).all(|c| apart(*c, *d) >= separation)
+                && avoid.iter().all(|c| apart(*c, *d) >= 30.0)
+            {
+                chosen.push(*d);
+            }
+        }
+        chosen
     };
-    let second = offsets.iter().find(|(_, o)| apart(*o)).map_or(first + 45.0, |(_, o)| *o);
-    (set(first), set(second))
+    let mut first = pick(&[], &[], 70.0);
+    if first.len() < 4 {
+        first = pick(&[], &[], 45.0);
+    }
+    let extra = pick(&[], &first, 45.0);
+    (first, extra)
 }
 
 /// Grid points refined: the cost has local minima a grid step apart where a contact can
@@ -426,7 +438,8 @@ fn distance_to_boundary(polygon: &[Point2], p: Point2) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
-fn segment_distance(a: Point2, b: Point2, p: Point2) -> f64 {
+/// Distance from `p` to the segment `a b`, mm.
+pub(crate) fn segment_distance(a: Point2, b: Point2, p: Point2) -> f64 {
     segment_distance_at(a, b, p).0
 }
 

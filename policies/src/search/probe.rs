@@ -25,7 +25,7 @@ use std::f64::consts::FRAC_PI_2;
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
-use super::mouth::{MouthFit, MouthModel, MouthObservation, stylus, trace_directions};
+use super::mouth::{MouthFit, MouthModel, MouthObservation, segment_distance, stylus, trace_directions};
 use super::{SearchParams, spiral_search};
 use crate::part::Part;
 use crate::part::profile::Point2;
@@ -361,9 +361,6 @@ const TOUCH_BELOW_MM: f64 = 6.0;
 const TOUCH_SPEED_MM_S: f64 = 10.0;
 /// Hold at each touch before reading the pose, s.
 const TOUCH_SETTLE_S: f64 = 0.15;
-/// Where the stylus dips first and, if the face is there (a corner of the estimate's
-/// error box outside a narrow mouth), next: face-frame offsets from the centre, mm.
-const DIP_POINTS: [[f64; 2]; 5] = [[0.0, 0.0], [2.5, 0.0], [-2.5, 0.0], [0.0, 2.5], [0.0, -2.5]];
 /// How far (deg) the stylus direction may turn from a trace direction.
 const AIM_WINDOW_DEG: f64 = 0.0;
 /// How far from its planned depth a lowered stylus may be, mm.
@@ -420,8 +417,9 @@ pub fn probe_search(
     let mut fit = None;
     let mut centre = None;
     let mut next = 0;
-    while next < DIP_POINTS.len() {
-        let Some((used, at)) = prober.dip(session, &face, &DIP_POINTS[next..])? else {
+    let dip_points = dip_points(part.hole_outline.vertices());
+    while next < dip_points.len() {
+        let Some((used, at)) = prober.dip(session, &face, &dip_points[next..])? else {
             break;
         };
         next += used + 1;
@@ -465,6 +463,45 @@ pub fn probe_search(
 fn is_wall(force_in_face: &Vector3<f64>) -> bool {
     force_in_face.xy().norm() > force_in_face.z.abs()
 }
+
+/// Where the stylus dips, in order (hole frame as estimated, mm): the points deepest
+/// inside the hole's outline (farthest from its walls, on a 1 mm grid), each at least
+/// [`DIP_SPACING_MM`] from those before, [`DIP_POINT_COUNT`] of them. The deepest is the likeliest to be inside the
+/// true mouth whatever the error; a dip that lands on the face moves to the next.
+fn dip_points(outline: &[Point2]) -> Vec<[f64; 2]> {
+    let (lo, hi) = crate::part::profile::bounds(outline);
+    let n = outline.len();
+    let mut inside: Vec<(f64, [f64; 2])> = Vec::new();
+    let (mut x, step) = (lo[0].ceil(), 1.0);
+    while x <= hi[0] {
+        let mut y = lo[1].ceil();
+        while y <= hi[1] {
+            let p = [x, y];
+            if crate::part::profile::contains(outline, p) {
+                let depth = (0..n)
+                    .map(|i| segment_distance(outline[i], outline[(i + 1) % n], p))
+                    .fold(f64::INFINITY, f64::min);
+                inside.push((depth, p));
+            }
+            y += step;
+        }
+        x += step;
+    }
+    inside.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1[0].total_cmp(&b.1[0])).then(a.1[1].total_cmp(&b.1[1])));
+    let mut chosen: Vec<[f64; 2]> = Vec::new();
+    for (_, p) in inside {
+        if chosen.len() == DIP_POINT_COUNT {
+            break;
+        }
+        if chosen.iter().all(|c| (c[0] - p[0]).hypot(c[1] - p[1]) >= DIP_SPACING_MM) {
+            chosen.push(p);
+        }
+    }
+    chosen
+}
+
+const DIP_POINT_COUNT: usize = 16;
+const DIP_SPACING_MM: f64 = 2.5;
 
 /// Contacts whose tips are closer than this are one contact, m.
 const SAME_CONTACT_M: f64 = 2e-5;
