@@ -10,8 +10,8 @@ use policies::policy::{Belief, Finish, Policy};
 use policies::pose::{PoseVec, uniform_symmetric};
 use policies::projection::Projection;
 use policies::registration;
-use policies::search::Search;
 use policies::robot::{Robot, RobotError};
+use policies::search::Search;
 use policies::session::{Limits, Session, Stop};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -230,15 +230,18 @@ pub fn run_trial(
             record.engaged_depth_mm = Some(depth_mm);
             record.false_detection = depth_mm < scenario.search.engage_depth_mm / 2.0;
         }
-        record.probe = outcome.probe.as_ref().map(|p| reports::record::ProbeRecord {
-            face_touches: p.face_touches,
-            wall_contacts: p.wall_contacts,
-            fit_rms_mm: p.fit.map(|f| f.rms_mm),
-            fit_error: p
-                .hole_estimate
-                .map(|e| PoseVec::from_isometry(&(true_hole.inverse() * e)).0),
-            fit_trusted: p.trusted,
-        });
+        record.probe = outcome
+            .probe
+            .as_ref()
+            .map(|p| reports::record::ProbeRecord {
+                face_touches: p.face_touches,
+                wall_contacts: p.wall_contacts,
+                fit_rms_mm: p.fit.map(|f| f.rms_mm),
+                fit_error: p
+                    .hole_estimate
+                    .map(|e| PoseVec::from_isometry(&(true_hole.inverse() * e)).0),
+                fit_trusted: p.trusted,
+            });
     }
     let depth_mm = -(true_hole.inverse() * session.state.peg).translation.z * 1e3;
     let full_mm = part.spec.depth_mm - scenario.success.depth_tolerance_mm;

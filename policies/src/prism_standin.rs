@@ -79,7 +79,8 @@ impl Robot for PrismStandIn {
         } else {
             *target
         };
-        let lead_tool = reached.rotation.inverse() * (target.translation.vector - reached.translation.vector);
+        let lead_tool =
+            reached.rotation.inverse() * (target.translation.vector - reached.translation.vector);
         let force = reached.rotation
             * Vector3::new(
                 -stiffness[0] * lead_tool.x,
@@ -87,7 +88,11 @@ impl Robot for PrismStandIn {
                 -stiffness[2] * lead_tool.z,
             );
         // Only a blocked path leaves a lead: a free target is reached exactly.
-        let force = if reached == *target { Vector3::zeros() } else { force };
+        let force = if reached == *target {
+            Vector3::zeros()
+        } else {
+            force
+        };
         self.state.peg = reached;
         self.state.flange = reached;
         self.state.wrench = [force.x, force.y, force.z, 0.0, 0.0, 0.0];

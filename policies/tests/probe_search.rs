@@ -41,7 +41,10 @@ fn run(part: &Part, error: &PoseVec) -> Outcome {
         jam_filter_s: 0.02,
     };
     let mut session = Session::new(&mut robot, limits, PERIOD_S, 1.0, initial);
-    let search = Search { params: &params, part };
+    let search = Search {
+        params: &params,
+        part,
+    };
     let reached = search::reach_partial_insertion(&mut session, &nominal(), &search).unwrap();
     let depth_mm = -(hole.inverse() * session.state.peg).translation.z * 1e3;
     let outcome = session.search.clone().unwrap();
@@ -58,7 +61,9 @@ fn run(part: &Part, error: &PoseVec) -> Outcome {
             probe
                 .contacts
                 .iter()
-                .map(|c| PoseVec::from_isometry(&(hole.inverse() * c)).0.map(|v| (v * 100.0).round() / 100.0))
+                .map(|c| PoseVec::from_isometry(&(hole.inverse() * c))
+                    .0
+                    .map(|v| (v * 100.0).round() / 100.0))
                 .collect::<Vec<_>>()
         ),
     }
@@ -78,7 +83,14 @@ fn parts() -> Vec<(&'static str, Part)> {
             [12.0 * a.cos(), 12.0 * a.sin()]
         })
         .collect();
-    let ell = vec![[-10.0, -10.0], [10.0, -10.0], [10.0, -2.0], [-2.0, -2.0], [-2.0, 10.0], [-10.0, 10.0]];
+    let ell = vec![
+        [-10.0, -10.0],
+        [10.0, -10.0],
+        [10.0, -2.0],
+        [-2.0, -2.0],
+        [-2.0, 10.0],
+        [-10.0, 10.0],
+    ];
     vec![
         ("cross", builtin(PartKind::Cross, 0.1)),
         ("gear", builtin(PartKind::Gear, 0.3)),
@@ -98,12 +110,26 @@ fn the_probe_search_reaches_a_partial_insertion_from_anywhere_in_the_error_box()
             let error = PoseVec([u(5.0), u(5.0), 0.0, u(5.0), u(5.0), u(5.0)]);
             let o = run(&part, &error);
             let e = o.fit_error.unwrap_or([f64::NAN; 6]);
-            assert!(o.reached, "{kind:?} draw {draw} {error:?}: no partial insertion; {}", o.report);
-            assert!(o.depth_mm > 0.5, "{kind:?} draw {draw}: a false detection at {} mm", o.depth_mm);
+            assert!(
+                o.reached,
+                "{kind:?} draw {draw} {error:?}: no partial insertion; {}",
+                o.report
+            );
+            assert!(
+                o.depth_mm > 0.5,
+                "{kind:?} draw {draw}: a false detection at {} mm",
+                o.depth_mm
+            );
             // The fit: well inside the clearance and the yaw capture.
-            assert!(e[0].hypot(e[1]) < clearance / 3.0, "{kind:?} draw {draw}: {e:?}");
+            assert!(
+                e[0].hypot(e[1]) < clearance / 3.0,
+                "{kind:?} draw {draw}: {e:?}"
+            );
             assert!(e[5].abs() < 0.15, "{kind:?} draw {draw}: {e:?}");
-            assert!(e[3].abs() < 0.05 && e[4].abs() < 0.05, "{kind:?} draw {draw}: tilt {e:?}");
+            assert!(
+                e[3].abs() < 0.05 && e[4].abs() < 0.05,
+                "{kind:?} draw {draw}: tilt {e:?}"
+            );
         }
     }
 }

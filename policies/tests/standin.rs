@@ -7,13 +7,13 @@
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use policies::collect::{CollectParams, ObservedStages};
 use policies::manifold::Pose6;
+use policies::part::{Part, PartKind, PartSpec};
 use policies::policy::direct::{DirectParams, DirectPolicy};
 use policies::policy::manifold::{ManifoldPolicy, ManifoldPolicyParams};
 use policies::policy::{Belief, Finish, Policy};
 use policies::pose::local_translation;
 use policies::primitives::{self, PushParams};
 use policies::projection::{Projection, ProjectionError};
-use policies::part::{Part, PartKind, PartSpec};
 use policies::search::{self, Search, SearchKind, SearchParams};
 use policies::session::{Limits, Session, Stop};
 use policies::standin::{StandInHole, StandInRobot};
@@ -147,8 +147,15 @@ fn the_search_finds_an_offset_hole_and_records_when() {
         let hole = hole_at(x, y);
         let mut r = robot(hole.clone());
         let mut s = session(&mut r, limits(60.0, 60.0));
-        let found =
-            search::reach_partial_insertion(&mut s, &nominal(), &Search { params: &spiral(), part: gear() }).unwrap();
+        let found = search::reach_partial_insertion(
+            &mut s,
+            &nominal(),
+            &Search {
+                params: &spiral(),
+                part: gear(),
+            },
+        )
+        .unwrap();
         assert!(found, "hole at ({x}, {y}) mm");
         let at = s.partial_insertion_at_s.unwrap();
         assert_eq!(at, s.time_s());
@@ -162,7 +169,15 @@ fn the_search_gives_up_on_a_hole_beyond_its_radius_within_its_budget() {
     let mut r = robot(hole.clone());
     let mut s = session(&mut r, limits(60.0, 60.0));
     let params = spiral();
-    let found = search::reach_partial_insertion(&mut s, &nominal(), &Search { params: &params, part: gear() }).unwrap();
+    let found = search::reach_partial_insertion(
+        &mut s,
+        &nominal(),
+        &Search {
+            params: &params,
+            part: gear(),
+        },
+    )
+    .unwrap();
     assert!(!found);
     assert_eq!(s.partial_insertion_at_s, None);
     // Descent (about 0.5 s) plus the spiral's budget.
@@ -194,7 +209,10 @@ fn the_direct_policy_inserts_an_offset_hole_and_jams_on_a_low_limit() {
     let search = spiral();
     let params = DirectParams::default();
     let policy = DirectPolicy {
-        search: Search { params: &search, part: gear() },
+        search: Search {
+            params: &search,
+            part: gear(),
+        },
         params: &params,
     };
     let mut r = robot(hole.clone());
@@ -233,7 +251,10 @@ fn run_manifold(
 ) -> (Result<Finish, Stop>, Belief, Option<f64>, f64) {
     let (search, params) = (spiral(), ManifoldPolicyParams::default());
     let policy = ManifoldPolicy {
-        search: Search { params: &search, part: gear() },
+        search: Search {
+            params: &search,
+            part: gear(),
+        },
         params: &params,
         projection: &Identity,
     };
@@ -281,7 +302,10 @@ fn an_unstable_robot_ends_the_policy_with_its_error() {
     let search = spiral();
     let params = DirectParams::default();
     let policy = DirectPolicy {
-        search: Search { params: &search, part: gear() },
+        search: Search {
+            params: &search,
+            part: gear(),
+        },
         params: &params,
     };
     let mut s = session(&mut r, limits(60.0, 60.0));
@@ -305,7 +329,10 @@ fn registering_stage_two_alone_keeps_only_the_deep_observations() {
         let (search, mut params) = (spiral(), ManifoldPolicyParams::default());
         params.collect.observed_stages = stages;
         let policy = ManifoldPolicy {
-            search: Search { params: &search, part: gear() },
+            search: Search {
+                params: &search,
+                part: gear(),
+            },
             params: &params,
             projection: &Identity,
         };

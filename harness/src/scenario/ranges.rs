@@ -272,32 +272,89 @@ pub(super) fn setting_fields(s: &Scenario) -> Vec<NumericField> {
     f.one("search.engage_depth_mm", se.engage_depth_mm, PART_MM);
     f.one("search.max_time_s", se.max_time_s, DURATION_S);
     let pr = &se.probe;
-    f.one("search.probe.tilt_deg", pr.tilt_deg, Between { min: 5.0, max: 45.0 });
+    f.one(
+        "search.probe.tilt_deg",
+        pr.tilt_deg,
+        Between {
+            min: 5.0,
+            max: 45.0,
+        },
+    );
     f.one(
         "search.probe.face_touches",
         pr.face_touches as f64,
         Between { min: 3.0, max: 4.0 },
     );
     f.one("search.probe.touch_margin_mm", pr.touch_margin_mm, PART_MM);
-    f.one("search.probe.dip_depth_mm", pr.dip_depth_mm, Positive { max: 10.0 });
-    f.many("search.probe.directions_deg", &pr.directions_deg, Between { min: -360.0, max: 360.0 });
+    f.one(
+        "search.probe.dip_depth_mm",
+        pr.dip_depth_mm,
+        Positive { max: 10.0 },
+    );
+    f.many(
+        "search.probe.directions_deg",
+        &pr.directions_deg,
+        Between {
+            min: -360.0,
+            max: 360.0,
+        },
+    );
     f.many(
         "search.probe.extra_directions_deg",
         &pr.extra_directions_deg,
-        Between { min: -360.0, max: 360.0 },
+        Between {
+            min: -360.0,
+            max: 360.0,
+        },
     );
     f.one("search.probe.max_trace_mm", pr.max_trace_mm, PART_MM);
     f.one("search.probe.max_sideways_mm", pr.max_sideways_mm, PART_MM);
-    f.one("search.probe.trace_speed_mm_s", pr.trace_speed_mm_s, SPEED_MM_S);
-    f.one("search.probe.move_speed_mm_s", pr.move_speed_mm_s, SPEED_MM_S);
-    f.one("search.probe.wall_force_n", pr.wall_force_n, Positive { max: 200.0 });
-    f.one("search.probe.back_off_mm", pr.back_off_mm, Positive { max: 10.0 });
+    f.one(
+        "search.probe.trace_speed_mm_s",
+        pr.trace_speed_mm_s,
+        SPEED_MM_S,
+    );
+    f.one(
+        "search.probe.move_speed_mm_s",
+        pr.move_speed_mm_s,
+        SPEED_MM_S,
+    );
+    f.one(
+        "search.probe.wall_force_n",
+        pr.wall_force_n,
+        Positive { max: 200.0 },
+    );
+    f.one(
+        "search.probe.back_off_mm",
+        pr.back_off_mm,
+        Positive { max: 10.0 },
+    );
     f.many("search.probe.stiffness", &pr.stiffness, POSITIVE);
-    f.many("search.probe.fit_range", &pr.fit_range, Positive { max: 45.0 });
-    f.many("search.probe.fit_step", &pr.fit_step, Positive { max: 10.0 });
-    f.one("search.probe.max_fit_rms_mm", pr.max_fit_rms_mm, Positive { max: 10.0 });
-    f.one("search.probe.fine_pitch_mm", pr.fine_pitch_mm, Positive { max: 10.0 });
-    f.one("search.probe.fine_radius_mm", pr.fine_radius_mm, NON_NEGATIVE);
+    f.many(
+        "search.probe.fit_range",
+        &pr.fit_range,
+        Positive { max: 45.0 },
+    );
+    f.many(
+        "search.probe.fit_step",
+        &pr.fit_step,
+        Positive { max: 10.0 },
+    );
+    f.one(
+        "search.probe.max_fit_rms_mm",
+        pr.max_fit_rms_mm,
+        Positive { max: 10.0 },
+    );
+    f.one(
+        "search.probe.fine_pitch_mm",
+        pr.fine_pitch_mm,
+        Positive { max: 10.0 },
+    );
+    f.one(
+        "search.probe.fine_radius_mm",
+        pr.fine_radius_mm,
+        NON_NEGATIVE,
+    );
     f.one("search.probe.fine_yaw_deg", pr.fine_yaw_deg, TILT_DEG);
 
     let d = &s.direct;

@@ -137,7 +137,12 @@ impl PrismCollider {
 /// The xy of the prism's part between the planes `z_min` and `z_max`: its corners inside
 /// the slab and its edges' crossings of the planes. `corners` is the bottom ring, then the
 /// top ring, as [`Prism::vertices`] orders them.
-pub(crate) fn projected_section(corners: &[Point3<f64>], z_min: f64, z_max: f64, out: &mut Vec<Point2>) {
+pub(crate) fn projected_section(
+    corners: &[Point3<f64>],
+    z_min: f64,
+    z_max: f64,
+    out: &mut Vec<Point2>,
+) {
     out.clear();
     let n = corners.len() / 2;
     out.extend(

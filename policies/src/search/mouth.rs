@@ -172,15 +172,20 @@ impl MouthModel {
             if seeds.len() == REFINED_SEEDS {
                 break;
             }
-            let near = |s: &FacePose| (0..3).all(|k| (s[k] - pose[k]).abs() <= 2.0 * step[k] + 1e-9);
+            let near =
+                |s: &FacePose| (0..3).all(|k| (s[k] - pose[k]).abs() <= 2.0 * step[k] + 1e-9);
             if !seeds.iter().any(near) {
                 seeds.push(*pose);
             }
         }
         let mut refined: Vec<(f64, FacePose)> = Vec::new();
         for seed in &seeds {
-            let (cost, pose, used) =
-                nelder_mead(|p| self.cost(observations, p, true), *seed, step, REFINE_TOLERANCE);
+            let (cost, pose, used) = nelder_mead(
+                |p| self.cost(observations, p, true),
+                *seed,
+                step,
+                REFINE_TOLERANCE,
+            );
             evaluations += used;
             refined.push((cost, pose));
         }
@@ -206,18 +211,27 @@ impl MouthModel {
                 .filter(|(_, c)| c.is_finite())
                 .collect();
             let n = residuals.len().max(1) as f64;
-            let Some(&(worst, c)) = residuals.iter().max_by(|a, b| a.1.abs().total_cmp(&b.1.abs())) else {
+            let Some(&(worst, c)) = residuals
+                .iter()
+                .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+            else {
                 break;
             };
-            let rest = (residuals.iter().map(|r| r.1 * r.1).sum::<f64>() - c * c) / (n - 1.0).max(1.0);
+            let rest =
+                (residuals.iter().map(|r| r.1 * r.1).sum::<f64>() - c * c) / (n - 1.0).max(1.0);
             let limit = (OUTLIER_FACTOR * rest.sqrt()).max(OUTLIER_MIN_MM);
-            if c.abs() <= limit || (dropped + 1) as f64 > MAX_DROPPED_SHARE * touching_total as f64 {
+            if c.abs() <= limit || (dropped + 1) as f64 > MAX_DROPPED_SHARE * touching_total as f64
+            {
                 break;
             }
             kept.remove(worst);
             dropped += 1;
-            let (cost, pose, used) =
-                nelder_mead(|p| self.cost(&kept, p, true), best.1, step, REFINE_TOLERANCE);
+            let (cost, pose, used) = nelder_mead(
+                |p| self.cost(&kept, p, true),
+                best.1,
+                step,
+                REFINE_TOLERANCE,
+            );
             evaluations += used;
             best = (cost, pose);
         }
@@ -237,7 +251,12 @@ impl MouthModel {
 /// `around_deg` (peg frame): the direction, in whole degrees, whose lowest corner has the
 /// nearest other vertices within `cap_mm` of it along the direction closest (a sharp,
 /// lone corner), the first on ties. Returns the direction and the corner (mm).
-pub fn stylus(profile: &[Point2], cap_mm: f64, around_deg: f64, window_deg: f64) -> (Vector3<f64>, Point2) {
+pub fn stylus(
+    profile: &[Point2],
+    cap_mm: f64,
+    around_deg: f64,
+    window_deg: f64,
+) -> (Vector3<f64>, Point2) {
     let mut best: Option<(f64, Vector3<f64>, Point2)> = None;
     let steps = (2.0 * window_deg).round().max(0.0) as usize;
     for step in 0..=steps {
@@ -247,7 +266,9 @@ pub fn stylus(profile: &[Point2], cap_mm: f64, around_deg: f64, window_deg: f64)
         let (corner, reach) = profile
             .iter()
             .map(|v| (*v, along(v)))
-            .fold(([0.0, 0.0], f64::NEG_INFINITY), |b, c| if c.1 > b.1 { c } else { b });
+            .fold(([0.0, 0.0], f64::NEG_INFINITY), |b, c| {
+                if c.1 > b.1 { c } else { b }
+            });
         // The cap's spread: how far the vertices within the cap lie from the corner.
         let spread = profile
             .iter()
@@ -296,7 +317,10 @@ pub fn trace_directions(profile: &[Point2], cap_mm: f64) -> (Vec<f64>, Vec<f64>)
             if chosen.len() == 4 {
                 break;
             }
-            if chosen.iter().chain(taken).all(|c| apart(*c, *d) >= separation)
+            if chosen
+                .iter()
+                .chain(taken)
+                .all(|c| apart(*c, *d) >= separation)
                 && avoid.iter().all(|c| apart(*c, *d) >= 30.0)
             {
                 chosen.push(*d);
@@ -374,7 +398,9 @@ fn clearance_to(outline: &[Point2], section: &Section) -> f64 {
 /// Whether an edge of `hull` properly crosses one of the outline's edges `near`.
 fn crosses(hull: &[Point2], outline: &[Point2], near: &[usize]) -> bool {
     let (m, n) = (hull.len(), outline.len());
-    let side = |a: Point2, b: Point2, p: Point2| (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]);
+    let side = |a: Point2, b: Point2, p: Point2| {
+        (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0])
+    };
     (0..m).any(|j| {
         let (a, b) = (hull[j], hull[(j + 1) % m]);
         near.iter().any(|&i| {
@@ -387,7 +413,12 @@ fn crosses(hull: &[Point2], outline: &[Point2], near: &[usize]) -> bool {
 fn hull_bounds(hull: &[Point2]) -> (Point2, Point2) {
     hull.iter().fold(
         ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]),
-        |(lo, hi), p| ([lo[0].min(p[0]), lo[1].min(p[1])], [hi[0].max(p[0]), hi[1].max(p[1])]),
+        |(lo, hi), p| {
+            (
+                [lo[0].min(p[0]), lo[1].min(p[1])],
+                [hi[0].max(p[0]), hi[1].max(p[1])],
+            )
+        },
     )
 }
 
@@ -408,7 +439,11 @@ fn signed_gap(outline: &[Point2], near: &[usize], p: Point2) -> f64 {
     }
     let (d, i, s) = best;
     if d >= NEAR_MM {
-        return if contains(outline, p) { NEAR_MM } else { -NEAR_MM };
+        return if contains(outline, p) {
+            NEAR_MM
+        } else {
+            -NEAR_MM
+        };
     }
     let right_of = |j: usize| {
         let (a, b) = (outline[j % n], outline[(j + 1) % n]);
@@ -502,7 +537,11 @@ fn nelder_mead(
             let expanded = towards(&centroid, &worst.1, -2.0);
             let fe = f(&expanded);
             used += 1;
-            simplex[3] = if fe < fr { (fe, expanded) } else { (fr, reflected) };
+            simplex[3] = if fe < fr {
+                (fe, expanded)
+            } else {
+                (fr, reflected)
+            };
         } else if fr < simplex[2].0 {
             simplex[3] = (fr, reflected);
         } else {
@@ -546,7 +585,11 @@ mod tests {
         let tilt = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), rng.random_range(0.25..0.4))
             * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), rng.random_range(-0.1..0.1));
         let corner = tilt * Vector3::new(13.0, 0.0, 0.0);
-        let at = Vector3::new(rng.random_range(-15.0..15.0), rng.random_range(-15.0..15.0), rng.random_range(-1.5..0.5));
+        let at = Vector3::new(
+            rng.random_range(-15.0..15.0),
+            rng.random_range(-15.0..15.0),
+            rng.random_range(-1.5..0.5),
+        );
         Isometry3::from_parts(Translation3::from(at - corner), tilt)
     }
 
@@ -555,7 +598,11 @@ mod tests {
     #[test]
     fn the_clearance_says_what_the_collider_says() {
         let mut rng = ChaCha8Rng::seed_from_u64(5);
-        for (kind, clearance) in [(PartKind::Cross, 0.1), (PartKind::Gear, 0.3), (PartKind::Extrusion, 1.0)] {
+        for (kind, clearance) in [
+            (PartKind::Cross, 0.1),
+            (PartKind::Gear, 0.3),
+            (PartKind::Extrusion, 1.0),
+        ] {
             let part = part(kind, clearance);
             let model = MouthModel::new(&part);
             let collider = PrismCollider::for_part(&part);
@@ -576,12 +623,19 @@ mod tests {
                     continue; // touching to rounding: either answer is right
                 }
                 let hit = collider.intersects(&(hole_iso.inverse() * peg_in_face));
-                assert_eq!(hit, c < 0.0, "{kind:?}: clearance {c} but collider says {hit}");
+                assert_eq!(
+                    hit,
+                    c < 0.0,
+                    "{kind:?}: clearance {c} but collider says {hit}"
+                );
                 decided += 1;
                 if hit { touching += 1 } else { free += 1 }
             }
             // Both answers occur, so the check is not one-sided.
-            assert!(free > 50 && touching > 50 && decided > 1000, "{kind:?}: {free} free, {touching} touching");
+            assert!(
+                free > 50 && touching > 50 && decided > 1000,
+                "{kind:?}: {free} free, {touching} touching"
+            );
         }
     }
 
@@ -590,11 +644,19 @@ mod tests {
     #[test]
     fn the_fit_recovers_the_hole_from_exact_contacts() {
         let mut rng = ChaCha8Rng::seed_from_u64(9);
-        for (kind, clearance) in [(PartKind::Cross, 0.1), (PartKind::Gear, 0.3), (PartKind::Extrusion, 1.0)] {
+        for (kind, clearance) in [
+            (PartKind::Cross, 0.1),
+            (PartKind::Gear, 0.3),
+            (PartKind::Extrusion, 1.0),
+        ] {
             let part = part(kind, clearance);
             let model = MouthModel::new(&part);
             let collider = PrismCollider::for_part(&part);
-            let truth: FacePose = [rng.random_range(-4.0..4.0), rng.random_range(-4.0..4.0), rng.random_range(-4.0..4.0)];
+            let truth: FacePose = [
+                rng.random_range(-4.0..4.0),
+                rng.random_range(-4.0..4.0),
+                rng.random_range(-4.0..4.0),
+            ];
             let hole_iso = Isometry3::from_parts(
                 Translation3::new(truth[0], truth[1], 0.0),
                 UnitQuaternion::from_axis_angle(&Vector3::z_axis(), truth[2].to_radians()),
@@ -609,19 +671,37 @@ mod tests {
                 let a = f64::from(k) * 30f64.to_radians();
                 let direction = Vector3::new(a.cos(), a.sin(), 0.0);
                 let start = hole_iso * nalgebra::Point3::new(0.0, 0.0, -0.6);
-                let at = |s: f64| Isometry3::from_parts(Translation3::from(start.coords + direction * s - corner), tilt);
+                let at = |s: f64| {
+                    Isometry3::from_parts(
+                        Translation3::from(start.coords + direction * s - corner),
+                        tilt,
+                    )
+                };
                 let (mut lo, mut hi) = (0.0, 30.0);
                 assert!(!collider.intersects(&(hole_iso.inverse() * at(lo))));
                 for _ in 0..50 {
                     let mid = 0.5 * (lo + hi);
-                    if collider.intersects(&(hole_iso.inverse() * at(mid))) { hi = mid } else { lo = mid }
+                    if collider.intersects(&(hole_iso.inverse() * at(mid))) {
+                        hi = mid
+                    } else {
+                        lo = mid
+                    }
                 }
-                observations.push(MouthObservation { section: model.section(&at(lo)), touching: true });
+                observations.push(MouthObservation {
+                    section: model.section(&at(lo)),
+                    touching: true,
+                });
             }
             let fit = model.fit(&observations, [0.0; 3], [7.0, 7.0, 7.0], [0.5, 0.5, 1.0]);
             let [x, y, yaw] = fit.hole_in_face;
-            assert!((x - truth[0]).abs() < 0.01 && (y - truth[1]).abs() < 0.01, "{kind:?}: {fit:?} vs {truth:?}");
-            assert!((yaw - truth[2]).abs() < 0.05, "{kind:?}: {fit:?} vs {truth:?}");
+            assert!(
+                (x - truth[0]).abs() < 0.01 && (y - truth[1]).abs() < 0.01,
+                "{kind:?}: {fit:?} vs {truth:?}"
+            );
+            assert!(
+                (yaw - truth[2]).abs() < 0.05,
+                "{kind:?}: {fit:?} vs {truth:?}"
+            );
             assert!(fit.rms_mm < 0.005, "{kind:?}: {fit:?}");
         }
     }

@@ -22,10 +22,14 @@
 
 use std::f64::consts::FRAC_PI_2;
 
-use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3};
+use nalgebra::{
+    Isometry3, Matrix3, Point3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3,
+};
 use serde::{Deserialize, Serialize};
 
-use super::mouth::{MouthFit, MouthModel, MouthObservation, segment_distance, stylus, trace_directions};
+use super::mouth::{
+    MouthFit, MouthModel, MouthObservation, segment_distance, stylus, trace_directions,
+};
 use super::{SearchParams, spiral_search};
 use crate::part::Part;
 use crate::part::profile::Point2;
@@ -204,7 +208,8 @@ impl Prober<'_> {
     fn aim(&mut self, direction_deg: f64) {
         let (d, corner) = stylus(&self.profile, self.cap_mm, direction_deg, AIM_WINDOW_DEG);
         let turn = direction_deg.to_radians() - d.y.atan2(d.x);
-        self.rotation = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), turn) * tilt_towards(&d, self.tilt_rad);
+        self.rotation = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), turn)
+            * tilt_towards(&d, self.tilt_rad);
         self.corner = Vector3::new(corner[0], corner[1], 0.0);
     }
 
@@ -236,7 +241,9 @@ impl Prober<'_> {
         // A turn counts as the distance a point 25 mm out travels.
         let distance = ((goal.translation.vector - start.translation.vector).norm() * 1e3)
             .max(start.rotation.angle_to(&goal.rotation) * 25.0);
-        let steps = ((distance / speed_mm_s) / session.control_period_s).ceil().max(1.0) as usize;
+        let steps = ((distance / speed_mm_s) / session.control_period_s)
+            .ceil()
+            .max(1.0) as usize;
         let sample_every = ((FREE_SAMPLE_S / session.control_period_s).round() as usize).max(1);
         for k in 1..=steps {
             if session.time_s() > self.deadline_s {
@@ -250,13 +257,11 @@ impl Prober<'_> {
                 Halt::Never => false,
                 Halt::Contact => state.contact,
                 // A stylus riding up the mouth's edge shows as vertical force first.
-                Halt::Wall(limit) => force.xy().norm() > limit || force.z.abs() > EDGE_FACTOR * limit,
+                Halt::Wall(limit) => {
+                    force.xy().norm() > limit || force.z.abs() > EDGE_FACTOR * limit
+                }
             };
             if stopped {
-                if std::env::var_os("HARNESS_PROBE_DEBUG").is_some() {
-                    let st = self.stylus_at(session, frame);
-                    eprintln!("probe stop t={:.3} stylus {:.3} {:.3} {:.3} force {:.2} {:.2} {:.2}", session.time_s(), st.x, st.y, st.z, force.x, force.y, force.z);
-                }
                 return Ok(Glide::Stopped(session.state.peg, force));
             }
             if record_free && k % sample_every == 0 {
@@ -292,22 +297,34 @@ impl Prober<'_> {
             let here = self.stylus_at(session, estimate);
             let lifted = here.z.max(above);
             if let Glide::OutOfTime = self.glide(
-                session, estimate, Vector3::new(here.x, here.y, lifted), p.move_speed_mm_s, Halt::Never, false,
+                session,
+                estimate,
+                Vector3::new(here.x, here.y, lifted),
+                p.move_speed_mm_s,
+                Halt::Never,
+                false,
             )? {
                 return Ok(None);
             }
-            if let Glide::OutOfTime =
-                self.glide(session, estimate, point, p.move_speed_mm_s, Halt::Never, false)?
-            {
+            if let Glide::OutOfTime = self.glide(
+                session,
+                estimate,
+                point,
+                p.move_speed_mm_s,
+                Halt::Never,
+                false,
+            )? {
                 return Ok(None);
             }
             let bottom = point - Vector3::new(0.0, 0.0, above + TOUCH_BELOW_MM);
-            let went = self.glide(session, estimate, bottom, TOUCH_SPEED_MM_S, Halt::Contact, false)?;
-            if std::env::var_os("HARNESS_PROBE_DEBUG").is_some() {
-                let st = self.stylus_at(session, estimate);
-                eprintln!("probe touch {k}: planned {:.2} {:.2} stylus {:.3} {:.3} {:.3} tip {:?} arrived {}", point.x, point.y, st.x, st.y, st.z, crate::pose::PoseVec::from_isometry(&measured_rel(session, estimate)).0, matches!(went, Glide::Arrived));
-            }
-            match went {
+            match self.glide(
+                session,
+                estimate,
+                bottom,
+                TOUCH_SPEED_MM_S,
+                Halt::Contact,
+                false,
+            )? {
                 Glide::OutOfTime => return Ok(None),
                 Glide::Arrived => continue, // nothing there (off the block): skip it
                 Glide::Stopped(..) => {
@@ -315,7 +332,14 @@ impl Prober<'_> {
                     touches.push(session.state.peg);
                 }
             }
-            self.glide(session, estimate, point, p.move_speed_mm_s, Halt::Never, false)?;
+            self.glide(
+                session,
+                estimate,
+                point,
+                p.move_speed_mm_s,
+                Halt::Never,
+                false,
+            )?;
         }
         if touches.len() < 3 {
             return Ok(None);
@@ -393,7 +417,13 @@ pub fn probe_search(
         free: Vec::new(),
     };
     let (auto_first, auto_extra) = trace_directions(&prober.profile, cap_mm);
-    let or_auto = |given: &Vec<f64>, auto: Vec<f64>| if given.is_empty() { auto } else { given.clone() };
+    let or_auto = |given: &Vec<f64>, auto: Vec<f64>| {
+        if given.is_empty() {
+            auto
+        } else {
+            given.clone()
+        }
+    };
     let directions = or_auto(&p.directions_deg, auto_first);
     let extra_directions = or_auto(&p.extra_directions_deg, auto_extra);
     prober.aim(directions[0]);
@@ -487,13 +517,20 @@ fn dip_points(outline: &[Point2]) -> Vec<[f64; 2]> {
         }
         x += step;
     }
-    inside.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1[0].total_cmp(&b.1[0])).then(a.1[1].total_cmp(&b.1[1])));
+    inside.sort_by(|a, b| {
+        b.0.total_cmp(&a.0)
+            .then(a.1[0].total_cmp(&b.1[0]))
+            .then(a.1[1].total_cmp(&b.1[1]))
+    });
     let mut chosen: Vec<[f64; 2]> = Vec::new();
     for (_, p) in inside {
         if chosen.len() == DIP_POINT_COUNT {
             break;
         }
-        if chosen.iter().all(|c| (c[0] - p[0]).hypot(c[1] - p[1]) >= DIP_SPACING_MM) {
+        if chosen
+            .iter()
+            .all(|c| (c[0] - p[0]).hypot(c[1] - p[1]) >= DIP_SPACING_MM)
+        {
             chosen.push(p);
         }
     }
@@ -512,7 +549,12 @@ const MIN_CONTACTS: usize = 4;
 impl Prober<'_> {
     /// The mouth fit to `contacts` and the free poses seen so far; none with fewer than
     /// [`MIN_CONTACTS`].
-    fn fit(&self, model: &MouthModel, face: &Isometry3<f64>, contacts: &[Isometry3<f64>]) -> Option<MouthFit> {
+    fn fit(
+        &self,
+        model: &MouthModel,
+        face: &Isometry3<f64>,
+        contacts: &[Isometry3<f64>],
+    ) -> Option<MouthFit> {
         // The same contact twice (a stylus that could not move off a wall) says nothing
         // new and would outweigh the others.
         let mut distinct: Vec<Isometry3<f64>> = Vec::new();
@@ -535,8 +577,14 @@ impl Prober<'_> {
         };
         let observations: Vec<MouthObservation> = contacts
             .iter()
-            .map(|c| MouthObservation { section: in_face(c), touching: true })
-            .chain(self.free.iter().map(|f| MouthObservation { section: in_face(f), touching: false }))
+            .map(|c| MouthObservation {
+                section: in_face(c),
+                touching: true,
+            })
+            .chain(self.free.iter().map(|f| MouthObservation {
+                section: in_face(f),
+                touching: false,
+            }))
             .collect();
         let p = self.params;
         Some(model.fit(&observations, [0.0; 3], p.fit_range, p.fit_step))
@@ -557,7 +605,14 @@ impl Prober<'_> {
         for degrees in directions {
             // Lift, turn the stylus towards the trace, dip again at the centre.
             let here = self.stylus_at(session, face);
-            self.glide(session, face, Vector3::new(here.x, here.y, CLEAR_MM), p.move_speed_mm_s, Halt::Never, false)?;
+            self.glide(
+                session,
+                face,
+                Vector3::new(here.x, here.y, CLEAR_MM),
+                p.move_speed_mm_s,
+                Halt::Never,
+                false,
+            )?;
             self.aim(*degrees);
             let Some(centre) = self.lower(session, face, [centre.x, centre.y])? else {
                 continue; // the cap would sit on the face here: skip this direction
@@ -566,7 +621,14 @@ impl Prober<'_> {
             let out = Vector3::new(a.cos(), a.sin(), 0.0);
             let side = Vector3::new((a + FRAC_PI_2).cos(), (a + FRAC_PI_2).sin(), 0.0);
             let far = centre + out * p.max_trace_mm;
-            let wall = match self.glide(session, face, far, p.trace_speed_mm_s, Halt::Wall(p.wall_force_n), true)? {
+            let wall = match self.glide(
+                session,
+                face,
+                far,
+                p.trace_speed_mm_s,
+                Halt::Wall(p.wall_force_n),
+                true,
+            )? {
                 Glide::OutOfTime => return Ok(contacts),
                 Glide::Arrived => None,
                 Glide::Stopped(pose, force) => Some((pose, force)),
@@ -580,10 +642,24 @@ impl Prober<'_> {
             }
             let mut at_wall = self.stylus_at(session, face) - out * p.back_off_mm;
             at_wall.z = dip;
-            self.glide(session, face, at_wall, p.trace_speed_mm_s, Halt::Never, false)?;
+            self.glide(
+                session,
+                face,
+                at_wall,
+                p.trace_speed_mm_s,
+                Halt::Never,
+                false,
+            )?;
             for sign in [1.0, -1.0] {
                 let to = at_wall + side * (sign * p.max_sideways_mm);
-                match self.glide(session, face, to, p.trace_speed_mm_s, Halt::Wall(p.wall_force_n), true)? {
+                match self.glide(
+                    session,
+                    face,
+                    to,
+                    p.trace_speed_mm_s,
+                    Halt::Wall(p.wall_force_n),
+                    true,
+                )? {
                     Glide::OutOfTime => return Ok(contacts),
                     Glide::Arrived => {}
                     Glide::Stopped(pose, force) => {
@@ -595,7 +671,14 @@ impl Prober<'_> {
                         self.glide(session, face, off, p.trace_speed_mm_s, Halt::Never, false)?;
                     }
                 }
-                self.glide(session, face, at_wall, p.move_speed_mm_s, Halt::Never, false)?;
+                self.glide(
+                    session,
+                    face,
+                    at_wall,
+                    p.move_speed_mm_s,
+                    Halt::Never,
+                    false,
+                )?;
             }
             self.glide(session, face, centre, p.move_speed_mm_s, Halt::Never, false)?;
         }
@@ -637,12 +720,17 @@ impl Prober<'_> {
     ) -> Result<Option<Vector3<f64>>, Stop> {
         let p = self.params;
         let above = Vector3::new(x, y, CLEAR_MM);
-        if let Glide::OutOfTime = self.glide(session, face, above, p.move_speed_mm_s, Halt::Never, false)? {
+        if let Glide::OutOfTime =
+            self.glide(session, face, above, p.move_speed_mm_s, Halt::Never, false)?
+        {
             return Ok(None);
         }
         self.hold(session, DIP_SETTLE_S)?;
         let down = Vector3::new(x, y, -p.dip_depth_mm);
-        if !matches!(self.glide(session, face, down, TOUCH_SPEED_MM_S, Halt::Contact, false)?, Glide::Arrived) {
+        if !matches!(
+            self.glide(session, face, down, TOUCH_SPEED_MM_S, Halt::Contact, false)?,
+            Glide::Arrived
+        ) {
             return Ok(None);
         }
         self.hold(session, TOUCH_SETTLE_S)?;
@@ -666,11 +754,32 @@ impl Prober<'_> {
         let p = self.params;
         let s = self.search;
         let here = self.stylus_at(session, face);
-        self.glide(session, face, Vector3::new(here.x, here.y, CLEAR_MM), p.move_speed_mm_s, Halt::Never, false)?;
+        self.glide(
+            session,
+            face,
+            Vector3::new(here.x, here.y, CLEAR_MM),
+            p.move_speed_mm_s,
+            Halt::Never,
+            false,
+        )?;
         let above = local_translation(0.0, 0.0, (CLEAR_MM + 1.0) * 1e-3);
-        primitives::move_to(session, estimate, &above, p.move_speed_mm_s * 1e-3, 0.2, s.stiffness)?;
+        primitives::move_to(
+            session,
+            estimate,
+            &above,
+            p.move_speed_mm_s * 1e-3,
+            0.2,
+            s.stiffness,
+        )?;
         let travel = above.translation.z + (s.engage_depth_mm + 2.0) * 1e-3;
-        primitives::descend_until_contact(session, estimate, &above, s.approach_speed_mm_s * 1e-3, travel, s.stiffness)?;
+        primitives::descend_until_contact(
+            session,
+            estimate,
+            &above,
+            s.approach_speed_mm_s * 1e-3,
+            travel,
+            s.stiffness,
+        )?;
         let engage = s.engage_depth_mm * 1e-3;
         if measured_rel(session, estimate).translation.z < -engage {
             return Ok(true);
@@ -691,13 +800,24 @@ impl Prober<'_> {
     }
 
     /// The spiral about the original estimate for what is left of the budget.
-    fn fall_back(&mut self, session: &mut Session<'_>, hole_estimate: &Isometry3<f64>) -> Result<bool, Stop> {
+    fn fall_back(
+        &mut self,
+        session: &mut Session<'_>,
+        hole_estimate: &Isometry3<f64>,
+    ) -> Result<bool, Stop> {
         let remaining = self.deadline_s - session.time_s();
         if remaining <= 0.0 {
             return Ok(false);
         }
         let start = self.search.start_pose(hole_estimate);
-        primitives::move_to(session, &Isometry3::identity(), &start, self.params.move_speed_mm_s * 1e-3, 0.2, self.search.stiffness)?;
+        primitives::move_to(
+            session,
+            &Isometry3::identity(),
+            &start,
+            self.params.move_speed_mm_s * 1e-3,
+            0.2,
+            self.search.stiffness,
+        )?;
         let rest = SearchParams {
             max_time_s: self.deadline_s - session.time_s(),
             ..self.search.clone()
