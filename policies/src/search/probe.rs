@@ -828,3 +828,91 @@ impl Prober<'_> {
 
 /// Speed along the fine spiral, mm/s: it crosses the gear's 0.6 mm capture in 0.2 s.
 const FINE_SPEED_MM_S: f64 = 3.0;
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+
+    use super::*;
+    use crate::part::profile::contains;
+    use crate::part::{PartKind, PartSpec};
+
+    fn ell() -> Part {
+        let mut spec = PartSpec::builtin(PartKind::Polygon, 0.5);
+        spec.polygon = Some(vec![
+            [-10.0, -10.0],
+            [10.0, -10.0],
+            [10.0, -2.0],
+            [-2.0, -2.0],
+            [-2.0, 10.0],
+            [-10.0, 10.0],
+        ]);
+        Part::build(&spec).unwrap()
+    }
+
+    /// Dip points lie inside the outline, deepest first, spaced apart; on the L (whose
+    /// frame origin is outside it) none is at the origin.
+    #[test]
+    fn dip_points_are_inside_deepest_first() {
+        let part = ell();
+        let outline = part.hole_outline.vertices();
+        let points = dip_points(outline);
+        assert_eq!(points.len(), DIP_POINT_COUNT);
+        let depth = |p: &[f64; 2]| {
+            (0..outline.len())
+                .map(|i| segment_distance(outline[i], outline[(i + 1) % outline.len()], *p))
+                .fold(f64::INFINITY, f64::min)
+        };
+        for (k, p) in points.iter().enumerate() {
+            assert!(contains(outline, *p), "{p:?}");
+            if k > 0 {
+                assert!(depth(p) <= depth(&points[k - 1]) + 1e-12);
+                assert!(points[..k].iter().all(|q| (q[0] - p[0]).hypot(q[1] - p[1]) >= DIP_SPACING_MM));
+            }
+        }
+        // The L's deepest point is in its corner square, 4.5 mm from the walls.
+        assert!((depth(&points[0]) - 4.5).abs() < 0.5, "{:?}", points[0]);
+    }
+
+    /// The face's plane from three touches of one body point, tilted and offset.
+    #[test]
+    fn the_plane_through_the_touches_is_the_face() {
+        let normal = Vector3::new(0.05, -0.08, 1.0).normalize();
+        let offset = 0.1;
+        let points: Vec<Vector3<f64>> = [[0.02, 0.02], [-0.02, 0.02], [-0.02, -0.02]]
+            .iter()
+            .map(|[x, y]| {
+                // On the plane: solve normal . (x, y, z) = offset for z.
+                let z = (offset - normal.x * x - normal.y * y) / normal.z;
+                Vector3::new(*x, *y, z)
+            })
+            .collect();
+        let (n, o) = fit_plane(&points, &Vector3::z());
+        assert!((n - normal).norm() < 1e-12 && (o - offset).abs() < 1e-12, "{n} {o}");
+        // The frame on it keeps the estimate's heading.
+        let estimate = Isometry3::translation(0.0, 0.0, 0.2);
+        let face = face_frame(&estimate, &n, o);
+        assert!(((face.rotation * Vector3::z()) - normal).norm() < 1e-12);
+        assert!((n.dot(&face.translation.vector) - o).abs() < 1e-12);
+        // Its x is the estimate's x projected onto the face: in the plane of x and the
+        // normal, forwards.
+        let x = face.rotation * Vector3::x();
+        assert!(x.dot(&normal.cross(&Vector3::x())).abs() < 1e-12 && x.x > 0.99, "{x}");
+    }
+
+    /// Tilted towards a direction, the stylus corner is the peg's lowest point.
+    #[test]
+    fn the_stylus_corner_is_lowest_when_tilted() {
+        let part = Part::build(&PartSpec::builtin(PartKind::Cross, 0.1)).unwrap();
+        let profile = part.profile.vertices();
+        let (first, extra) = trace_directions(profile, 3.25);
+        assert_eq!((first.len(), extra.len()), (4, 4));
+        for direction in first.iter().chain(&extra) {
+            let (d, corner) = stylus(profile, 3.25, *direction, 0.0);
+            let tilt = tilt_towards(&d, 20f64.to_radians());
+            let height = |v: &[f64; 2]| (tilt * Vector3::new(v[0], v[1], 0.0)).z;
+            let lowest = profile.iter().map(height).fold(f64::INFINITY, f64::min);
+            assert!((height(&corner) - lowest).abs() < 1e-12, "{direction}");
+        }
+    }
+}
