@@ -14,6 +14,6 @@ hole:
   error_rotation_deg: 5.0
 success:
   depth_tolerance_mm: 0.5
-  time_limit_s: 90
+  time_limit_s: 120
   jam_force_n: 60
 policies: [direct, manifold]

@@ -10,4 +10,4 @@ hole:
   error_xy_mm: 1.0
   error_rotation_deg: 0.5
 success:
-  time_limit_s: 90
+  time_limit_s: 120

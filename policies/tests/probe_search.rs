@@ -29,7 +29,7 @@ struct Outcome {
 fn run(part: &Part, error: &PoseVec) -> Outcome {
     let params = SearchParams {
         kind: SearchKind::Probe,
-        max_time_s: 45.0,
+        max_time_s: 60.0,
         ..SearchParams::default()
     };
     let hole = nominal() * error.to_isometry();

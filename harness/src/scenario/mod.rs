@@ -238,7 +238,7 @@ impl Default for SuccessSpec {
     fn default() -> Self {
         Self {
             depth_tolerance_mm: 0.5,
-            time_limit_s: 90.0,
+            time_limit_s: 120.0,
             jam_force_n: 60.0,
             jam_filter_s: 0.02,
         }

@@ -84,7 +84,7 @@ impl Default for SearchParams {
             tilt_amplitude_deg: [2.0, 2.0, 6.5],
             tilt_frequency_hz: [0.9, 1.3, 0.7],
             engage_depth_mm: 1.0,
-            max_time_s: 45.0,
+            max_time_s: 60.0,
             probe: probe::ProbeParams::default(),
         }
     }
