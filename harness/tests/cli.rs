@@ -1297,3 +1297,52 @@ fn ray_runs_the_shards_on_a_cluster_and_retries_a_failed_one() {
     let merged = std::fs::read_to_string(dir.join("results.jsonl")).unwrap();
     assert_eq!(merged, local, "a Ray run's results are the local run's");
 }
+
+/// The probe search end to end on both engines: it reaches a true partial insertion
+/// (no false detection) with its fit trusted and within the gear's clearance.
+#[test]
+fn the_probe_search_reaches_a_partial_insertion_on_both_engines() {
+    for backend in ["mujoco", "pybullet"] {
+        let tmp = tempfile::tempdir().unwrap();
+        run_smoke(
+            tmp.path(),
+            &[
+                "--trials",
+                "1",
+                "--policies",
+                "direct",
+                "--backend",
+                backend,
+            ],
+        );
+        let dir = run_dir(tmp.path());
+        let records = harness::rundir::read_records(&dir.join("results.jsonl")).unwrap();
+        let r = &records[0];
+        assert!(
+            r.partial_insertion && !r.false_detection,
+            "{backend}: {r:?}"
+        );
+        let probe = r
+            .probe
+            .as_ref()
+            .unwrap_or_else(|| panic!("{backend}: no probe record"));
+        assert!(
+            probe.face_touches == 3 && probe.wall_contacts >= 4,
+            "{backend}: {probe:?}"
+        );
+        assert!(probe.fit_trusted, "{backend}: {probe:?}");
+        let e = probe.fit_error.unwrap_or([f64::NAN; 6]);
+        assert!(
+            e[0].hypot(e[1]) < 0.1 && e[5].abs() < 0.3,
+            "{backend}: {e:?}"
+        );
+        assert!(
+            e[3].abs() < 0.05 && e[4].abs() < 0.05,
+            "{backend}: tilt {e:?}"
+        );
+        assert!(
+            r.engaged_depth_mm.is_some_and(|d| d > 0.5),
+            "{backend}: {r:?}"
+        );
+    }
+}

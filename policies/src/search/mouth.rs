@@ -263,12 +263,13 @@ pub fn stylus(
         let a = (around_deg - window_deg + step as f64).to_radians();
         let d = [a.cos(), a.sin()];
         let along = |v: &Point2| v[0] * d[0] + v[1] * d[1];
-        let (corner, reach) = profile
-            .iter()
-            .map(|v| (*v, along(v)))
-            .fold(([0.0, 0.0], f64::NEG_INFINITY), |b, c| {
-                if c.1 > b.1 { c } else { b }
-            });
+        let (corner, reach) =
+            profile
+                .iter()
+                .map(|v| (*v, along(v)))
+                .fold(([0.0, 0.0], f64::NEG_INFINITY), |b, c| {
+                    if c.1 > b.1 { c } else { b }
+                });
         // The cap's spread: how far the vertices within the cap lie from the corner.
         let spread = profile
             .iter()

@@ -867,7 +867,11 @@ mod tests {
             assert!(contains(outline, *p), "{p:?}");
             if k > 0 {
                 assert!(depth(p) <= depth(&points[k - 1]) + 1e-12);
-                assert!(points[..k].iter().all(|q| (q[0] - p[0]).hypot(q[1] - p[1]) >= DIP_SPACING_MM));
+                assert!(
+                    points[..k]
+                        .iter()
+                        .all(|q| (q[0] - p[0]).hypot(q[1] - p[1]) >= DIP_SPACING_MM)
+                );
             }
         }
         // The L's deepest point is in its corner square, 4.5 mm from the walls.
@@ -888,7 +892,10 @@ mod tests {
             })
             .collect();
         let (n, o) = fit_plane(&points, &Vector3::z());
-        assert!((n - normal).norm() < 1e-12 && (o - offset).abs() < 1e-12, "{n} {o}");
+        assert!(
+            (n - normal).norm() < 1e-12 && (o - offset).abs() < 1e-12,
+            "{n} {o}"
+        );
         // The frame on it keeps the estimate's heading.
         let estimate = Isometry3::translation(0.0, 0.0, 0.2);
         let face = face_frame(&estimate, &n, o);
@@ -897,7 +904,10 @@ mod tests {
         // Its x is the estimate's x projected onto the face: in the plane of x and the
         // normal, forwards.
         let x = face.rotation * Vector3::x();
-        assert!(x.dot(&normal.cross(&Vector3::x())).abs() < 1e-12 && x.x > 0.99, "{x}");
+        assert!(
+            x.dot(&normal.cross(&Vector3::x())).abs() < 1e-12 && x.x > 0.99,
+            "{x}"
+        );
     }
 
     /// Tilted towards a direction, the stylus corner is the peg's lowest point.
