@@ -426,7 +426,7 @@ pub fn probe_search(
     };
     let directions = or_auto(&p.directions_deg, auto_first);
     let extra_directions = or_auto(&p.extra_directions_deg, auto_extra);
-    prober.aim(directions[0]);
+    prober.aim(directions.first().copied().unwrap_or(0.0));
     let reach = part
         .hole_outline
         .vertices()
