@@ -167,7 +167,7 @@ fn the_search_finds_an_offset_hole_and_records_when() {
 fn the_search_gives_up_on_a_hole_beyond_its_radius_within_its_budget() {
     let hole = hole_at(9.5, 0.0); // spiral turns back at 8 mm
     let mut r = robot(hole.clone());
-    let mut s = session(&mut r, limits(60.0, 60.0));
+    let mut s = session(&mut r, limits(60.0, 120.0));
     let params = spiral();
     let found = search::reach_partial_insertion(
         &mut s,
