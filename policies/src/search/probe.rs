@@ -82,6 +82,11 @@ pub struct ProbeParams {
     pub fine_pitch_mm: f64,
     pub fine_radius_mm: f64,
     pub fine_yaw_deg: f64,
+    /// Hold above the mouth, upright on the fit, before descending, s. The compliant arm
+    /// is still settling from the turn out of the tilt: at 0.2 s the hexagon's tip landed
+    /// 0.45 mm off a fit that was right to 0.004 mm and friction held it there
+    /// (docs/results.md).
+    pub upright_settle_s: f64,
 }
 
 impl Default for ProbeParams {
@@ -106,6 +111,7 @@ impl Default for ProbeParams {
             fine_pitch_mm: 0.1,
             fine_radius_mm: 0.6,
             fine_yaw_deg: 0.5,
+            upright_settle_s: 0.2,
         }
     }
 }
@@ -768,7 +774,7 @@ impl Prober<'_> {
             estimate,
             &above,
             p.move_speed_mm_s * 1e-3,
-            0.2,
+            p.upright_settle_s,
             s.stiffness,
         )?;
         let travel = above.translation.z + (s.engage_depth_mm + 2.0) * 1e-3;
