@@ -6,16 +6,21 @@
 //!    outline by `touch_margin_mm`, so never over the mouth). The same body point touches
 //!    each time, so the touches give the face's plane: the hole's tilt and the mouth's
 //!    height, to the touches' precision (about 0.02 mm over 40 mm), whatever the error.
-//! 2. **Traces.** Tilted against that plane, the chosen corner (a sharp one: the stylus)
-//!    dips `dip_depth_mm` below the face at the estimated centre; every other point of
-//!    the peg stays above the face. Held at that depth, the stylus moves out along each of
-//!    `directions_deg` until the sensed force in the face marks a wall, backs off, and
+//! 2. **Traces.** Tilted against that plane towards the trace's direction, the leading
+//!    corner (the stylus) dips `dip_depth_mm` below the face at a point deep inside the
+//!    estimated outline (`dip_points`; the next one when the face holds it up); every
+//!    other point of the peg stays above the face. Held at that depth, the stylus moves
+//!    out along each direction ([`trace_directions`] picks four round the part where its
+//!    corners are sharp) until the sensed force in the face marks a wall, backs off, and
 //!    moves sideways both ways to the next walls. The measured peg pose at each wall is an
 //!    observation; poses sampled on the way are free ones.
 //! 3. **Fit.** [`MouthModel::fit`]: the hole's x, y and yaw in the face for which every
-//!    traced pose touches (and no free one overlaps) the walls.
-//! 4. **Insert.** The peg, upright on the fitted axis, descends onto the mouth; if it does
-//!    not drop in, a small spiral around the fit continues for the rest of the budget.
+//!    traced pose touches (and no free one overlaps) the walls; four more directions are
+//!    traced when another pose explains the contacts as well.
+//! 4. **Insert.** The peg, upright on the fitted axis, settles above the mouth and
+//!    descends; if it does not drop in, a fine spiral around the fit continues for the
+//!    rest of the budget. Any step that fails hands the rest of the budget to the spiral
+//!    about the original estimate.
 //!
 //! Only the measured pose and wrench are used; the part's geometry is the policy's prior,
 //! as the manifold is the paper's.
