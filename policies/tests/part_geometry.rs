@@ -9,40 +9,8 @@ use policies::part::decompose::is_convex;
 use policies::part::profile::signed_area;
 use policies::part::{Part, PartError, PartKind, PartSpec, Point2};
 
-fn builtin(kind: PartKind, clearance: f64) -> Part {
-    Part::build(&PartSpec::builtin(kind, clearance)).unwrap()
-}
-
-fn polygon_part(points: Vec<Point2>, clearance: f64) -> Result<Part, PartError> {
-    let mut spec = PartSpec::builtin(PartKind::Polygon, clearance);
-    spec.polygon = Some(points);
-    Part::build(&spec)
-}
-
-/// The paper's parts plus two user polygons: a convex hexagon and a non-convex L.
-fn all_parts() -> Vec<(&'static str, Part)> {
-    let hexagon: Vec<Point2> = (0..6)
-        .map(|k| {
-            let a = k as f64 * std::f64::consts::PI / 3.0;
-            [12.0 * a.cos(), 12.0 * a.sin()]
-        })
-        .collect();
-    let ell = vec![
-        [-10.0, -10.0],
-        [10.0, -10.0],
-        [10.0, -2.0],
-        [-2.0, -2.0],
-        [-2.0, 10.0],
-        [-10.0, 10.0],
-    ];
-    vec![
-        ("cross", builtin(PartKind::Cross, 0.1)),
-        ("gear", builtin(PartKind::Gear, 0.3)),
-        ("extrusion", builtin(PartKind::Extrusion, 1.0)),
-        ("hexagon", polygon_part(hexagon, 0.2).unwrap()),
-        ("ell", polygon_part(ell, 0.5).unwrap()),
-    ]
-}
+mod common;
+use common::{all_parts, builtin, polygon_part};
 
 /// Area of the intersection of two convex CCW polygons (Sutherland-Hodgman).
 fn overlap_area(a: &[Point2], b: &[Point2]) -> f64 {

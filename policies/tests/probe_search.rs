@@ -5,7 +5,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use nalgebra::Isometry3;
-use policies::part::{Part, PartKind, PartSpec};
+use policies::part::Part;
 use policies::pose::{PoseVec, uniform_symmetric};
 use policies::prism_standin::PrismStandIn;
 use policies::search::{self, Search, SearchKind, SearchParams};
@@ -69,36 +69,8 @@ fn run(part: &Part, error: &PoseVec) -> Outcome {
     }
 }
 
-/// The paper's three parts and the two held-out polygons of tests/part_geometry.rs.
-fn parts() -> Vec<(&'static str, Part)> {
-    let builtin = |kind, clearance| Part::build(&PartSpec::builtin(kind, clearance)).unwrap();
-    let polygon = |points: Vec<[f64; 2]>, clearance| {
-        let mut spec = PartSpec::builtin(PartKind::Polygon, clearance);
-        spec.polygon = Some(points);
-        Part::build(&spec).unwrap()
-    };
-    let hexagon = (0..6)
-        .map(|k| {
-            let a = f64::from(k) * std::f64::consts::PI / 3.0;
-            [12.0 * a.cos(), 12.0 * a.sin()]
-        })
-        .collect();
-    let ell = vec![
-        [-10.0, -10.0],
-        [10.0, -10.0],
-        [10.0, -2.0],
-        [-2.0, -2.0],
-        [-2.0, 10.0],
-        [-10.0, 10.0],
-    ];
-    vec![
-        ("cross", builtin(PartKind::Cross, 0.1)),
-        ("gear", builtin(PartKind::Gear, 0.3)),
-        ("extrusion", builtin(PartKind::Extrusion, 1.0)),
-        ("hexagon", polygon(hexagon, 0.2)),
-        ("ell", polygon(ell, 0.5)),
-    ]
-}
+mod common;
+use common::all_parts as parts;
 
 #[test]
 fn the_probe_search_reaches_a_partial_insertion_from_anywhere_in_the_error_box() {

@@ -356,7 +356,14 @@ pub(super) fn setting_fields(s: &Scenario) -> Vec<NumericField> {
         NON_NEGATIVE,
     );
     f.one("search.probe.fine_yaw_deg", pr.fine_yaw_deg, TILT_DEG);
-    f.one("search.probe.upright_settle_s", pr.upright_settle_s, Between { min: 0.0, max: 60.0 });
+    f.one(
+        "search.probe.upright_settle_s",
+        pr.upright_settle_s,
+        Between {
+            min: 0.0,
+            max: 60.0,
+        },
+    );
 
     let d = &s.direct;
     f.many("direct.insert_stiffness", &d.insert_stiffness, POSITIVE);

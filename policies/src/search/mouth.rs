@@ -14,7 +14,7 @@ use nalgebra::{Isometry3, Point3, Vector3};
 
 use crate::part::Part;
 use crate::part::collide::{convex_hull, projected_section};
-use crate::part::profile::{Point2, contains};
+use crate::part::profile::{Point2, bounds, contains};
 use crate::part::solid::Prism;
 
 /// The peg's part below the top face at one pose, projected onto the face (face frame).
@@ -361,7 +361,7 @@ fn clearance_to(outline: &[Point2], section: &Section) -> f64 {
     let mut least = f64::INFINITY;
     let mut near: Vec<usize> = Vec::with_capacity(32);
     for hull in &section.hulls {
-        let (mut lo, mut hi) = hull_bounds(hull);
+        let (mut lo, mut hi) = bounds(hull);
         for k in 0..2 {
             lo[k] -= NEAR_MM;
             hi[k] += NEAR_MM;
@@ -409,18 +409,6 @@ fn crosses(hull: &[Point2], outline: &[Point2], near: &[usize]) -> bool {
             side(a, b, c) * side(a, b, d) < 0.0 && side(c, d, a) * side(c, d, b) < 0.0
         })
     })
-}
-
-fn hull_bounds(hull: &[Point2]) -> (Point2, Point2) {
-    hull.iter().fold(
-        ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]),
-        |(lo, hi), p| {
-            (
-                [lo[0].min(p[0]), lo[1].min(p[1])],
-                [hi[0].max(p[0]), hi[1].max(p[1])],
-            )
-        },
-    )
 }
 
 /// Distance from `p` to the outline's boundary, positive inside the outline, looking only

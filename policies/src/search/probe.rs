@@ -615,15 +615,7 @@ impl Prober<'_> {
         let mut contacts = Vec::new();
         for degrees in directions {
             // Lift, turn the stylus towards the trace, dip again at the centre.
-            let here = self.stylus_at(session, face);
-            self.glide(
-                session,
-                face,
-                Vector3::new(here.x, here.y, CLEAR_MM),
-                p.move_speed_mm_s,
-                Halt::Never,
-                false,
-            )?;
+            self.lift(session, face)?;
             self.aim(*degrees);
             let Some(centre) = self.lower(session, face, [centre.x, centre.y])? else {
                 continue; // the cap would sit on the face here: skip this direction
@@ -705,11 +697,8 @@ impl Prober<'_> {
         face: &Isometry3<f64>,
         points: &[[f64; 2]],
     ) -> Result<Option<(usize, Vector3<f64>)>, Stop> {
-        let p = self.params;
         for (index, &[x, y]) in points.iter().enumerate() {
-            let here = self.stylus_at(session, face);
-            let lift = Vector3::new(here.x, here.y, here.z.max(CLEAR_MM));
-            self.glide(session, face, lift, p.move_speed_mm_s, Halt::Never, false)?;
+            self.lift(session, face)?;
             if session.time_s() > self.deadline_s {
                 return Ok(None);
             }
@@ -718,6 +707,21 @@ impl Prober<'_> {
             }
         }
         Ok(None)
+    }
+
+    /// Raises the stylus straight up to [`CLEAR_MM`] above the face (or leaves it where
+    /// it is, if higher).
+    fn lift(&mut self, session: &mut Session<'_>, face: &Isometry3<f64>) -> Result<Glide, Stop> {
+        let here = self.stylus_at(session, face);
+        let up = Vector3::new(here.x, here.y, here.z.max(CLEAR_MM));
+        self.glide(
+            session,
+            face,
+            up,
+            self.params.move_speed_mm_s,
+            Halt::Never,
+            false,
+        )
     }
 
     /// Moves the stylus (lifted) over `xy` and lowers it to the dip depth; where it is
@@ -764,15 +768,7 @@ impl Prober<'_> {
     ) -> Result<bool, Stop> {
         let p = self.params;
         let s = self.search;
-        let here = self.stylus_at(session, face);
-        self.glide(
-            session,
-            face,
-            Vector3::new(here.x, here.y, CLEAR_MM),
-            p.move_speed_mm_s,
-            Halt::Never,
-            false,
-        )?;
+        self.lift(session, face)?;
         let above = local_translation(0.0, 0.0, (CLEAR_MM + 1.0) * 1e-3);
         primitives::move_to(
             session,
