@@ -241,6 +241,11 @@ pub fn run_trial(
                     .hole_estimate
                     .map(|e| PoseVec::from_isometry(&(true_hole.inverse() * e)).0),
                 fit_trusted: p.trusted,
+                stage_penetration_mm: Some(reports::record::StagePenetrationRecord {
+                    face: p.penetration.face_m * 1e3,
+                    mouth: p.penetration.mouth_m * 1e3,
+                    insert: p.penetration.insert_m * 1e3,
+                }),
             });
     }
     let depth_mm = -(true_hole.inverse() * session.state.peg).translation.z * 1e3;

@@ -39,6 +39,9 @@ pub struct Session<'r> {
     /// Peak of the low-pass filtered force norm, N.
     pub peak_force_n: f64,
     pub peak_penetration_m: f64,
+    /// Peak penetration since the last [`Session::end_stage`], m: which part of a
+    /// search pushed hardest.
+    stage_peak_penetration_m: f64,
     /// Sim time at which the search reached a partial insertion, if it did: the state
     /// the paper's comparison starts from.
     pub partial_insertion_at_s: Option<f64>,
@@ -72,6 +75,7 @@ impl<'r> Session<'r> {
             target: initial.peg,
             peak_force_n: 0.0,
             peak_penetration_m: initial.penetration_m,
+            stage_peak_penetration_m: initial.penetration_m,
             partial_insertion_at_s: None,
             search: None,
             filtered_force_n: initial.force_norm(),
@@ -97,6 +101,7 @@ impl<'r> Session<'r> {
         self.filtered_force_n += alpha * (state.force_norm() - self.filtered_force_n);
         self.peak_force_n = self.peak_force_n.max(self.filtered_force_n);
         self.peak_penetration_m = self.peak_penetration_m.max(state.penetration_m);
+        self.stage_peak_penetration_m = self.stage_peak_penetration_m.max(state.penetration_m);
         self.state = state;
         if self.filtered_force_n > self.limits.jam_force_n {
             return Err(Stop::ForceLimit {
@@ -112,7 +117,79 @@ impl<'r> Session<'r> {
         Ok(&self.state)
     }
 
+    /// The peak penetration since the previous call (or the start), m; the next stage
+    /// starts from zero.
+    pub fn end_stage(&mut self) -> f64 {
+        std::mem::take(&mut self.stage_peak_penetration_m)
+    }
+
     pub fn time_s(&self) -> f64 {
         self.state.time_s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    /// Replays penetrations, one per command, at rest.
+    struct Scripted {
+        penetrations_m: Vec<f64>,
+        time_s: f64,
+    }
+
+    impl Robot for Scripted {
+        fn command(&mut self, command: &Command) -> Result<RobotState, RobotError> {
+            self.time_s += command.duration_s;
+            let penetration_m = if self.penetrations_m.is_empty() {
+                0.0
+            } else {
+                self.penetrations_m.remove(0)
+            };
+            Ok(RobotState {
+                time_s: self.time_s,
+                penetration_m,
+                ..at_rest()
+            })
+        }
+    }
+
+    fn at_rest() -> RobotState {
+        RobotState {
+            time_s: 0.0,
+            q: [0.0; 7],
+            flange: Isometry3::identity(),
+            peg: Isometry3::identity(),
+            wrench: [0.0; 6],
+            contact: false,
+            penetration_m: 0.0,
+        }
+    }
+
+    #[test]
+    fn each_stage_reports_its_own_peak_and_the_trial_keeps_the_largest() {
+        let mut robot = Scripted {
+            penetrations_m: vec![1e-6, 4e-6, 2e-6, 3e-6, 1e-6, 9e-6, 5e-6],
+            time_s: 0.0,
+        };
+        let limits = Limits {
+            jam_force_n: 60.0,
+            time_limit_s: 10.0,
+            jam_filter_s: 0.02,
+        };
+        let mut session = Session::new(&mut robot, limits, 0.004, 1.0, at_rest());
+        let stiffness = [1000.0, 1000.0, 1000.0, 10.0, 10.0, 10.0];
+        let mut stage = |session: &mut Session<'_>, commands: usize| {
+            for _ in 0..commands {
+                session.impedance(Isometry3::identity(), stiffness).unwrap();
+            }
+            session.end_stage()
+        };
+        assert_eq!(stage(&mut session, 3), 4e-6);
+        assert_eq!(stage(&mut session, 2), 3e-6);
+        assert_eq!(stage(&mut session, 2), 9e-6);
+        assert_eq!(stage(&mut session, 1), 0.0);
+        assert_eq!(session.peak_penetration_m, 9e-6);
     }
 }

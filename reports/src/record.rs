@@ -127,6 +127,17 @@ pub struct ProbeRecord {
     pub fit_error: Option<[f64; 6]>,
     /// Whether the fit was trusted (residual below `search.probe.max_fit_rms_mm`).
     pub fit_trusted: bool,
+    /// Peak penetration per stage, mm: touching the face, tracing the mouth, inserting
+    /// (or the fallback spiral). Absent in records written before it existed.
+    #[serde(default)]
+    pub stage_penetration_mm: Option<StagePenetrationRecord>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct StagePenetrationRecord {
+    pub face: f64,
+    pub mouth: f64,
+    pub insert: f64,
 }
 
 /// Share of `poses` (x, y, z mm, alpha, beta, gamma deg in the true hole frame) on the
@@ -273,5 +284,34 @@ mod tests {
         line.as_object_mut().unwrap().remove("observation_sides");
         let back: TrialRecord = serde_json::from_value(line).unwrap();
         assert_eq!(back.observation_sides, None);
+    }
+
+    #[test]
+    fn a_probe_record_keeps_its_stage_penetrations_and_an_old_one_reads_without() {
+        let mut r = TrialRecord::for_test(1, "direct", Outcome::Inserted);
+        r.probe = Some(ProbeRecord {
+            face_touches: 3,
+            wall_contacts: 7,
+            fit_rms_mm: Some(0.002),
+            fit_error: Some([0.001, -0.002, 0.0, 0.0, 0.0, 0.04]),
+            fit_trusted: true,
+            stage_penetration_mm: Some(StagePenetrationRecord {
+                face: 0.006,
+                mouth: 0.0083,
+                insert: 0.0,
+            }),
+        });
+        let mut line = serde_json::to_value(&r).unwrap();
+        let back: TrialRecord = serde_json::from_value(line.clone()).unwrap();
+        assert_eq!(back.probe, r.probe);
+        // Written before the stages were recorded.
+        line["probe"]
+            .as_object_mut()
+            .unwrap()
+            .remove("stage_penetration_mm");
+        let old: TrialRecord = serde_json::from_value(line).unwrap();
+        let probe = old.probe.unwrap();
+        assert_eq!(probe.stage_penetration_mm, None);
+        assert_eq!(probe.wall_contacts, 7);
     }
 }

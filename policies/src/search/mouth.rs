@@ -47,8 +47,9 @@ pub struct MouthFit {
     pub rms_mm: f64,
     /// Candidate poses evaluated (grid and refinement).
     pub evaluations: usize,
-    /// Touching observations left out as outliers.
+    /// Touching observations left out as outliers, and those kept.
     pub dropped: usize,
+    pub kept: usize,
     /// The best distinct other minimum and its residual (mm): when that is as small as
     /// the best's, the observations do not tell the two apart.
     pub runner_up: Option<(FacePose, f64)>,
@@ -235,7 +236,8 @@ impl MouthModel {
             evaluations += used;
             best = (cost, pose);
         }
-        let touching = kept.iter().filter(|o| o.touching).count().max(1);
+        let kept_touching = kept.iter().filter(|o| o.touching).count();
+        let touching = kept_touching.max(1);
         let rms = |pose: &FacePose| (self.cost(&kept, pose, true) / touching as f64).sqrt();
         MouthFit {
             hole_in_face: best.1,
@@ -243,6 +245,7 @@ impl MouthModel {
             runner_up: runner_up.map(|pose| (pose, rms(&pose))),
             evaluations,
             dropped,
+            kept: kept_touching,
         }
     }
 }

@@ -62,7 +62,8 @@ pub struct ProbeParams {
     /// the part's sharpest ([`super::mouth::trace_directions`]).
     pub directions_deg: Vec<f64>,
     /// More directions, traced only when the first ones leave the fit ambiguous
-    /// (another pose explains them within `max_fit_rms_mm`); empty: the next best four.
+    /// (another pose explains them within `max_fit_rms_mm`) or short of contacts;
+    /// empty: the next best four.
     pub extra_directions_deg: Vec<f64>,
     /// Longest trace outwards, mm, and sideways, mm.
     pub max_trace_mm: f64,
@@ -105,7 +106,7 @@ impl Default for ProbeParams {
             extra_directions_deg: Vec::new(),
             max_trace_mm: 25.0,
             max_sideways_mm: 12.0,
-            trace_speed_mm_s: 8.0,
+            trace_speed_mm_s: 6.0,
             move_speed_mm_s: 40.0,
             wall_force_n: 1.2,
             back_off_mm: 0.3,
@@ -116,7 +117,7 @@ impl Default for ProbeParams {
             fine_pitch_mm: 0.1,
             fine_radius_mm: 0.6,
             fine_yaw_deg: 0.5,
-            upright_settle_s: 0.2,
+            upright_settle_s: 1.0,
         }
     }
 }
@@ -134,6 +135,20 @@ pub struct ProbeReport {
     pub hole_estimate: Option<Isometry3<f64>>,
     /// Whether the fit's residual was small enough to insert on it.
     pub trusted: bool,
+    /// Peak penetration in each stage, m.
+    pub penetration: StagePenetration,
+}
+
+/// The peak penetration of each stage of the probe search, m: where a search pushed
+/// hardest into the part (touches and wall impacts are the peaks).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StagePenetration {
+    /// Touching the face (and the moves from the start).
+    pub face_m: f64,
+    /// Dipping into the mouth and tracing to the walls.
+    pub mouth_m: f64,
+    /// Inserting on the fit, or the fallback spiral.
+    pub insert_m: f64,
 }
 
 /// Rotation tilting the peg by `tilt` so that its points along `direction` go down.
@@ -393,19 +408,40 @@ const FREE_SAMPLE_S: f64 = 0.25;
 /// estimate's for a 7 deg tilt error.
 const TOUCH_START_MM: f64 = 6.0;
 const TOUCH_BELOW_MM: f64 = 6.0;
-const TOUCH_SPEED_MM_S: f64 = 10.0;
+/// Speed of every move that may meet the part, mm/s. MuJoCo's contact behaves as a
+/// critically damped spring with the 2 ms time constant, so an impact at v sinks about
+/// v x 2 ms / e: 7 mm/s keeps a touch near 5 um, within a tenth of the cross's clearance
+/// (10 mm/s peaked at 10 um).
+const TOUCH_SPEED_MM_S: f64 = 7.0;
 /// Hold at each touch before reading the pose, s.
 const TOUCH_SETTLE_S: f64 = 0.15;
 /// How far (deg) the stylus direction may turn from a trace direction.
 const AIM_WINDOW_DEG: f64 = 0.0;
 /// How far from its planned depth a lowered stylus may be, mm.
 const DEPTH_TOLERANCE_MM: f64 = 0.15;
-/// Height of the stylus above the face when it moves over it, mm.
-const CLEAR_MM: f64 = 1.5;
+/// Height of the stylus above the face when it moves over it, mm: at 40 mm/s the
+/// compliant arm sags up to 2 mm below its target (cross, MuJoCo), and at 1.5 mm the
+/// stylus scraped the face at speed (32 um penetration, a third of the cross's clearance).
+const CLEAR_MM: f64 = 3.5;
+/// Where a dip slows to the touch speed, mm above the face.
+const NEAR_FACE_MM: f64 = 1.5;
 
 /// Runs the probe search from the session's state; returns whether a partial insertion
 /// was reached, and what it learnt.
 pub fn probe_search(
+    session: &mut Session<'_>,
+    hole_estimate: &Isometry3<f64>,
+    search: &SearchParams,
+    part: &Part,
+    report: &mut ProbeReport,
+) -> Result<bool, Stop> {
+    session.end_stage();
+    let reached = probe_stages(session, hole_estimate, search, part, report);
+    report.penetration.insert_m = session.end_stage();
+    reached
+}
+
+fn probe_stages(
     session: &mut Session<'_>,
     hole_estimate: &Isometry3<f64>,
     search: &SearchParams,
@@ -451,6 +487,7 @@ pub fn probe_search(
         }
         None => return prober.fall_back(session, hole_estimate),
     };
+    report.penetration.face_m = session.end_stage();
     let model = MouthModel::new(part);
     // Dip and trace; a dip point against a wall (every trace stops where it starts)
     // gives one contact many times: then the next point.
@@ -474,10 +511,13 @@ pub fn probe_search(
     let Some(centre) = centre else {
         return prober.fall_back(session, hole_estimate);
     };
-    if fit.is_none_or(|f| f.rms_mm > p.max_fit_rms_mm || f.ambiguous(p.max_fit_rms_mm)) {
+    if fit.is_none_or(|f| {
+        f.rms_mm > p.max_fit_rms_mm || f.ambiguous(p.max_fit_rms_mm) || f.kept < FEW_CONTACTS
+    }) {
         contacts.extend(prober.trace(session, &face, centre, &extra_directions)?);
         fit = prober.fit(&model, &face, &contacts);
     }
+    report.penetration.mouth_m = session.end_stage();
     report.wall_contacts = contacts.len();
     report.contacts.clone_from(&contacts);
     let Some(fit) = fit else {
@@ -556,6 +596,10 @@ const SAME_CONTACT_M: f64 = 2e-5;
 
 /// Contacts the fit needs at least: three unknowns.
 const MIN_CONTACTS: usize = 4;
+
+/// Fewer contacts than this (after outliers) get the extra directions traced too: five
+/// contacts fitted the gear exactly at 9.9 deg off in yaw (MuJoCo, seed 1, trial 41).
+const FEW_CONTACTS: usize = 6;
 
 impl Prober<'_> {
     /// The mouth fit to `contacts` and the free poses seen so far; none with fewer than
@@ -741,6 +785,14 @@ impl Prober<'_> {
             return Ok(None);
         }
         self.hold(session, DIP_SETTLE_S)?;
+        // The face's height is measured by now: fast to just above it, slow through it.
+        let near = Vector3::new(x, y, NEAR_FACE_MM);
+        if !matches!(
+            self.glide(session, face, near, p.move_speed_mm_s, Halt::Contact, false)?,
+            Glide::Arrived
+        ) {
+            return Ok(None);
+        }
         let down = Vector3::new(x, y, -p.dip_depth_mm);
         if !matches!(
             self.glide(session, face, down, TOUCH_SPEED_MM_S, Halt::Contact, false)?,
