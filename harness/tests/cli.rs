@@ -205,6 +205,21 @@ fn part_capture_prints_the_capture_region_and_refuses_a_depth_outside_the_hole()
 }
 
 #[test]
+fn output_into_a_closed_pipe_ends_quietly_instead_of_panicking() {
+    // The reader is gone before the command writes (`harness part show ... | head -0`).
+    let mut child = harness_command(&["part", "show", "scenarios/gear.yaml"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let o = child.wait_with_output().unwrap();
+    let stderr = text(&o.stderr);
+    assert!(o.status.success(), "{:?}: {stderr}", o.status);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}
+
+#[test]
 fn python_without_the_engines_is_an_environment_error_with_a_fix() {
     let tmp = tempfile::tempdir().unwrap();
     let venv = tmp.path().join("bare");

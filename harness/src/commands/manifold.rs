@@ -6,7 +6,7 @@ use harness::scenario::Scenario;
 use policies::manifold::SamplerKind;
 use policies::part::Part;
 
-use super::{Ctx, Failure, load};
+use super::{Ctx, Failure, load, outln};
 use crate::cli::{ManifoldArgs, ManifoldCommand};
 use crate::progress::OfflineBars;
 
@@ -84,22 +84,31 @@ fn eval(ctx: &Ctx, args: &ManifoldArgs) -> Result<(), Failure> {
     let (kd, trained) = train(ctx, &scenario, &part)?;
     let e = offline::evaluate(&scenario, &kd, &trained.mlp, args.queries)
         .map_err(|e| Failure::Runtime(e.into()))?;
-    let row = |name: &str, s: &ErrorStats| {
-        println!(
+    let row = |name: &str, s: &ErrorStats| -> Result<(), Failure> {
+        outln!(
             "{name:<22} {:>10.4} {:>10.4} {:>10.4} {:>10.4}",
-            s.translation_mae_mm, s.translation_std_mm, s.rotation_mae_deg, s.rotation_std_deg
+            s.translation_mae_mm,
+            s.translation_std_mm,
+            s.rotation_mae_deg,
+            s.rotation_std_deg
         );
+        Ok(())
     };
-    println!("held-out queries: {}", e.queries);
-    println!(
+    outln!("held-out queries: {}", e.queries);
+    outln!(
         "{:<22} {:>10} {:>10} {:>10} {:>10}",
-        "vs kd-tree NN", "MAE mm", "std mm", "MAE deg", "std deg"
+        "vs kd-tree NN",
+        "MAE mm",
+        "std mm",
+        "MAE deg",
+        "std deg"
     );
-    row("mlp", &e.mlp_vs_kdtree);
-    row("no projection", &e.identity_vs_kdtree);
-    println!(
+    row("mlp", &e.mlp_vs_kdtree)?;
+    row("no projection", &e.identity_vs_kdtree)?;
+    outln!(
         "time per 100 poses: kd-tree {:.3} ms, mlp {:.3} ms",
-        e.kdtree_ms_per_100, e.mlp_ms_per_100
+        e.kdtree_ms_per_100,
+        e.mlp_ms_per_100
     );
     Ok(())
 }

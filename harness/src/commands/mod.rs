@@ -10,6 +10,29 @@ pub mod worker;
 
 use std::path::PathBuf;
 
+/// Writes a command's result to stdout. A reader that has gone (`harness part show ... |
+/// head`) ends the output quietly, as Unix tools do, where `println!` would panic; any
+/// other write error fails the command.
+pub fn emit(text: &str) -> Result<(), Failure> {
+    use std::io::Write as _;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(Failure::Runtime(
+            anyhow::Error::new(e).context("writing the results to stdout"),
+        )),
+        _ => Ok(()),
+    }
+}
+
+/// `println!` for a command's results, through [`emit`]; returns from the command on a
+/// write error.
+macro_rules! outln {
+    ($($arg:tt)*) => {
+        $crate::commands::emit(&format!("{}\n", format_args!($($arg)*)))?
+    };
+}
+pub(crate) use outln;
+
 /// What every command may need to know about its surroundings.
 #[derive(Debug)]
 pub struct Ctx {

@@ -4,7 +4,7 @@ use anyhow::Context as _;
 use policies::part::Prism;
 use policies::part::solid::{to_obj, to_stl};
 
-use super::{Ctx, Failure, load};
+use super::{Ctx, Failure, load, outln};
 use crate::cli::{MeshFormat, PartCaptureArgs, PartShowArgs};
 
 fn volume(prisms: &[Prism]) -> f64 {
@@ -16,9 +16,9 @@ pub fn show(_ctx: &Ctx, args: &PartShowArgs) -> Result<(), Failure> {
     let (lo, hi) = part.profile.bounds();
     let peg = part.peg_prisms();
     let hole = part.hole_prisms();
-    println!("part:        {}", part.spec.kind.name());
-    println!("clearance:   {} mm per side", part.spec.clearance_mm);
-    println!(
+    outln!("part:        {}", part.spec.kind.name());
+    outln!("clearance:   {} mm per side", part.spec.clearance_mm);
+    outln!(
         "profile:     {} vertices, {:.3} mm^2, x {:.3}..{:.3} mm, y {:.3}..{:.3} mm",
         part.profile.vertices().len(),
         part.profile.area(),
@@ -27,20 +27,20 @@ pub fn show(_ctx: &Ctx, args: &PartShowArgs) -> Result<(), Failure> {
         lo[1],
         hi[1]
     );
-    println!(
+    outln!(
         "hole:        outline {} vertices, {:.3} mm^2, depth {} mm, {:?}",
         part.hole_outline.vertices().len(),
         part.hole_outline.area(),
         part.spec.depth_mm,
         part.spec.hole
     );
-    println!(
+    outln!(
         "peg:         {} convex prisms, length {} mm, volume {:.1} mm^3",
         peg.len(),
         part.spec.peg_length_mm,
         volume(&peg)
     );
-    println!(
+    outln!(
         "hole block:  {} convex prisms, {:.3} x {:.3} mm, volume {:.1} mm^3",
         hole.len(),
         part.block_mm[0],
@@ -77,24 +77,24 @@ pub fn capture(_ctx: &Ctx, args: &PartCaptureArgs) -> Result<(), Failure> {
         )));
     }
     let region = policies::part::capture::capture_region(&part, depth);
-    println!(
+    outln!(
         "capture region of the {} ({} mm clearance), tip {depth} mm below the mouth,",
         part.spec.kind.name(),
         part.spec.clearance_mm
     );
-    println!("each offset alone (the others zero), the smaller side:");
-    println!("  x      +-{:.4} mm", region.x_mm);
-    println!("  y      +-{:.4} mm", region.y_mm);
-    println!("  yaw    +-{:.4} deg", region.yaw_deg);
-    println!("  alpha  +-{:.4} deg", region.alpha_deg);
-    println!("  beta   +-{:.4} deg", region.beta_deg);
-    println!(
+    outln!("each offset alone (the others zero), the smaller side:");
+    outln!("  x      +-{:.4} mm", region.x_mm);
+    outln!("  y      +-{:.4} mm", region.y_mm);
+    outln!("  yaw    +-{:.4} deg", region.yaw_deg);
+    outln!("  alpha  +-{:.4} deg", region.alpha_deg);
+    outln!("  beta   +-{:.4} deg", region.beta_deg);
+    outln!(
         "  x-y section at zero rotation: {:.4} mm^2 (a disc of radius {:.4} mm)",
         region.xy_area_mm2,
         region.xy_disc_radius_mm()
     );
     let pitch_bound = 2.0 * region.x_mm.min(region.y_mm);
-    println!(
+    outln!(
         "search pattern: a spiral pitch above {pitch_bound:.4} mm can pass between captures \
          (scenario: search.pitch_mm {}); a yaw step above {:.4} deg can miss the yaw window \
          (scenario: yaw oscillation +-{} deg)",

@@ -29,7 +29,7 @@ pub fn run(_ctx: &Ctx, args: &ReportArgs) -> Result<(), Failure> {
             out.display()
         ))
     })?;
-    print!("{}", render::markdown(&report));
+    super::emit(&render::markdown(&report))?;
     eprintln!(
         "harness: {} files written to {}",
         files.len(),

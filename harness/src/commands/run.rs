@@ -208,9 +208,9 @@ pub fn run(ctx: &Ctx, args: &RunArgs) -> Result<(), Failure> {
             scenario.policies.iter().position(|p| p.name() == r.policy),
         )
     });
-    print!("{}", reports::summary::table(&records));
-    print!("{}", reports::summary::search_table(&records));
-    print!("{}", reports::table_one::table(&records, &registration_s));
+    super::emit(&reports::summary::table(&records))?;
+    super::emit(&reports::summary::search_table(&records))?;
+    super::emit(&reports::table_one::table(&records, &registration_s))?;
     eprintln!(
         "harness: results in {}/results.jsonl",
         finished_dir.display()
