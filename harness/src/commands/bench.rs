@@ -25,7 +25,7 @@ use std::time::Instant;
 
 use anyhow::Context as _;
 
-use super::{Ctx, Failure, load};
+use super::{Ctx, Failure, load, outln};
 use crate::cli::{BenchArgs, BenchSection};
 use crate::progress::OfflineBars;
 use harness::offline;
@@ -52,7 +52,7 @@ pub fn run(ctx: &Ctx, args: &BenchArgs) -> Result<(), Failure> {
     let (scenario, part) = load(&args.scenario)?;
     bootstrap::prepare(&ctx.root).map_err(|e| Failure::Environment(e.into()))?;
     let tmp = std::env::temp_dir().join(format!("harness-bench-{}", std::process::id()));
-    println!(
+    outln!(
         "harness bench {} ({} trials per engine)",
         args.scenario.display(),
         args.trials
@@ -66,7 +66,7 @@ pub fn run(ctx: &Ctx, args: &BenchArgs) -> Result<(), Failure> {
         throughput(args, &scenario, &tmp)?;
     }
     if wanted(BenchSection::Projection) {
-        println!("\n3. projection and registration (per trial: one registration)");
+        outln!("\n3. projection and registration (per trial: one registration)");
         projections(ctx, &scenario, &part)?;
     }
     if wanted(BenchSection::Tilt) {
@@ -82,20 +82,24 @@ fn engines(
     part: &policies::part::Part,
     tmp: &Path,
 ) -> Result<(), Failure> {
-    println!("\n1. engines ({}, direct policy)", part.spec.kind.name());
-    println!(
+    outln!("\n1. engines ({}, direct policy)", part.spec.kind.name());
+    outln!(
         "{:<28} {:>14} {:>12} {:>18} {:>14}",
-        "backend", "physics st/s", "real time x", "Python boundary %", "wall s/trial"
+        "backend",
+        "physics st/s",
+        "real time x",
+        "Python boundary %",
+        "wall s/trial"
     );
     let mut figures = Vec::new();
     let mut state_rates = Vec::new();
     for backend in Backend::ALL {
-        let Some((on, label)) = on_engine(&args.scenario, scenario, backend) else {
+        let Some((on, label)) = on_engine(&args.scenario, scenario, backend)? else {
             continue;
         };
         let (f, rates) = engine(&on, part, args.trials, tmp)?;
         state_rates.push((label.clone(), rates));
-        println!(
+        outln!(
             "{:<28} {:>14.0} {:>12.2} {:>18.2} {:>14.2}",
             label,
             f.steps_per_s,
@@ -105,17 +109,22 @@ fn engines(
         );
         figures.push((backend, f));
     }
-    println!(
+    outln!(
         "\n   physics steps/s in three canonical states: Env.step against the engine alone \
          (the same torques), so the Python side's cost shows"
     );
-    println!(
+    outln!(
         "{:<28} {:<48} {:>8} {:>12} {:>12} {:>9}",
-        "backend", "state", "contacts", "env st/s", "raw st/s", "raw / env"
+        "backend",
+        "state",
+        "contacts",
+        "env st/s",
+        "raw st/s",
+        "raw / env"
     );
     for (backend, rows) in &state_rates {
         for (state, contacts, env_rate, raw_rate) in rows {
-            println!(
+            outln!(
                 "{:<28} {state:<48} {contacts:>8} {env_rate:>12.0} {raw_rate:>12.0} {:>9.2}",
                 backend,
                 raw_rate / env_rate
@@ -123,7 +132,7 @@ fn engines(
         }
     }
     if let [(a, fa), (b, fb)] = figures.as_slice() {
-        println!(
+        outln!(
             "ratio {} / {}: physics steps per second {:.2}, wall time per trial {:.2}",
             a.name(),
             b.name(),
@@ -136,7 +145,11 @@ fn engines(
 
 /// The scenario on `backend` at the step the harness would require for its part there,
 /// with a label naming both; `None` (said on stdout) where validation refuses it.
-fn on_engine(path: &Path, scenario: &Scenario, backend: Backend) -> Option<(Scenario, String)> {
+fn on_engine(
+    path: &Path,
+    scenario: &Scenario,
+    backend: Backend,
+) -> Result<Option<(Scenario, String)>, Failure> {
     let mut on = scenario.clone();
     on.backend = backend;
     on.log.mcap = false;
@@ -148,10 +161,10 @@ fn on_engine(path: &Path, scenario: &Scenario, backend: Backend) -> Option<(Scen
         backend.name().to_owned()
     };
     match on.validate(path) {
-        Ok(()) => Some((on, label)),
+        Ok(()) => Ok(Some((on, label))),
         Err(e) => {
-            println!("{label:<28} refused: {e}");
-            None
+            outln!("{label:<28} refused: {e}");
+            Ok(None)
         }
     }
 }
@@ -171,15 +184,22 @@ fn tilt(path: &Path, scenario: &Scenario, part: &policies::part::Part) -> Result
     let own = (stage2[3], collect.rotation_frequency_hz[0]);
     let depth_mm =
         (scenario.search.engage_depth_mm + collect.target_depth_mm).min(part.spec.depth_mm - 1.0);
-    println!(
+    outln!(
         "\n4. tilt response: setpoint turned {amplitude_deg} deg x sin(2 pi f t) about x at the \
          tip; translation stiffness {:?} N/m; in the hole at {depth_mm} mm, aligned; * marks \
          the collection's stage 2 (alpha)",
         [stage2[0], stage2[1], stage2[2]]
     );
-    println!(
+    outln!(
         "{:<28} {:<12} {:>10} {:>6} {:>6} {:>8} {:>18} {:>8}",
-        "backend", "where", "k N m/rad", "f Hz", "gain", "lag ms", "tilt range deg", "peak N"
+        "backend",
+        "where",
+        "k N m/rad",
+        "f Hz",
+        "gain",
+        "lag ms",
+        "tilt range deg",
+        "peak N"
     );
     let with_own = |grid: &[f64], value: f64| {
         let mut all = grid.to_vec();
@@ -192,7 +212,7 @@ fn tilt(path: &Path, scenario: &Scenario, part: &policies::part::Part) -> Result
     let stiffnesses = with_own(&TILT_STIFFNESS, own.0);
     let frequencies = with_own(&TILT_FREQUENCY_HZ, own.1);
     for backend in Backend::ALL {
-        let Some((on, label)) = on_engine(path, scenario, backend) else {
+        let Some((on, label)) = on_engine(path, scenario, backend)? else {
             continue;
         };
         let env = PyEnv::new(&scene_config(&on, part).to_json())
@@ -204,7 +224,7 @@ fn tilt(path: &Path, scenario: &Scenario, part: &policies::part::Part) -> Result
                         .tilt_response(z_m, [stage2[0], stage2[1], stage2[2]], k, f, amplitude_deg)
                         .map_err(|e| Failure::Runtime(e.into()))?;
                     let mark = if (k, f) == own { "*" } else { "" };
-                    println!(
+                    outln!(
                         "{label:<28} {place:<12} {k:>10.1} {f:>6.2} {gain:>6.2} {lag_ms:>8.0} \
                          {:>18} {peak:>8.1}{mark}",
                         format!("[{lo:+.2}, {hi:+.2}]")
@@ -217,7 +237,7 @@ fn tilt(path: &Path, scenario: &Scenario, part: &policies::part::Part) -> Result
 }
 
 fn throughput(args: &BenchArgs, scenario: &Scenario, tmp: &Path) -> Result<(), Failure> {
-    println!(
+    outln!(
         "\n2. throughput ({} trials, direct policy, {})",
         args.throughput_trials,
         scenario.backend.name()
@@ -252,10 +272,10 @@ fn throughput(args: &BenchArgs, scenario: &Scenario, tmp: &Path) -> Result<(), F
             )));
         }
         let rate = f64::from(args.throughput_trials) / started.elapsed().as_secs_f64() * 60.0;
-        println!("-j {jobs}: {rate:.1} trials per minute");
+        outln!("-j {jobs}: {rate:.1} trials per minute");
         per_minute.push(rate);
     }
-    println!(
+    outln!(
         "ratio -j 2 / -j 1: {:.2} (cores: {})",
         per_minute[1] / per_minute[0],
         std::thread::available_parallelism().map_or(1, |n| n.get())
@@ -366,7 +386,7 @@ fn projections(ctx: &Ctx, scenario: &Scenario, part: &policies::part::Part) -> R
         ..params.clone()
     };
     let exact = ExactProjection::new(part);
-    println!(
+    outln!(
         "{:<24} {:>14} {:>24} {:>30}",
         "projection",
         "100 poses, ms",
@@ -411,13 +431,13 @@ fn projections(ctx: &Ctx, scenario: &Scenario, part: &policies::part::Part) -> R
         };
         let (all, _) = register_ms(&every(params))?;
         let (stopped, iterations) = register_ms(params)?;
-        println!(
+        outln!(
             "{name:<24} {project:>14.3} {all:>24.1} {:>30}",
             format!("{stopped:.1} ({iterations} iters)")
         );
         times.push((project, all));
     }
-    println!(
+    outln!(
         "ratio mlp / kd-tree: projection {:.2}, registration {:.2} (100 observations, {} \
          iterations each)",
         times[1].0 / times[0].0,
