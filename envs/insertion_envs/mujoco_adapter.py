@@ -54,6 +54,12 @@ class MujocoAdapter:
         for joint in spec.joints:
             joint.damping = [float(require(config, "robot.joint_damping")), 0.0, 0.0]  # linear term
             joint.armature = float(require(config, "robot.armature"))
+            # Dry friction is a soft constraint too: with the defaults (0.02 s, solimp 0.9)
+            # a joint held by 2 N m of it crept 3 mrad in 0.3 s under 1 N m; so stiff,
+            # 0.03 mrad, as PyBullet's motor (tests/test_env.py).
+            joint.frictionloss = float(require(config, "robot.joint_friction"))
+            joint.solref_friction = [float(require(config, "physics.solref_timeconst")), 1.0]
+            joint.solimp_friction = [0.99, 0.9999, 0.001, 0.5, 2.0]
 
         solref = [float(require(config, "physics.solref_timeconst")), float(require(config, "physics.solref_dampratio"))]
         solimp = [float(v) for v in require(config, "physics.solimp")]

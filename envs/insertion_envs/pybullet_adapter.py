@@ -145,8 +145,12 @@ class PybulletAdapter:
                 self.body, link, localInertiaDiagonal=values.tolist(), lateralFriction=friction,
                 linearDamping=0.0, angularDamping=0.0, physicsClientId=c,
             )
+        # The velocity motors, held at zero velocity, are the joints' dry friction: they
+        # resist up to this torque and torque control acts on top of them.
+        friction_nm = float(require(config, "robot.joint_friction"))
         pybullet.setJointMotorControlArray(
-            self.body, self.joints, pybullet.VELOCITY_CONTROL, forces=[0.0] * self.dof, physicsClientId=c
+            self.body, self.joints, pybullet.VELOCITY_CONTROL, targetVelocities=[0.0] * self.dof,
+            forces=[friction_nm] * self.dof, physicsClientId=c
         )
         for hole in self.holes:
             pybullet.changeDynamics(hole, -1, lateralFriction=friction, physicsClientId=c)

@@ -238,3 +238,26 @@ def test_both_engines_give_the_same_torque_for_the_same_state():
         # PyBullet's link poses are single precision (the TCPs 4e-8 m apart): times
         # 3000 N/m and the arm's lever, 1e-4 N m. The missing peg mass was 0.39 N m.
         assert np.max(np.abs(torques[0] - torques[1])) < 5e-4, torques
+
+
+def test_joint_friction_holds_a_joint_against_a_smaller_torque(backend):
+    # Gravity and Coriolis compensated, a little more torque on the wrist joint: it
+    # stays put below the friction and turns above it, on either engine.
+    def turned(friction_nm, torque_nm):
+        config = square_scene(backend)
+        config["robot"]["joint_friction"] = friction_nm
+        env = make_env(config)
+        env.reset(0, HOLE, above_hole(0.02))
+        a = env.adapter
+        start = np.array(a.q(), dtype=float)
+        extra = np.zeros(len(start))
+        extra[6] = torque_nm
+        for _ in range(300):  # 0.3 s
+            a.prepare()
+            a.apply_torque_and_step(np.asarray(a.bias_forces()) + extra)
+        return np.abs(np.array(a.q(), dtype=float) - start)
+
+    held = turned(2.0, 1.0)
+    assert np.max(held) < 1e-4, held
+    assert turned(1.0, 1.5)[6] > 0.05
+    assert turned(0.0, 1.0)[6] > 0.05

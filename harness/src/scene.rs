@@ -66,6 +66,8 @@ pub struct ScenePybullet {
 pub struct SceneRobot {
     pub joint_damping: f64,
     pub armature: f64,
+    /// N m.
+    pub joint_friction: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -131,6 +133,7 @@ pub fn scene_config(scenario: &Scenario, part: &Part) -> SceneConfig {
         robot: SceneRobot {
             joint_damping: scenario.robot.joint_damping,
             armature: scenario.robot.armature,
+            joint_friction: scenario.robot.joint_friction_nm,
         },
         controller: SceneController {
             null_stiffness: scenario.controller.null_stiffness,

@@ -346,6 +346,10 @@ fn scenario_cases() -> Vec<(&'static str, String, &'static str)> {
             "robot.joint_damping",
         ),
         (
+            with("robot: {joint_friction_nm: -1}"),
+            "robot.joint_friction_nm",
+        ),
+        (
             "zero joint stiffness",
             with("controller: {joint_stiffness: [800, 800, 500, 0, 200, 100, 50]}"),
             "controller.joint_stiffness[3]",

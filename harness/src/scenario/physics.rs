@@ -110,6 +110,10 @@ pub struct RobotSpec {
     pub joint_damping: f64,
     /// Reflected rotor inertia per joint, kg m^2.
     pub armature: f64,
+    /// Dry (Coulomb) friction per joint, N m: the torque a joint needs before it moves.
+    /// Each engine's own constraint (MuJoCo `frictionloss`, a PyBullet velocity motor
+    /// held at zero with this force), so it sticks rather than only slows.
+    pub joint_friction_nm: f64,
 }
 
 impl Default for RobotSpec {
@@ -117,6 +121,7 @@ impl Default for RobotSpec {
         Self {
             joint_damping: 0.5,
             armature: 0.1,
+            joint_friction_nm: 0.0,
         }
     }
 }
