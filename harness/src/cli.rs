@@ -32,7 +32,11 @@ pub enum Command {
         #[command(subcommand)]
         command: ManifoldCommand,
     },
-    /// Success-rate report (md, csv, json, self-contained html, svg) over run directories.
+    /// Run a scenario over a grid of settings: every point a run directory under one
+    /// sweep directory (docs/sweep.md).
+    Sweep(SweepArgs),
+    /// Success-rate report (md, csv, json, self-contained html, svg) over run directories,
+    /// or over a sweep directory.
     Report(ReportArgs),
     /// Measure the hot paths: engines, the Python boundary, -j scaling, projections.
     Bench(BenchArgs),
@@ -159,6 +163,48 @@ pub struct RunArgs {
     /// worker that died, a log that could not be written) instead of keeping them.
     #[arg(long, requires = "resume")]
     pub retry_errors: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct SweepArgs {
+    /// The scenario file (YAML) every point starts from.
+    #[arg(required_unless_present = "resume")]
+    pub scenario: Option<PathBuf>,
+    /// A swept setting: a dotted scenario key and its values, comma-separated, YAML
+    /// (`physics.friction.0=0.3,0.6,1.0`, `direct.insert_stiffness=[1000,1000,1000,5,5,5],[...]`).
+    /// Repeat for more keys: every combination runs, or with --one-at-a-time each alone.
+    #[arg(
+        long = "set",
+        value_name = "KEY=V1,V2,...",
+        required_unless_present = "resume"
+    )]
+    pub set: Vec<String>,
+    /// The scenario as given, then each --set key's values alone (the others as given),
+    /// instead of every combination.
+    #[arg(long)]
+    pub one_at_a_time: bool,
+    /// Trials per point (overrides `trials`).
+    #[arg(long)]
+    pub trials: Option<u32>,
+    /// Run seed (overrides `seed`): every point runs the same draws.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Physics engine (overrides `backend`).
+    #[arg(long, value_enum)]
+    pub backend: Option<Backend>,
+    /// Policies to run, comma-separated (overrides `policies`).
+    #[arg(long, value_enum, value_delimiter = ',')]
+    pub policies: Option<Vec<PolicyKind>>,
+    /// Parent directory of the sweep directory (overrides `out`).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Worker processes per point (default: the number of cores).
+    #[arg(short = 'j', long, value_parser = clap::value_parser!(u32).range(1..))]
+    pub jobs: Option<u32>,
+    /// Finish an interrupted sweep: finished points are kept, an interrupted one resumes.
+    #[arg(long, value_name = "SWEEP_DIR",
+          conflicts_with_all = ["scenario", "set", "one_at_a_time", "trials", "seed", "backend", "policies", "out"])]
+    pub resume: Option<PathBuf>,
 }
 
 #[derive(Debug, Subcommand)]

@@ -13,6 +13,7 @@ pub mod runner;
 pub mod scenario;
 pub mod scene;
 pub mod shard;
+pub mod sweep;
 pub mod trial;
 
 /// The harness version, recorded in run.json and in every trial log.

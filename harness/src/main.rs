@@ -19,6 +19,7 @@ fn main() -> ExitCode {
     let ctx = commands::Ctx { root, cache_dir };
     let result = match &cli.command {
         cli::Command::Run(args) => commands::run::run(&ctx, args),
+        cli::Command::Sweep(args) => commands::sweep::run(&ctx, args),
         cli::Command::Report(args) => commands::report::run(&ctx, args),
         cli::Command::Bench(args) => commands::bench::run(&ctx, args),
         cli::Command::Worker(args) => commands::worker::run(&ctx, args),

@@ -1361,3 +1361,102 @@ fn the_probe_search_reaches_a_partial_insertion_on_both_engines() {
         );
     }
 }
+
+#[test]
+fn a_sweep_runs_every_point_resumes_a_missing_one_and_reports_them_side_by_side() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().to_str().unwrap();
+    let o = harness(&[
+        "sweep",
+        "scenarios/smoke.yaml",
+        "--set",
+        "robot.joint_friction_nm=0,0.5",
+        "--trials",
+        "1",
+        "--policies",
+        "direct",
+        "--out",
+        out,
+        "-j",
+        "1",
+    ]);
+    let stderr = text(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+    assert!(stderr.contains("2 points (2 to run)"), "{stderr}");
+    let dirs: Vec<PathBuf> = std::fs::read_dir(tmp.path())
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    let [sweep] = dirs.as_slice() else {
+        panic!("one sweep directory expected: {dirs:?}")
+    };
+    let manifest: Value =
+        serde_json::from_str(&std::fs::read_to_string(sweep.join("sweep.json")).unwrap()).unwrap();
+    assert_eq!(manifest["points"].as_array().unwrap().len(), 2);
+    assert_eq!(manifest["points"][1]["settings"][0][1], 0.5);
+    // Each point is a normal run directory with its own scenario.
+    let point_scenario = Scenario::load(&sweep.join("p01/scenario.yaml")).unwrap();
+    assert_eq!(point_scenario.robot.joint_friction_nm, 0.5);
+    assert_eq!(point_scenario.trials, 1);
+    let p00 = std::fs::read(sweep.join("p00/results.jsonl")).unwrap();
+    let p01 = std::fs::read(sweep.join("p01/results.jsonl")).unwrap();
+    assert_eq!(text(&p00).lines().count(), 1);
+    let stdout = text(&o.stdout);
+    assert!(
+        stdout.contains("| robot.joint_friction_nm=0 | direct |"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("| robot.joint_friction_nm=0.5 | direct |"),
+        "{stdout}"
+    );
+
+    // A sweep stopped before its last point: the finished one is kept, the other reruns
+    // to the same result (same seed, same draw).
+    std::fs::remove_dir_all(sweep.join("p01")).unwrap();
+    let o = harness(&["sweep", "--resume", sweep.to_str().unwrap(), "-j", "1"]);
+    let stderr = text(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+    assert!(stderr.contains("2 points (1 to run)"), "{stderr}");
+    assert_eq!(std::fs::read(sweep.join("p00/results.jsonl")).unwrap(), p00);
+    assert_eq!(std::fs::read(sweep.join("p01/results.jsonl")).unwrap(), p01);
+
+    let o = harness(&["report", sweep.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let rows: Value =
+        serde_json::from_str(&std::fs::read_to_string(sweep.join("report/sweep.json")).unwrap())
+            .unwrap();
+    let rows = rows.as_array().unwrap();
+    assert_eq!(rows.len(), 2);
+    assert_eq!(rows[1]["point"], "robot.joint_friction_nm=0.5");
+    assert_eq!(rows[1]["all_draws"]["trials"], 1);
+    let svg = std::fs::read_to_string(sweep.join("report/sweep_0.svg")).unwrap();
+    assert!(svg.contains("robot.joint_friction_nm = 0.5"), "{svg}");
+    let html = std::fs::read_to_string(sweep.join("report/sweep.html")).unwrap();
+    assert_eq!(html.matches("<svg").count(), 1);
+}
+
+#[test]
+fn a_sweep_refuses_an_unknown_key_or_a_bad_value_before_running_anything() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().to_str().unwrap();
+    let o = harness(&[
+        "sweep",
+        "scenarios/smoke.yaml",
+        "--set",
+        "robot.joint_frition_nm=0,1",
+        "--out",
+        out,
+    ]);
+    assert_usage_error(&o, "did you mean `joint_friction_nm`");
+    let o = harness(&[
+        "sweep",
+        "scenarios/smoke.yaml",
+        "--set",
+        "physics.friction.0=0.3,-1",
+        "--out",
+        out,
+    ]);
+    assert_usage_error(&o, "physics.friction");
+    assert_eq!(std::fs::read_dir(tmp.path()).unwrap().count(), 0);
+}

@@ -7,6 +7,7 @@ pub mod report;
 pub mod stats;
 pub mod summary;
 pub mod svg;
+pub mod sweep;
 pub mod table_one;
 
 pub use record::{Outcome, TrialIdentity, TrialRecord};

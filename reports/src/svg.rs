@@ -195,3 +195,110 @@ mod tests {
         assert!(!svg.contains("x & y"));
     }
 }
+
+const PALETTE: [&str; 6] = [
+    "#4e79a7", "#e15759", "#59a14f", "#f28e2b", "#76b7b2", "#b07aa1",
+];
+
+/// Success rates (0..1) against the values of one setting, evenly spaced: a line and
+/// markers per series, the 95 % interval as a whisker, a legend; `None` where a series
+/// has no trials at a value.
+pub fn line_chart(
+    title: &str,
+    x_name: &str,
+    x_labels: &[String],
+    series: &[(String, Vec<Option<(f64, f64, f64)>>)],
+) -> String {
+    const H: f64 = 320.0;
+    const LEFT: f64 = 70.0;
+    const RIGHT: f64 = 160.0;
+    let (top, bottom) = (TOP + 6.0, H - BOTTOM);
+    let mut out = String::new();
+    let _ = write!(
+        out,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{WIDTH}" height="{H}" viewBox="0 0 {WIDTH} {H}" font-family="sans-serif" font-size="12"><title>{t}</title><text x="8" y="20" font-size="14" font-weight="bold">{t}</text>"#,
+        t = escape(title),
+    );
+    let span = WIDTH - LEFT - RIGHT;
+    let x_at = |i: usize| {
+        if x_labels.len() <= 1 {
+            LEFT + span / 2.0
+        } else {
+            LEFT + span * i as f64 / (x_labels.len() - 1) as f64
+        }
+    };
+    let y_at = |rate: f64| bottom - (bottom - top) * rate.clamp(0.0, 1.0);
+    for k in 0..=5 {
+        let v = k as f64 / 5.0;
+        let _ = write!(
+            out,
+            r##"<line x1="{LEFT}" y1="{y:.1}" x2="{x2:.1}" y2="{y:.1}" stroke="#ddd"/><text x="{tx}" y="{ty:.1}" text-anchor="end">{p:.0}</text>"##,
+            y = y_at(v),
+            x2 = LEFT + span,
+            tx = LEFT - 6.0,
+            ty = y_at(v) + 4.0,
+            p = v * 100.0,
+        );
+    }
+    for (i, label) in x_labels.iter().enumerate() {
+        let _ = write!(
+            out,
+            r#"<text x="{x:.1}" y="{y:.1}" text-anchor="middle">{l}</text>"#,
+            x = x_at(i),
+            y = bottom + 16.0,
+            l = escape(label),
+        );
+    }
+    let _ = write!(
+        out,
+        r#"<text x="{x:.1}" y="{y:.1}" text-anchor="middle">{n}</text><text x="14" y="{m:.1}" transform="rotate(-90 14 {m:.1})" text-anchor="middle">success, % (whiskers: 95 % Wilson)</text>"#,
+        x = LEFT + span / 2.0,
+        y = bottom + 34.0,
+        n = escape(x_name),
+        m = (top + bottom) / 2.0,
+    );
+    for (s, (name, values)) in series.iter().enumerate() {
+        let colour = PALETTE[s % PALETTE.len()];
+        // Spread the series a little so that equal rates do not hide each other.
+        let dx = (s as f64 - (series.len() as f64 - 1.0) / 2.0) * 6.0;
+        let points: Vec<String> = values
+            .iter()
+            .enumerate()
+            .filter_map(|(i, v)| v.map(|(r, _, _)| format!("{:.1},{:.1}", x_at(i) + dx, y_at(r))))
+            .collect();
+        let _ = write!(
+            out,
+            r#"<polyline points="{}" fill="none" stroke="{colour}" stroke-width="2"/>"#,
+            points.join(" ")
+        );
+        for (i, v) in values.iter().enumerate() {
+            let Some((rate, lo, hi)) = v else { continue };
+            let x = x_at(i) + dx;
+            let _ = write!(
+                out,
+                r#"<line x1="{x:.1}" y1="{a:.1}" x2="{x:.1}" y2="{b:.1}" stroke="{colour}"/><circle cx="{x:.1}" cy="{y:.1}" r="4" fill="{colour}"><title>{n}, {k} = {l}: {p:.1} % [{lp:.1}, {hp:.1}]</title></circle>"#,
+                a = y_at(*lo),
+                b = y_at(*hi),
+                y = y_at(*rate),
+                n = escape(name),
+                k = escape(x_name),
+                l = escape(&x_labels[i]),
+                p = rate * 100.0,
+                lp = lo * 100.0,
+                hp = hi * 100.0,
+            );
+        }
+        let ly = top + 18.0 * s as f64;
+        let _ = write!(
+            out,
+            r#"<line x1="{x1:.1}" y1="{ly:.1}" x2="{x2:.1}" y2="{ly:.1}" stroke="{colour}" stroke-width="3"/><text x="{tx:.1}" y="{ty:.1}">{n}</text>"#,
+            x1 = WIDTH - RIGHT + 20.0,
+            x2 = WIDTH - RIGHT + 40.0,
+            tx = WIDTH - RIGHT + 46.0,
+            ty = ly + 4.0,
+            n = escape(name),
+        );
+    }
+    out.push_str("</svg>");
+    out
+}

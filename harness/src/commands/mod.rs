@@ -6,6 +6,7 @@ pub mod manifold;
 pub mod part;
 pub mod report;
 pub mod run;
+pub mod sweep;
 pub mod worker;
 
 use std::path::PathBuf;

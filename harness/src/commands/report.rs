@@ -7,6 +7,11 @@ use reports::render;
 use reports::report::{Report, Run};
 
 pub fn run(_ctx: &Ctx, args: &ReportArgs) -> Result<(), Failure> {
+    if let [dir] = args.runs.as_slice()
+        && dir.join(harness::sweep::MANIFEST).is_file()
+    {
+        return sweep_report(dir, args.out.clone().unwrap_or_else(|| dir.join("report")));
+    }
     let out = match (&args.out, args.runs.as_slice()) {
         (Some(out), _) => out.clone(),
         (None, [single]) => single.join("report"),
@@ -30,6 +35,41 @@ pub fn run(_ctx: &Ctx, args: &ReportArgs) -> Result<(), Failure> {
         ))
     })?;
     super::emit(&render::markdown(&report))?;
+    eprintln!(
+        "harness: {} files written to {}",
+        files.len(),
+        out.display()
+    );
+    Ok(())
+}
+
+/// The sweep's table and one line plot per swept key: sweep.md, sweep.json, sweep.html,
+/// sweep_K.svg.
+fn sweep_report(dir: &std::path::Path, out: std::path::PathBuf) -> Result<(), Failure> {
+    let manifest = super::sweep::read_manifest(dir)?;
+    let (axes, points) = super::sweep::report_points(dir, &manifest)?;
+    let rows = reports::sweep::rows(&points);
+    let charts = reports::sweep::charts(&axes, &points);
+    let markdown = reports::sweep::markdown(&rows);
+    let title = format!("Sweep of {}", manifest.scenario_file);
+    let json = serde_json::to_string_pretty(&rows).map_err(|e| Failure::Runtime(e.into()))?;
+    let mut files = vec![
+        ("sweep.md".to_owned(), format!("# {title}\n\n{markdown}")),
+        ("sweep.json".to_owned(), json + "\n"),
+        (
+            "sweep.html".to_owned(),
+            reports::sweep::html(&title, &rows, &charts),
+        ),
+    ];
+    files.extend(charts.into_iter().map(|(name, svg)| (name, svg + "\n")));
+    std::fs::create_dir_all(&out)
+        .map_err(|e| Failure::Runtime(anyhow::anyhow!("creating {}: {e}", out.display())))?;
+    for (name, text) in &files {
+        let path = out.join(name);
+        std::fs::write(&path, text)
+            .map_err(|e| Failure::Runtime(anyhow::anyhow!("writing {}: {e}", path.display())))?;
+    }
+    super::emit(&markdown)?;
     eprintln!(
         "harness: {} files written to {}",
         files.len(),

@@ -20,6 +20,24 @@ use harness::shard::{self, Shard};
 use reports::Outcome;
 
 pub fn run(ctx: &Ctx, args: &RunArgs) -> Result<(), Failure> {
+    execute(ctx, args, &Placement::default()).map(|_| ())
+}
+
+/// Where a run goes and what it prints; `harness sweep` runs its points through here.
+#[derive(Debug, Default)]
+pub struct Placement {
+    /// The run directory's name under `out` (default: scenario, backend, seed and time).
+    pub name: Option<String>,
+    /// Leave the tables off stdout (the sweep prints its own).
+    pub quiet: bool,
+}
+
+/// Runs (or resumes) a run directory; returns its path.
+pub fn execute(
+    ctx: &Ctx,
+    args: &RunArgs,
+    placement: &Placement,
+) -> Result<std::path::PathBuf, Failure> {
     // Every argument is checked before Python starts.
     let requested_shard = match &args.shard {
         Some(text) => Some(Shard::parse(text).ok_or_else(|| {
@@ -65,7 +83,14 @@ pub fn run(ctx: &Ctx, args: &RunArgs) -> Result<(), Failure> {
         None => {
             let shard = requested_shard;
             let dir = new_run_dir(
-                args, &scenario, shard, &effective, &config, &python, &versions,
+                args,
+                placement.name.as_deref(),
+                &scenario,
+                shard,
+                &effective,
+                &config,
+                &python,
+                &versions,
             )?;
             (dir, Vec::new(), shard)
         }
@@ -208,14 +233,16 @@ pub fn run(ctx: &Ctx, args: &RunArgs) -> Result<(), Failure> {
             scenario.policies.iter().position(|p| p.name() == r.policy),
         )
     });
-    super::emit(&reports::summary::table(&records))?;
-    super::emit(&reports::summary::search_table(&records))?;
-    super::emit(&reports::table_one::table(&records, &registration_s))?;
+    if !placement.quiet {
+        super::emit(&reports::summary::table(&records))?;
+        super::emit(&reports::summary::search_table(&records))?;
+        super::emit(&reports::table_one::table(&records, &registration_s))?;
+    }
     eprintln!(
         "harness: results in {}/results.jsonl",
         finished_dir.display()
     );
-    Ok(())
+    Ok(finished_dir)
 }
 
 /// The shard an interrupted run was started with (its run.json).
@@ -260,8 +287,10 @@ fn apply_overrides(scenario: &mut Scenario, args: &RunArgs) {
     }
 }
 
+#[allow(clippy::too_many_arguments)]
 fn new_run_dir(
     args: &RunArgs,
+    name: Option<&str>,
     scenario: &Scenario,
     shard: Option<Shard>,
     effective: &str,
@@ -274,12 +303,17 @@ fn new_run_dir(
         .map(|d| d.as_secs())
         .unwrap_or(0);
     let suffix = shard.map_or(String::new(), |s| format!("-shard{}of{}", s.index, s.count));
-    let name = format!(
-        "{}-{}-seed{}-{}{suffix}",
-        scenario.name,
-        scenario.backend.name(),
-        scenario.seed,
-        utc_stamp(now)
+    let name = name.map_or_else(
+        || {
+            format!(
+                "{}-{}-seed{}-{}{suffix}",
+                scenario.name,
+                scenario.backend.name(),
+                scenario.seed,
+                utc_stamp(now)
+            )
+        },
+        str::to_owned,
     );
     let info = json!({
         "scenario_file": args.scenario,

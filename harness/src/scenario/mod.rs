@@ -23,6 +23,7 @@ pub use physics::{
     pybullet_jam_penetration_mm, pybullet_max_timestep_s,
 };
 use yaml_error::parse_error;
+pub(crate) use yaml_error::unknown_key_message;
 
 #[derive(Debug, thiserror::Error)]
 pub enum ScenarioError {

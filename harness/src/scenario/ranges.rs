@@ -662,7 +662,11 @@ pub(super) fn setting_fields(s: &Scenario) -> Vec<NumericField> {
     f.one("pybullet.friction_erp", pb.friction_erp, FRACTION);
 
     f.one("robot.joint_damping", s.robot.joint_damping, NON_NEGATIVE);
-    f.one("robot.joint_friction_nm", s.robot.joint_friction_nm, NON_NEGATIVE);
+    f.one(
+        "robot.joint_friction_nm",
+        s.robot.joint_friction_nm,
+        NON_NEGATIVE,
+    );
     f.one("robot.armature", s.robot.armature, NON_NEGATIVE);
     let co = &s.controller;
     f.one("controller.null_stiffness", co.null_stiffness, NON_NEGATIVE);

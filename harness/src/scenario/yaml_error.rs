@@ -92,7 +92,7 @@ const MOVED_KEYS: [(&str, &str, &str); 4] = [
     ("search_stiffness", "wiggle", "`search.stiffness`"),
 ];
 
-fn unknown_key_message(what: &str, found: &str, expected: &[&str]) -> String {
+pub(crate) fn unknown_key_message(what: &str, found: &str, expected: &[&str]) -> String {
     if let Some((_, _, now)) = MOVED_KEYS
         .iter()
         .find(|(old, section, _)| *old == found && expected.contains(section))
