@@ -180,7 +180,7 @@ mod tests {
         };
         let mut session = Session::new(&mut robot, limits, 0.004, 1.0, at_rest());
         let stiffness = [1000.0, 1000.0, 1000.0, 10.0, 10.0, 10.0];
-        let mut stage = |session: &mut Session<'_>, commands: usize| {
+        let stage = |session: &mut Session<'_>, commands: usize| {
             for _ in 0..commands {
                 session.impedance(Isometry3::identity(), stiffness).unwrap();
             }

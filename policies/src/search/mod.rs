@@ -9,6 +9,7 @@
 
 use std::f64::consts::TAU;
 
+pub mod dips;
 pub mod mouth;
 pub mod probe;
 

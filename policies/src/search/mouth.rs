@@ -27,6 +27,11 @@ impl Section {
     pub fn is_empty(&self) -> bool {
         self.hulls.is_empty()
     }
+
+    /// Every hull's vertices (face frame, mm).
+    pub fn vertices(&self) -> Vec<Point2> {
+        self.hulls.iter().flatten().copied().collect()
+    }
 }
 
 /// One pose of the probe, as the fit reads it.
@@ -105,8 +110,9 @@ impl MouthModel {
         Section { hulls }
     }
 
-    /// The hole outline placed at `hole` in the face frame.
-    fn placed_outline(&self, hole: &FacePose) -> Vec<Point2> {
+    /// The hole outline placed at `hole` in the face frame (for [`clearance_to`] over
+    /// many sections at one pose).
+    pub fn placed_outline(&self, hole: &FacePose) -> Vec<Point2> {
         let (s, c) = hole[2].to_radians().sin_cos();
         self.outline
             .iter()
@@ -359,7 +365,8 @@ const REFINE_TOLERANCE: f64 = 1e-12;
 /// a candidate pose's cost to the few walls near each observation.
 const NEAR_MM: f64 = 2.0;
 
-fn clearance_to(outline: &[Point2], section: &Section) -> f64 {
+/// [`MouthModel::clearance`] against an outline already placed.
+pub fn clearance_to(outline: &[Point2], section: &Section) -> f64 {
     let n = outline.len();
     let mut least = f64::INFINITY;
     let mut near: Vec<usize> = Vec::with_capacity(32);

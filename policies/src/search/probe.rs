@@ -32,9 +32,8 @@ use nalgebra::{
 };
 use serde::{Deserialize, Serialize};
 
-use super::mouth::{
-    MouthFit, MouthModel, MouthObservation, segment_distance, stylus, trace_directions,
-};
+use super::dips::DipPlanner;
+use super::mouth::{MouthFit, MouthModel, MouthObservation, stylus, trace_directions};
 use super::{SearchParams, spiral_search};
 use crate::part::Part;
 use crate::part::profile::Point2;
@@ -494,17 +493,29 @@ fn probe_stages(
     let mut contacts = Vec::new();
     let mut fit = None;
     let mut centre = None;
-    let mut next = 0;
-    let dip_points = dip_points(part.hole_outline.vertices());
-    while next < dip_points.len() {
-        let Some((used, at)) = prober.dip(session, &face, &dip_points[next..])? else {
+    let mut planner = DipPlanner::new(
+        &model,
+        part.hole_outline.vertices(),
+        &|point| {
+            let mut pose = prober.stylus_rel(&Vector3::new(point[0], point[1], -p.dip_depth_mm));
+            pose.translation.vector *= 1e3;
+            pose
+        },
+        p.fit_range,
+    );
+    for _ in 0..DIP_POINT_COUNT {
+        if session.time_s() > prober.deadline_s {
             break;
+        }
+        let Some(point) = planner.next() else { break };
+        let Some(at) = prober.dip_at(session, &face, point)? else {
+            planner.landed_on_face(point);
+            continue;
         };
-        next += used + 1;
         centre = Some(at);
         contacts.extend(prober.trace(session, &face, at, &directions)?);
         fit = prober.fit(&model, &face, &contacts);
-        if fit.is_some() || session.time_s() > prober.deadline_s {
+        if fit.is_some() {
             break;
         }
     }
@@ -545,51 +556,8 @@ fn is_wall(force_in_face: &Vector3<f64>) -> bool {
     force_in_face.xy().norm() > force_in_face.z.abs()
 }
 
-/// Where the stylus dips, in order (hole frame as estimated, mm): the points deepest
-/// inside the hole's outline (farthest from its walls, on a 1 mm grid), each at least
-/// [`DIP_SPACING_MM`] from those before, [`DIP_POINT_COUNT`] of them. The deepest is the likeliest to be inside the
-/// true mouth whatever the error; a dip that lands on the face moves to the next.
-fn dip_points(outline: &[Point2]) -> Vec<[f64; 2]> {
-    let (lo, hi) = crate::part::profile::bounds(outline);
-    let n = outline.len();
-    let mut inside: Vec<(f64, [f64; 2])> = Vec::new();
-    let (mut x, step) = (lo[0].ceil(), 1.0);
-    while x <= hi[0] {
-        let mut y = lo[1].ceil();
-        while y <= hi[1] {
-            let p = [x, y];
-            if crate::part::profile::contains(outline, p) {
-                let depth = (0..n)
-                    .map(|i| segment_distance(outline[i], outline[(i + 1) % n], p))
-                    .fold(f64::INFINITY, f64::min);
-                inside.push((depth, p));
-            }
-            y += step;
-        }
-        x += step;
-    }
-    inside.sort_by(|a, b| {
-        b.0.total_cmp(&a.0)
-            .then(a.1[0].total_cmp(&b.1[0]))
-            .then(a.1[1].total_cmp(&b.1[1]))
-    });
-    let mut chosen: Vec<[f64; 2]> = Vec::new();
-    for (_, p) in inside {
-        if chosen.len() == DIP_POINT_COUNT {
-            break;
-        }
-        if chosen
-            .iter()
-            .all(|c| (c[0] - p[0]).hypot(c[1] - p[1]) >= DIP_SPACING_MM)
-        {
-            chosen.push(p);
-        }
-    }
-    chosen
-}
-
+/// Dips tried at most before the search falls back to the spiral.
 const DIP_POINT_COUNT: usize = 16;
-const DIP_SPACING_MM: f64 = 2.5;
 
 /// Contacts whose tips are closer than this are one contact, m.
 const SAME_CONTACT_M: f64 = 2e-5;
@@ -732,25 +700,19 @@ impl Prober<'_> {
         Ok(contacts)
     }
 
-    /// Lowers the stylus below the face at the first of `points` where the mouth lets
-    /// it; returns that point's index and where the stylus is (mm, face frame, at the dip
-    /// depth).
-    fn dip(
+    /// Lowers the stylus below the face at `point` (mm, face frame); where it is (at the
+    /// dip depth), or none if the face holds it up or the budget is spent.
+    fn dip_at(
         &mut self,
         session: &mut Session<'_>,
         face: &Isometry3<f64>,
-        points: &[[f64; 2]],
-    ) -> Result<Option<(usize, Vector3<f64>)>, Stop> {
-        for (index, &[x, y]) in points.iter().enumerate() {
-            self.lift(session, face)?;
-            if session.time_s() > self.deadline_s {
-                return Ok(None);
-            }
-            if let Some(at) = self.lower(session, face, [x, y])? {
-                return Ok(Some((index, at)));
-            }
+        point: [f64; 2],
+    ) -> Result<Option<Vector3<f64>>, Stop> {
+        self.lift(session, face)?;
+        if session.time_s() > self.deadline_s {
+            return Ok(None);
         }
-        Ok(None)
+        self.lower(session, face, point)
     }
 
     /// Raises the stylus straight up to [`CLEAR_MM`] above the face (or leaves it where
@@ -893,7 +855,6 @@ mod tests {
     #![allow(clippy::unwrap_used)]
 
     use super::*;
-    use crate::part::profile::contains;
     use crate::part::{PartKind, PartSpec};
 
     fn ell() -> Part {
@@ -909,32 +870,72 @@ mod tests {
         Part::build(&spec).unwrap()
     }
 
-    /// Dip points lie inside the outline, deepest first, spaced apart; on the L (whose
-    /// frame origin is outside it) none is at the origin.
+    /// The dip planner against the exact mouth as the oracle (a dip enters when the
+    /// stylus section clears the true walls): on the L, from every offset of a grid over
+    /// ±5 mm, ±5 deg and from seed 1's trials 10 and 21 (every deepest-first dip on the
+    /// face), some dip enters within the 16 tried; at zero offset the first does.
     #[test]
-    fn dip_points_are_inside_deepest_first() {
+    fn the_planned_dips_find_the_mouth_on_the_l_from_anywhere_in_the_box() {
         let part = ell();
-        let outline = part.hole_outline.vertices();
-        let points = dip_points(outline);
-        assert_eq!(points.len(), DIP_POINT_COUNT);
-        let depth = |p: &[f64; 2]| {
-            (0..outline.len())
-                .map(|i| segment_distance(outline[i], outline[(i + 1) % outline.len()], *p))
-                .fold(f64::INFINITY, f64::min)
+        let model = MouthModel::new(&part);
+        let params = ProbeParams::default();
+        let search = SearchParams::default();
+        let tilt = params.tilt_deg.to_radians();
+        let mut prober = Prober {
+            params: &params,
+            search: &search,
+            corner: Vector3::zeros(),
+            rotation: UnitQuaternion::identity(),
+            tilt_rad: tilt,
+            cap_mm: params.dip_depth_mm / tilt.tan() + 0.5,
+            profile: part.profile.vertices().to_vec(),
+            deadline_s: 0.0,
+            free: Vec::new(),
         };
-        for (k, p) in points.iter().enumerate() {
-            assert!(contains(outline, *p), "{p:?}");
-            if k > 0 {
-                assert!(depth(p) <= depth(&points[k - 1]) + 1e-12);
-                assert!(
-                    points[..k]
-                        .iter()
-                        .all(|q| (q[0] - p[0]).hypot(q[1] - p[1]) >= DIP_SPACING_MM)
-                );
+        let (directions, _) = trace_directions(&prober.profile, prober.cap_mm);
+        prober.aim(directions[0]);
+        let stylus = |p: [f64; 2]| {
+            let mut pose = prober.stylus_rel(&Vector3::new(p[0], p[1], -params.dip_depth_mm));
+            pose.translation.vector *= 1e3;
+            pose
+        };
+        let planner = DipPlanner::new(
+            &model,
+            part.hole_outline.vertices(),
+            &stylus,
+            params.fit_range,
+        );
+        // Dips until one enters the hole at `offset`: how many it took.
+        let dips_to_enter = |offset: [f64; 3]| {
+            let mut planner = planner.clone();
+            for k in 1..=DIP_POINT_COUNT {
+                let point = planner.next()?;
+                if model.clearance(&model.section(&stylus(point)), &offset) > 0.0 {
+                    return Some(k);
+                }
+                planner.landed_on_face(point);
+            }
+            None
+        };
+        assert_eq!(dips_to_enter([0.0; 3]), Some(1));
+        for offset in [[4.881, 2.478, -0.799], [4.120, 2.898, -2.006]] {
+            assert!(dips_to_enter(offset).is_some(), "{offset:?}");
+        }
+        let mut missed = Vec::new();
+        let mut most = 0;
+        for i in -5..=5 {
+            for j in -5..=5 {
+                for yaw in [-5.0, -2.5, 0.0, 2.5, 5.0] {
+                    let offset = [f64::from(i), f64::from(j), yaw];
+                    match dips_to_enter(offset) {
+                        Some(k) => most = most.max(k),
+                        None => missed.push(offset),
+                    }
+                }
             }
         }
-        // The L's deepest point is in its corner square, 4.5 mm from the walls.
-        assert!((depth(&points[0]) - 4.5).abs() < 0.5, "{:?}", points[0]);
+        assert!(missed.is_empty(), "{missed:?}");
+        eprintln!("at most {most} dips");
     }
 
     /// The face's plane from three touches of one body point, tilted and offset.
