@@ -8,6 +8,10 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
+use anyhow::Context as _;
+use reports::sweep::{SweepAxis, SweepPoint};
+
+use crate::rundir::read_records;
 use crate::scenario::{Scenario, unknown_key_message};
 
 /// The manifest's file name in a sweep directory.
@@ -287,6 +291,54 @@ fn set(tree: &mut Value, key: &str, value: Value) -> Result<(), String> {
     }
     *node = value;
     Ok(())
+}
+
+/// The manifest of the sweep directory `dir`.
+pub fn read_manifest(dir: &Path) -> anyhow::Result<Manifest> {
+    let path = dir.join(MANIFEST);
+    let text = std::fs::read_to_string(&path).with_context(|| {
+        format!(
+            "reading {}: is {} a sweep directory?",
+            path.display(),
+            dir.display()
+        )
+    })?;
+    serde_json::from_str(&text).with_context(|| format!("{}: not a sweep manifest", path.display()))
+}
+
+/// The sweep's axes and points, with the results of the points that have run, for
+/// `reports::sweep`.
+pub fn report_points(
+    dir: &Path,
+    manifest: &Manifest,
+) -> anyhow::Result<(Vec<SweepAxis>, Vec<SweepPoint>)> {
+    let axes = manifest
+        .axes
+        .iter()
+        .map(|a| SweepAxis {
+            key: a.key.clone(),
+            values: a.values.iter().map(compact).collect(),
+        })
+        .collect();
+    let mut points = Vec::new();
+    for point in &manifest.points {
+        let results = dir.join(&point.dir).join("results.jsonl");
+        let records = if results.is_file() {
+            read_records(&results)?
+        } else {
+            Vec::new()
+        };
+        points.push(SweepPoint {
+            label: point.label(),
+            settings: point
+                .settings
+                .iter()
+                .map(|(k, v)| (k.clone(), compact(v)))
+                .collect(),
+            records,
+        });
+    }
+    Ok((axes, points))
 }
 
 #[cfg(test)]

@@ -46,8 +46,8 @@ pub fn run(_ctx: &Ctx, args: &ReportArgs) -> Result<(), Failure> {
 /// The sweep's table and one line plot per swept key: sweep.md, sweep.json, sweep.html,
 /// sweep_K.svg.
 fn sweep_report(dir: &std::path::Path, out: std::path::PathBuf) -> Result<(), Failure> {
-    let manifest = super::sweep::read_manifest(dir)?;
-    let (axes, points) = super::sweep::report_points(dir, &manifest)?;
+    let manifest = harness::sweep::read_manifest(dir).map_err(Failure::Input)?;
+    let (axes, points) = harness::sweep::report_points(dir, &manifest).map_err(Failure::Input)?;
     let rows = reports::sweep::rows(&points);
     let charts = reports::sweep::charts(&axes, &points);
     let markdown = reports::sweep::markdown(&rows);

@@ -10,10 +10,9 @@ use anyhow::Context as _;
 use super::run::{Placement, execute};
 use super::{Ctx, Failure, load};
 use crate::cli::{RunArgs, SweepArgs};
-use harness::rundir::{read_records, utc_stamp};
+use harness::rundir::utc_stamp;
 use harness::scenario::{Backend, PolicyKind, Scenario};
 use harness::sweep::{self, Layout, MANIFEST, Manifest, Point};
-use reports::sweep::{SweepAxis, SweepPoint};
 
 /// The base scenario, with the command line's overrides, in a sweep directory.
 const BASE: &str = "base.yaml";
@@ -23,7 +22,7 @@ const BASE: &str = "base.yaml";
 /// estimate comes from the sweep's own pace instead.
 fn seconds_per_trial(backend: Backend, policy: PolicyKind) -> f64 {
     match (backend, policy) {
-        (Backend::Mujoco, PolicyKind::Direct) => 2.5,
+        (Backend::Mujoco, PolicyKind::Direct) => 3.0,
         (Backend::Mujoco, _) => 6.0,
         (Backend::Pybullet, PolicyKind::Direct) => 20.0,
         (Backend::Pybullet, _) => 30.0,
@@ -32,7 +31,10 @@ fn seconds_per_trial(backend: Backend, policy: PolicyKind) -> f64 {
 
 pub fn run(ctx: &Ctx, args: &SweepArgs) -> Result<(), Failure> {
     let (dir, manifest) = match &args.resume {
-        Some(dir) => (dir.clone(), read_manifest(dir)?),
+        Some(dir) => (
+            dir.clone(),
+            sweep::read_manifest(dir).map_err(Failure::Input)?,
+        ),
         None => create(args)?,
     };
     let scenarios = manifest
@@ -102,7 +104,7 @@ pub fn run(ctx: &Ctx, args: &SweepArgs) -> Result<(), Failure> {
             minutes((left * pace).max(0.0))
         );
     }
-    let (_, points) = report_points(&dir, &manifest)?;
+    let (_, points) = sweep::report_points(&dir, &manifest).map_err(Failure::Input)?;
     super::emit(&reports::sweep::markdown(&reports::sweep::rows(&points)))?;
     eprintln!(
         "harness: sweep in {} (harness report {} for the plots)",
@@ -230,54 +232,4 @@ fn create(args: &SweepArgs) -> Result<(PathBuf, Manifest), Failure> {
         .map_err(Failure::Runtime)?;
     write(&dir.join(MANIFEST), &(text + "\n"))?;
     Ok((dir, manifest))
-}
-
-pub fn read_manifest(dir: &Path) -> Result<Manifest, Failure> {
-    let path = dir.join(MANIFEST);
-    let text = std::fs::read_to_string(&path)
-        .with_context(|| {
-            format!(
-                "reading {}: is {} a sweep directory?",
-                path.display(),
-                dir.display()
-            )
-        })
-        .map_err(Failure::Input)?;
-    serde_json::from_str(&text)
-        .with_context(|| format!("{}: not a sweep manifest", path.display()))
-        .map_err(Failure::Input)
-}
-
-/// The sweep's axes and points with the results of the points that have run.
-pub fn report_points(
-    dir: &Path,
-    manifest: &Manifest,
-) -> Result<(Vec<SweepAxis>, Vec<SweepPoint>), Failure> {
-    let axes = manifest
-        .axes
-        .iter()
-        .map(|a| SweepAxis {
-            key: a.key.clone(),
-            values: a.values.iter().map(sweep::compact).collect(),
-        })
-        .collect();
-    let mut points = Vec::new();
-    for point in &manifest.points {
-        let results = dir.join(&point.dir).join("results.jsonl");
-        let records = if results.is_file() {
-            read_records(&results).map_err(Failure::Input)?
-        } else {
-            Vec::new()
-        };
-        points.push(SweepPoint {
-            label: point.label(),
-            settings: point
-                .settings
-                .iter()
-                .map(|(k, v)| (k.clone(), sweep::compact(v)))
-                .collect(),
-            records,
-        });
-    }
-    Ok((axes, points))
 }
