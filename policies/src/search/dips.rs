@@ -82,54 +82,65 @@ impl DistanceField {
 /// The dip points still to try and the hole offsets still possible.
 #[derive(Debug, Clone)]
 pub struct DipPlanner {
+    outline: Vec<Point2>,
+    /// Grid points with a non-empty stylus section, deepest in the estimated outline
+    /// first, and those sections' vertices.
     candidates: Vec<[f64; 2]>,
-    /// `enters[c][o]`: candidate c's dip would enter with the hole at offset o.
+    sections: Vec<Vec<Point2>>,
+    /// The offsets as (x, y, sin yaw, cos yaw); index `zero` is the estimate right.
+    offsets: Vec<(f64, f64, f64, f64)>,
+    zero: usize,
+    /// Whether the deepest point's dip enters with the estimate right (exact).
+    deepest_enters: bool,
+    /// `enters[c][o]`: candidate c's dip would enter with the hole at offset o; built
+    /// when first needed (about a second for the gear; a first dip that enters, the
+    /// common case, needs none of it).
     enters: Vec<Vec<bool>>,
     possible: Vec<bool>,
     tried: Vec<bool>,
-    /// The index of the zero offset (the estimate right).
-    zero: usize,
 }
 
 impl DipPlanner {
-    /// Candidates inside the estimated outline; offsets over `box_` (x mm, y mm, yaw deg
-    /// of the true hole in the estimate's face frame); `stylus_in_face(p)` is the peg pose
-    /// (face frame, mm) whose stylus is dipped at `p`.
+    /// Candidates on a grid over the estimated outline grown by `box_`; offsets over
+    /// `box_` (x mm, y mm, yaw deg of the true hole in the estimate's face frame);
+    /// `stylus_in_face(p)` is the peg pose (face frame, mm) whose stylus is dipped at `p`.
     pub fn new(
         model: &MouthModel,
         outline: &[Point2],
         stylus_in_face: &dyn Fn([f64; 2]) -> Isometry3<f64>,
         box_: [f64; 3],
     ) -> Self {
-        let field = DistanceField::new(outline);
         let steps = |half: f64, step: f64| -> Vec<f64> {
             let n = (half / step).floor() as i32;
             (-n..=n).map(|k| f64::from(k) * step).collect()
         };
         let mut offsets = Vec::new();
         for &yaw in &steps(box_[2], (box_[2] / YAWS_PER_SIDE).max(1e-9)) {
+            let (s, c) = yaw.to_radians().sin_cos();
             for &x in &steps(box_[0], OFFSET_STEP_MM) {
                 for &y in &steps(box_[1], OFFSET_STEP_MM) {
-                    offsets.push([x, y, yaw]);
+                    offsets.push((x, y, s, c));
                 }
             }
         }
-        // The hole frame from the estimate's: p_hole = R(-yaw) (p - t).
-        let inverse: Vec<(f64, f64, f64, f64)> = offsets
+        let zero = offsets
             .iter()
-            .map(|o| {
-                let (s, c) = o[2].to_radians().sin_cos();
-                (o[0], o[1], s, c)
-            })
-            .collect();
-        // Deepest (in the estimated outline) first, so that ties go to the deeper point.
+            .position(|&(x, y, s, _)| x == 0.0 && y == 0.0 && s == 0.0)
+            .unwrap_or(0);
+        let n = outline.len();
+        let depth = |p: Point2| {
+            let d = (0..n)
+                .map(|k| segment_distance(outline[k], outline[(k + 1) % n], p))
+                .fold(f64::INFINITY, f64::min);
+            if contains(outline, p) { d } else { -d }
+        };
         let (lo, hi) = bounds(outline);
         let mut grid = Vec::new();
         let mut x = ((lo[0] - box_[0]) / GRID_MM).ceil() * GRID_MM;
         while x <= hi[0] + box_[0] {
             let mut y = ((lo[1] - box_[1]) / GRID_MM).ceil() * GRID_MM;
             while y <= hi[1] + box_[1] {
-                grid.push((field.at([x, y]), [x, y]));
+                grid.push((depth([x, y]), [x, y]));
                 y += GRID_MM;
             }
             x += GRID_MM;
@@ -139,37 +150,53 @@ impl DipPlanner {
                 .then(a.1[0].total_cmp(&b.1[0]))
                 .then(a.1[1].total_cmp(&b.1[1]))
         });
-        let (mut candidates, mut enters) = (Vec::new(), Vec::new());
+        let (mut candidates, mut sections) = (Vec::new(), Vec::new());
+        let mut deepest_enters = false;
         for (_, p) in grid {
-            let vertices = model.section(&stylus_in_face(p)).vertices();
-            if vertices.is_empty() {
+            let section = model.section(&stylus_in_face(p));
+            if section.is_empty() {
                 continue;
             }
-            let row: Vec<bool> = inverse
-                .iter()
-                .map(|&(tx, ty, s, c)| {
-                    vertices.iter().all(|v| {
-                        let (dx, dy) = (v[0] - tx, v[1] - ty);
-                        field.at([c * dx + s * dy, -s * dx + c * dy]) >= CLEARANCE_MM
-                    })
-                })
-                .collect();
-            if row.iter().any(|e| *e) {
-                candidates.push(p);
-                enters.push(row);
+            if candidates.is_empty() {
+                deepest_enters = model.clearance(&section, &[0.0; 3]) >= CLEARANCE_MM;
             }
+            candidates.push(p);
+            sections.push(section.vertices());
         }
-        let zero = offsets
-            .iter()
-            .position(|o| o.iter().all(|v| *v == 0.0))
-            .unwrap_or(0);
         Self {
-            zero,
+            outline: outline.to_vec(),
             tried: vec![false; candidates.len()],
             possible: vec![true; offsets.len()],
             candidates,
-            enters,
+            sections,
+            offsets,
+            zero,
+            deepest_enters,
+            enters: Vec::new(),
         }
+    }
+
+    fn ensure_enters(&mut self) {
+        if !self.enters.is_empty() {
+            return;
+        }
+        let field = DistanceField::new(&self.outline);
+        self.enters = self
+            .sections
+            .iter()
+            .map(|vertices| {
+                self.offsets
+                    .iter()
+                    .map(|&(tx, ty, s, c)| {
+                        // The hole frame from the estimate's: p_hole = R(-yaw) (p - t).
+                        vertices.iter().all(|v| {
+                            let (dx, dy) = (v[0] - tx, v[1] - ty);
+                            field.at([c * dx + s * dy, -s * dx + c * dy]) >= CLEARANCE_MM
+                        })
+                    })
+                    .collect()
+            })
+            .collect();
     }
 
     /// First a point that enters if the estimate is right: the deepest inside the
@@ -179,10 +206,11 @@ impl DipPlanner {
     /// x, y).
     pub fn next(&mut self) -> Option<[f64; 2]> {
         let first = !self.tried.iter().any(|t| *t);
-        if first && self.enters.first().is_some_and(|e| e[self.zero]) {
+        if first && self.deepest_enters {
             self.tried[0] = true;
             return Some(self.candidates[0]);
         }
+        self.ensure_enters();
         let zero = self.zero;
         let at_zero = |k: usize| self.enters[k][zero];
         let any_at_zero = first && (0..self.candidates.len()).any(at_zero);
@@ -207,11 +235,18 @@ impl DipPlanner {
     /// The dip at `point` landed on the face: the hole is at none of the offsets for
     /// which it would have entered.
     pub fn landed_on_face(&mut self, point: [f64; 2]) {
+        self.ensure_enters();
         if let Some(k) = self.candidates.iter().position(|c| *c == point) {
             for (possible, enters) in self.possible.iter_mut().zip(&self.enters[k]) {
                 *possible &= !*enters;
             }
         }
+    }
+
+    /// Back to before the first dip (what is built is kept).
+    pub fn restart(&mut self) {
+        self.possible.iter_mut().for_each(|p| *p = true);
+        self.tried.iter_mut().for_each(|t| *t = false);
     }
 
     /// Offsets not yet ruled out, of all considered.

@@ -899,15 +899,15 @@ mod tests {
             pose.translation.vector *= 1e3;
             pose
         };
-        let planner = DipPlanner::new(
+        let mut planner = DipPlanner::new(
             &model,
             part.hole_outline.vertices(),
             &stylus,
             params.fit_range,
         );
         // Dips until one enters the hole at `offset`: how many it took.
-        let dips_to_enter = |offset: [f64; 3]| {
-            let mut planner = planner.clone();
+        let mut dips_to_enter = |offset: [f64; 3]| {
+            planner.restart();
             for k in 1..=DIP_POINT_COUNT {
                 let point = planner.next()?;
                 if model.clearance(&model.section(&stylus(point)), &offset) > 0.0 {
