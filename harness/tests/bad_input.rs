@@ -346,6 +346,7 @@ fn scenario_cases() -> Vec<(&'static str, String, &'static str)> {
             "robot.joint_damping",
         ),
         (
+            "negative joint friction",
             with("robot: {joint_friction_nm: -1}"),
             "robot.joint_friction_nm",
         ),
