@@ -176,26 +176,6 @@ fn nice_ceiling(v: f64) -> f64 {
         .unwrap_or(10.0 * p)
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn nice_ceiling_rounds_up_to_one_two_five() {
-        assert_eq!(nice_ceiling(0.0), 1.0);
-        assert_eq!(nice_ceiling(3.2), 5.0);
-        assert_eq!(nice_ceiling(0.07), 0.1);
-        assert_eq!(nice_ceiling(120.0), 200.0);
-    }
-
-    #[test]
-    fn labels_are_escaped() {
-        let svg = success_chart("a < b", &[("x & y".into(), 0.5, 0.3, 0.7)]);
-        assert!(svg.contains("a &lt; b") && svg.contains("x &amp; y"));
-        assert!(!svg.contains("x & y"));
-    }
-}
-
 const PALETTE: [&str; 6] = [
     "#4e79a7", "#e15759", "#59a14f", "#f28e2b", "#76b7b2", "#b07aa1",
 ];
@@ -301,4 +281,24 @@ pub fn line_chart(
     }
     out.push_str("</svg>");
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nice_ceiling_rounds_up_to_one_two_five() {
+        assert_eq!(nice_ceiling(0.0), 1.0);
+        assert_eq!(nice_ceiling(3.2), 5.0);
+        assert_eq!(nice_ceiling(0.07), 0.1);
+        assert_eq!(nice_ceiling(120.0), 200.0);
+    }
+
+    #[test]
+    fn labels_are_escaped() {
+        let svg = success_chart("a < b", &[("x & y".into(), 0.5, 0.3, 0.7)]);
+        assert!(svg.contains("a &lt; b") && svg.contains("x &amp; y"));
+        assert!(!svg.contains("x & y"));
+    }
 }

@@ -204,7 +204,7 @@ impl DipPlanner {
     /// one of those that also enters for the most other offsets. Then the untried point
     /// that would enter for the most offsets still possible (ties: the deeper, then lower
     /// x, y).
-    pub fn next(&mut self) -> Option<[f64; 2]> {
+    pub fn next_dip(&mut self) -> Option<[f64; 2]> {
         let first = !self.tried.iter().any(|t| *t);
         if first && self.deepest_enters {
             self.tried[0] = true;

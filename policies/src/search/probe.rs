@@ -507,7 +507,9 @@ fn probe_stages(
         if session.time_s() > prober.deadline_s {
             break;
         }
-        let Some(point) = planner.next() else { break };
+        let Some(point) = planner.next_dip() else {
+            break;
+        };
         let Some(at) = prober.dip_at(session, &face, point)? else {
             planner.landed_on_face(point);
             continue;
@@ -909,7 +911,7 @@ mod tests {
         let mut dips_to_enter = |offset: [f64; 3]| {
             planner.restart();
             for k in 1..=DIP_POINT_COUNT {
-                let point = planner.next()?;
+                let point = planner.next_dip()?;
                 if model.clearance(&model.section(&stylus(point)), &offset) > 0.0 {
                     return Some(k);
                 }
