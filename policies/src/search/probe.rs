@@ -616,7 +616,9 @@ impl Prober<'_> {
     }
 
     /// From the dipped stylus at `centre`, traces the walls along `directions` (deg, face
-    /// frame) and sideways from each; the contact poses (base frame). Ends at `centre`.
+    /// frame) and sideways from each; the contact poses (base frame). Ends in the mouth
+    /// where the last trace stopped: every caller lifts next. Inside the mouth it moves
+    /// only at the trace speed, since a fast move there lags the arm into a wall.
     fn trace(
         &mut self,
         session: &mut Session<'_>,
@@ -651,8 +653,7 @@ impl Prober<'_> {
                 Glide::Stopped(pose, force) => Some((pose, force)),
             };
             let Some((pose, force)) = wall else {
-                self.glide(session, face, centre, p.move_speed_mm_s, Halt::Never, false)?;
-                continue;
+                continue; // no wall within reach: the next direction lifts from here
             };
             if is_wall(&force) {
                 contacts.push(pose);
@@ -667,7 +668,17 @@ impl Prober<'_> {
                 Halt::Never,
                 false,
             )?;
-            for sign in [1.0, -1.0] {
+            for (k, sign) in [1.0, -1.0].into_iter().enumerate() {
+                if k > 0 {
+                    self.glide(
+                        session,
+                        face,
+                        at_wall,
+                        p.trace_speed_mm_s,
+                        Halt::Never,
+                        false,
+                    )?;
+                }
                 let to = at_wall + side * (sign * p.max_sideways_mm);
                 match self.glide(
                     session,
@@ -688,16 +699,7 @@ impl Prober<'_> {
                         self.glide(session, face, off, p.trace_speed_mm_s, Halt::Never, false)?;
                     }
                 }
-                self.glide(
-                    session,
-                    face,
-                    at_wall,
-                    p.move_speed_mm_s,
-                    Halt::Never,
-                    false,
-                )?;
             }
-            self.glide(session, face, centre, p.move_speed_mm_s, Halt::Never, false)?;
         }
         Ok(contacts)
     }
