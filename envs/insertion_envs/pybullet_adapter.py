@@ -40,8 +40,10 @@ def _xyzw(r):
     return [float(x), float(y), float(z), float(w)]
 
 
-def _mesh_shape(client, folder, name, pieces, margin):
-    """One compound of convex hulls, one OBJ per piece, with the given collision margin.
+def _mesh_shape(client, folder, name, pieces, margin, sat):
+    """One compound of convex hulls, one OBJ per piece, with the given collision margin;
+    with ``sat`` the hulls carry the polyhedral features Bullet's separating-axis test
+    needs (without them it falls back to GJK/EPA).
 
     Bullet gives mesh hulls a 1 mm margin and ``changeDynamics(collisionMargin=...)``
     reaches a compound's hulls only on a body's base, not on a multibody link (measured:
@@ -52,8 +54,9 @@ def _mesh_shape(client, folder, name, pieces, margin):
     for k, piece in enumerate(pieces):
         files.append(os.path.join(folder, f"{name}_{k}.obj"))
         prisms.write_obj(files[-1], *piece)
+    flags = pybullet.URDF_INITIALIZE_SAT_FEATURES if sat else 0
     shape = pybullet.createCollisionShapeArray([pybullet.GEOM_MESH] * len(files), fileNames=files,
-                                               physicsClientId=client)
+                                               flags=[flags] * len(files), physicsClientId=client)
     holder = pybullet.createMultiBody(0.0, shape, basePosition=[0.0, 0.0, -10.0], physicsClientId=client)
     pybullet.setCollisionFilterGroupMask(holder, -1, 0, 0, physicsClientId=client)
     pybullet.changeDynamics(holder, -1, collisionMargin=margin, physicsClientId=client)
@@ -67,6 +70,10 @@ class PybulletAdapter:
     def __init__(self, config):
         self.dt = float(require(config, "physics.timestep"))
         self.margin = float(require(config, "pybullet.collision_margin"))
+        # Separating-axis contacts: GJK/EPA takes a block piece's top face as the normal
+        # for a peg point that comes in sideways at the mouth's rim, and the peg sinks
+        # 0.1-0.2 mm into the wall before it is thrown up (docs/physics.md).
+        self.sat = bool(require(config, "pybullet.sat"))
         friction = float(require(config, "physics.friction")[0])
         density = float(require(config, "peg_density"))
         peg = [prisms.prism(v) for v in require(config, "peg_pieces")]
@@ -89,6 +96,9 @@ class PybulletAdapter:
             # Split impulse is left at its default: its threshold did not change the
             # penetration of an aligned push (docs/physics.md).
             deterministicOverlappingPairs=1,
+            enableSAT=int(self.sat),
+            # Bullet's default slop (0.01 mm) is every contact's resting penetration.
+            contactSlop=float(require(config, "pybullet.contact_slop")),
             physicsClientId=c,
         )
         peg_p, peg_r = robot.flange_to_peg(float(require(config, "peg_length_m")))
@@ -98,8 +108,8 @@ class PybulletAdapter:
         peg_chunks = _chunks(peg_eroded)
         with tempfile.TemporaryDirectory(prefix="insertion_envs_") as folder:
             try:
-                peg_shapes = [_mesh_shape(c, folder, f"peg{k}", chunk, self.margin) for k, chunk in enumerate(peg_chunks)]
-                hole_shapes = [_mesh_shape(c, folder, f"hole{k}", chunk, self.margin)
+                peg_shapes = [_mesh_shape(c, folder, f"peg{k}", chunk, self.margin, self.sat) for k, chunk in enumerate(peg_chunks)]
+                hole_shapes = [_mesh_shape(c, folder, f"hole{k}", chunk, self.margin, self.sat)
                                for k, chunk in enumerate(_chunks(hole_eroded))]
             except pybullet.error as exc:
                 raise ConfigError(f"PyBullet could not build the part shapes: {exc}") from exc

@@ -43,10 +43,47 @@ def test_jacobian_matches_finite_differences(backend):
     assert np.abs(jac - numeric).max() < 2e-3, np.abs(jac - numeric).max()
 
 
-@pytest.mark.parametrize("margin", [0.0, 1e-5, 5e-5])
-def test_surfaces_stay_where_the_part_is_whatever_the_margin(margin):
-    # Tip 5 mm above the block's top face, beside the hole: the closest distance is 5 mm.
+# The separating-axis contacts (the default) take no margin; GJK/EPA's take any.
+@pytest.mark.parametrize("sat, margin", [(True, 0.0), (False, 0.0), (False, 1e-5), (False, 5e-5)])
+def test_surfaces_stay_where_the_part_is_whatever_the_margin(sat, margin):
+    # The peg pressed (5 N) on the block's top face beside the hole rests on the
+    # face: the tip at the face's height, less the contact's own small penetration.
     config = square_scene("pybullet")
+    config["pybullet"]["sat"] = sat
+    config["pybullet"]["collision_margin"] = margin
+    env = make_env(config)
+    env.reset(0, HOLE, above_hole(0.0002, dx=0.02))
+    for _ in range(100):
+        state = env.step("cartesian_impedance", above_hole(-0.005, dx=0.02), [1000.0] * 3 + [30.0] * 3, 1.0, 0.004)
+    height = state["peg_pose"][2] - HOLE[2]
+    assert state["contact"]
+    assert -2e-5 < height < 2e-6, height
+
+
+@pytest.mark.parametrize("slop", [0.0, 1e-5])
+def test_the_contact_slop_is_the_resting_penetration(slop):
+    # Bullet lets a contact sink by its slop before it pushes back: its own default
+    # (1e-5 m) would be a tenth of the cross's clearance at rest; the harness's is 0.
+    config = square_scene("pybullet")
+    config["pybullet"]["contact_slop"] = slop
+    env = make_env(config)
+    env.reset(0, HOLE, above_hole(0.0002, dx=0.02))
+    heights = []
+    for i in range(150):
+        state = env.step("cartesian_impedance", above_hole(-0.005, dx=0.02), [1000.0] * 3 + [30.0] * 3, 1.0, 0.004)
+        if i >= 100:
+            heights.append(state["peg_pose"][2] - HOLE[2])
+    # Steady (no chatter at zero slop) and sunk by the slop, to a micrometre.
+    assert max(heights) - min(heights) < 1e-7, (min(heights), max(heights))
+    assert abs(np.mean(heights) + slop) < 1e-6, np.mean(heights)
+
+
+@pytest.mark.parametrize("margin", [0.0, 1e-5, 5e-5])
+def test_gjk_distances_are_the_parts_whatever_the_margin(margin):
+    # GJK/EPA (`sat: false`) also measures separated shapes (SAT reports contacts only):
+    # the tip 5 mm above the block's top face, beside the hole, reads 5 mm.
+    config = square_scene("pybullet")
+    config["pybullet"]["sat"] = False
     config["pybullet"]["collision_margin"] = margin
     env = make_env(config)
     env.reset(0, HOLE, above_hole(0.005, dx=0.02))

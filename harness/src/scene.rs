@@ -53,8 +53,10 @@ pub struct ScenePhysics {
 /// PyBullet's own settings (scenario `pybullet`, in metres).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ScenePybullet {
+    pub sat: bool,
     pub collision_margin: f64,
     pub contact_breaking_threshold: f64,
+    pub contact_slop: f64,
     pub solver_iterations: u32,
     pub erp: f64,
     pub contact_erp: f64,
@@ -122,8 +124,10 @@ pub fn scene_config(scenario: &Scenario, part: &Part) -> SceneConfig {
             max_penetration: ph.max_penetration_mm * 1e-3,
         },
         pybullet: ScenePybullet {
+            sat: pb.sat,
             collision_margin: pb.collision_margin_mm * 1e-3,
             contact_breaking_threshold: pb.contact_breaking_threshold_mm * 1e-3,
+            contact_slop: pb.contact_slop_mm * 1e-3,
             solver_iterations: pb.solver_iterations,
             erp: pb.erp,
             contact_erp: pb.contact_erp,

@@ -331,6 +331,11 @@ fn scenario_cases() -> Vec<(&'static str, String, &'static str)> {
             "pybullet.collision_margin_mm",
         ),
         (
+            "PyBullet margin with the separating-axis contacts",
+            with("pybullet: {collision_margin_mm: 0.01}"),
+            "pybullet.collision_margin_mm",
+        ),
+        (
             "PyBullet ERP above 1",
             with("pybullet: {erp: 2}"),
             "pybullet.erp",

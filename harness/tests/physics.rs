@@ -123,3 +123,47 @@ fn peg_offset_beyond_the_clearance_does_not_enter() {
         }
     }
 }
+
+/// The probe search's corner dips 1 mm into the mouth and is traced sideways into its
+/// walls, the contact a fit needs; the wall must hold it there as firmly as a straight
+/// push does. Bullet's GJK/EPA failed this at the rim (a vertical normal for a sideways
+/// contact: 0.13-0.19 mm into the gear's walls, half its clearance), its separating-axis
+/// test (`pybullet.sat`, the default) does not.
+#[test]
+fn the_probe_search_traces_the_mouth_without_sinking_into_its_walls() {
+    use policies::pose::PoseVec;
+    use policies::search::{self, Search};
+    let clearance = 0.3;
+    for backend in Backend::ALL {
+        let scenario = common::scenario("gear", clearance, backend);
+        let (mut env, part) = common::cell(&scenario);
+        let nominal = nominal_hole(&scenario);
+        let error = PoseVec([1.8, -1.2, 0.0, 1.5, -1.0, 2.5]);
+        let hole = nominal * error.to_isometry();
+        let start = scenario.search.start_pose(&nominal);
+        let initial = env.reset(2, &hole, &start).unwrap();
+        let limits = Limits {
+            jam_force_n: scenario.success.jam_force_n,
+            time_limit_s: scenario.success.time_limit_s,
+            jam_filter_s: scenario.success.jam_filter_s,
+        };
+        let robot: &mut dyn Robot = &mut env;
+        let mut session = Session::new(robot, limits, scenario.control.period_s, 1.0, initial);
+        let search = Search {
+            params: &scenario.search,
+            part: &part,
+        };
+        let reached = search::reach_partial_insertion(&mut session, &nominal, &search).unwrap();
+        let probe = session.search.clone().unwrap().probe.unwrap();
+        let stages = probe.penetration;
+        eprintln!("gear/{}: {stages:?}, {} wall contacts", backend.name(), probe.wall_contacts);
+        assert!(reached, "gear/{}: no partial insertion", backend.name());
+        assert!(probe.wall_contacts >= 4, "{}", probe.wall_contacts);
+        assert!(
+            stages.mouth_m * 1e3 < 0.1 * clearance,
+            "gear/{}: {:.4} mm into the mouth's walls ({stages:?})",
+            backend.name(),
+            stages.mouth_m * 1e3
+        );
+    }
+}

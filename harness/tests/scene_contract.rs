@@ -81,6 +81,7 @@ fn every_part_and_backend_crosses_in_si_units() {
     let defaults = &schema["defaults"];
     assert_eq!(defaults["physics"]["timestep"], 0.001);
     assert_eq!(defaults["physics"]["max_penetration"], 0.002);
-    assert_eq!(defaults["pybullet"]["collision_margin"], 1e-5);
+    assert_eq!(defaults["pybullet"]["collision_margin"], 0.0);
+    assert_eq!(defaults["pybullet"]["sat"], true);
     assert!(defaults.get("peg_pieces").is_none());
 }

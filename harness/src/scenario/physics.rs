@@ -75,11 +75,21 @@ impl Default for PhysicsSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PybulletSpec {
+    /// Convex-convex contacts by the separating-axis test on the pieces' polyhedra
+    /// (true) or by GJK/EPA on margin-grown hulls (false). SAT keeps a wall's normal at
+    /// the mouth's rim, where GJK/EPA takes the top face's and lets the peg sink 0.1-0.2
+    /// mm into the wall (docs/physics.md); its contacts ignore the margin.
+    pub sat: bool,
     /// Bullet's margin around every convex piece; the pieces are shrunk by it, so the
     /// surface stays where the part is and only convex edges round off by this radius.
+    /// GJK/EPA only (`sat: false`): with SAT it must be 0.
     pub collision_margin_mm: f64,
     /// How far apart cached contact points survive.
     pub contact_breaking_threshold_mm: f64,
+    /// How deep a contact may sink before Bullet pushes back (its `contactSlop`). Bullet's
+    /// 0.01 mm default is the resting penetration of every contact, a tenth of the cross's
+    /// clearance; at 0 a pressed peg rests within 0.1 µm of the face, and stays stable.
+    pub contact_slop_mm: f64,
     pub solver_iterations: u32,
     /// Error reduction for joints, contacts and friction (0..1).
     pub erp: f64,
@@ -92,8 +102,10 @@ pub struct PybulletSpec {
 impl Default for PybulletSpec {
     fn default() -> Self {
         Self {
-            collision_margin_mm: 0.01,
+            sat: true,
+            collision_margin_mm: 0.0,
             contact_breaking_threshold_mm: 0.1,
+            contact_slop_mm: 0.0,
             solver_iterations: 100,
             erp: 0.2,
             contact_erp: 0.2,

@@ -651,6 +651,11 @@ pub(super) fn setting_fields(s: &Scenario) -> Vec<NumericField> {
             max: 10.0,
         },
     );
+    f.one(
+        "pybullet.contact_slop_mm",
+        pb.contact_slop_mm,
+        Between { min: 0.0, max: 1.0 },
+    );
     f.count(
         "pybullet.solver_iterations",
         pb.solver_iterations as usize,

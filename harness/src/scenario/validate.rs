@@ -136,6 +136,15 @@ impl Scenario {
                 ),
             ));
         }
+        if pb.sat && pb.collision_margin_mm != 0.0 {
+            return Err(invalid(
+                "pybullet.collision_margin_mm",
+                format!(
+                    "{} mm with pybullet.sat: true; Bullet's separating-axis contacts ignore                      the margin, so the pieces would be shrunk by it for nothing: set it to 0,                      or set pybullet.sat: false to use GJK/EPA with a margin",
+                    pb.collision_margin_mm
+                ),
+            ));
+        }
         if self.backend == Backend::Pybullet {
             let suggested = self.pybullet_timestep_s();
             if self.physics.timestep_s > suggested {
