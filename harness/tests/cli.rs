@@ -1319,9 +1319,14 @@ fn ray_runs_the_shards_on_a_cluster_and_retries_a_failed_one() {
 fn the_probe_search_reaches_a_partial_insertion_on_both_engines() {
     for backend in ["mujoco", "pybullet"] {
         let tmp = tempfile::tempdir().unwrap();
+        // Seed 1: the smoke scenario's own seed-3 draw is one of PyBullet's misses (about
+        // 1 in 20 gear draws there, docs/results.md: a fit with a 0.18 mm residual, not
+        // trusted), and one draw cannot test a rate.
         run_smoke(
             tmp.path(),
             &[
+                "--seed",
+                "1",
                 "--trials",
                 "1",
                 "--policies",
@@ -1370,7 +1375,9 @@ fn a_sweep_runs_every_point_resumes_a_missing_one_and_reports_them_side_by_side(
         "sweep",
         "scenarios/smoke.yaml",
         "--set",
-        "robot.joint_friction_nm=0,0.5",
+        // A setting that leaves the draw's search alone (0.2 N m of joint friction
+        // already stops the probe search on this draw: docs/physics.md).
+        "success.jam_force_n=60,70.5",
         "--trials",
         "1",
         "--policies",
@@ -1393,21 +1400,21 @@ fn a_sweep_runs_every_point_resumes_a_missing_one_and_reports_them_side_by_side(
     let manifest: Value =
         serde_json::from_str(&std::fs::read_to_string(sweep.join("sweep.json")).unwrap()).unwrap();
     assert_eq!(manifest["points"].as_array().unwrap().len(), 2);
-    assert_eq!(manifest["points"][1]["settings"][0][1], 0.5);
+    assert_eq!(manifest["points"][1]["settings"][0][1], 70.5);
     // Each point is a normal run directory with its own scenario.
     let point_scenario = Scenario::load(&sweep.join("p01/scenario.yaml")).unwrap();
-    assert_eq!(point_scenario.robot.joint_friction_nm, 0.5);
+    assert_eq!(point_scenario.success.jam_force_n, 70.5);
     assert_eq!(point_scenario.trials, 1);
     let p00 = std::fs::read(sweep.join("p00/results.jsonl")).unwrap();
     let p01 = std::fs::read(sweep.join("p01/results.jsonl")).unwrap();
     assert_eq!(text(&p00).lines().count(), 1);
     let stdout = text(&o.stdout);
     assert!(
-        stdout.contains("| robot.joint_friction_nm=0 | direct |"),
+        stdout.contains("| success.jam_force_n=60 | direct |"),
         "{stdout}"
     );
     assert!(
-        stdout.contains("| robot.joint_friction_nm=0.5 | direct |"),
+        stdout.contains("| success.jam_force_n=70.5 | direct |"),
         "{stdout}"
     );
 
@@ -1428,10 +1435,10 @@ fn a_sweep_runs_every_point_resumes_a_missing_one_and_reports_them_side_by_side(
             .unwrap();
     let rows = rows.as_array().unwrap();
     assert_eq!(rows.len(), 2);
-    assert_eq!(rows[1]["point"], "robot.joint_friction_nm=0.5");
+    assert_eq!(rows[1]["point"], "success.jam_force_n=70.5");
     assert_eq!(rows[1]["all_draws"]["trials"], 1);
     let svg = std::fs::read_to_string(sweep.join("report/sweep_0.svg")).unwrap();
-    assert!(svg.contains("robot.joint_friction_nm = 0.5"), "{svg}");
+    assert!(svg.contains("success.jam_force_n = 70.5"), "{svg}");
     let html = std::fs::read_to_string(sweep.join("report/sweep.html")).unwrap();
     assert_eq!(html.matches("<svg").count(), 1);
 }
