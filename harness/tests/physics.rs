@@ -156,7 +156,11 @@ fn the_probe_search_traces_the_mouth_without_sinking_into_its_walls() {
         let reached = search::reach_partial_insertion(&mut session, &nominal, &search).unwrap();
         let probe = session.search.clone().unwrap().probe.unwrap();
         let stages = probe.penetration;
-        eprintln!("gear/{}: {stages:?}, {} wall contacts", backend.name(), probe.wall_contacts);
+        eprintln!(
+            "gear/{}: {stages:?}, {} wall contacts",
+            backend.name(),
+            probe.wall_contacts
+        );
         assert!(reached, "gear/{}: no partial insertion", backend.name());
         assert!(probe.wall_contacts >= 4, "{}", probe.wall_contacts);
         assert!(

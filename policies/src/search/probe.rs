@@ -660,25 +660,16 @@ impl Prober<'_> {
             }
             let mut at_wall = self.stylus_at(session, face) - out * p.back_off_mm;
             at_wall.z = dip;
-            self.glide(
-                session,
-                face,
-                at_wall,
-                p.trace_speed_mm_s,
-                Halt::Never,
-                false,
-            )?;
-            for (k, sign) in [1.0, -1.0].into_iter().enumerate() {
-                if k > 0 {
-                    self.glide(
-                        session,
-                        face,
-                        at_wall,
-                        p.trace_speed_mm_s,
-                        Halt::Never,
-                        false,
-                    )?;
-                }
+            for sign in [1.0, -1.0] {
+                // Backed off the wall, then (second side) back from the first side's trace.
+                self.glide(
+                    session,
+                    face,
+                    at_wall,
+                    p.trace_speed_mm_s,
+                    Halt::Never,
+                    false,
+                )?;
                 let to = at_wall + side * (sign * p.max_sideways_mm);
                 match self.glide(
                     session,
