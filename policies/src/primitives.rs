@@ -59,6 +59,44 @@ pub fn move_to(
     Ok(())
 }
 
+/// How close the measured peg must stay to a free-space target to count as there.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Settled {
+    pub position_m: f64,
+    pub angle_rad: f64,
+    /// For this long without a break, s: a swinging peg passes through its target.
+    pub for_s: f64,
+}
+
+/// Holds the last target for at least `min_s` and then until the measured peg has stayed
+/// within `settled` of it, or `max_s` have passed; whether it settled. The compliant arm
+/// lags a fast move or turn by millimetres (PyBullet: 6 mm behind a 40 mm/s glide, and a
+/// 90 deg turn about the tip swings it 7 mm aside), so a fixed hold before meeting the
+/// part is either long or not enough.
+pub fn settle(
+    session: &mut Session<'_>,
+    stiffness: [f64; 6],
+    settled: Settled,
+    min_s: f64,
+    max_s: f64,
+) -> Result<bool, Stop> {
+    let target = session.target;
+    let dt = session.control_period_s;
+    let (mut held_s, mut within_s) = (0.0, 0.0);
+    while held_s < max_s {
+        let state = session.impedance(target, stiffness)?;
+        held_s += dt;
+        let error = target.inverse() * state.peg;
+        let close = error.translation.vector.norm() <= settled.position_m
+            && error.rotation.angle() <= settled.angle_rad;
+        within_s = if close { within_s + dt } else { 0.0 };
+        if held_s >= min_s && within_s >= settled.for_s {
+            return Ok(true);
+        }
+    }
+    Ok(false)
+}
+
 /// Lowers the target along the task frame's -z from `start_rel` until the contact flag
 /// rises or `max_travel_m` is covered. Returns whether contact was made.
 pub fn descend_until_contact(
@@ -219,4 +257,97 @@ pub fn align_and_push(
     let aligned = local_translation(0.0, 0.0, depth);
     move_to(session, estimate, &aligned, align_speed_mps, 0.3, stiffness)?;
     push_along_axis(session, estimate, push, stiffness)
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+
+    use nalgebra::{Isometry3, Translation3};
+
+    use super::*;
+    use crate::robot::{Command, ControlMode, Robot, RobotError, RobotState};
+    use crate::session::Limits;
+
+    const PERIOD_S: f64 = 0.004;
+
+    /// A peg that closes `gain` of its distance to the target per command (a first-order
+    /// lag), or none of it when `gain` is zero (held by something).
+    struct LaggingArm {
+        gain: f64,
+        state: RobotState,
+    }
+
+    impl Robot for LaggingArm {
+        fn command(&mut self, command: &Command) -> Result<RobotState, RobotError> {
+            let ControlMode::CartesianImpedance { target, .. } = &command.mode else {
+                return Err(RobotError::Backend("impedance only".into()));
+            };
+            self.state.time_s += command.duration_s;
+            self.state.peg = self.state.peg.lerp_slerp(target, self.gain);
+            Ok(self.state.clone())
+        }
+    }
+
+    fn arm(gain: f64) -> LaggingArm {
+        LaggingArm {
+            gain,
+            state: RobotState {
+                time_s: 0.0,
+                q: [0.0; 7],
+                flange: Isometry3::identity(),
+                peg: Isometry3::identity(),
+                wrench: [0.0; 6],
+                contact: false,
+                penetration_m: 0.0,
+            },
+        }
+    }
+
+    const SETTLED: Settled = Settled {
+        position_m: 2e-4,
+        angle_rad: 0.01,
+        for_s: 0.05,
+    };
+
+    /// Settles a peg 5 mm behind its target; `(settled, seconds held, final error m)`.
+    fn settle_behind(gain: f64, min_s: f64, max_s: f64) -> (bool, f64, f64) {
+        let mut robot = arm(gain);
+        let initial = robot.state.clone();
+        let limits = Limits {
+            jam_force_n: 1e9,
+            time_limit_s: 100.0,
+            jam_filter_s: 0.02,
+        };
+        let mut session = Session::new(&mut robot, limits, PERIOD_S, 1.0, initial);
+        session.target =
+            Isometry3::from_parts(Translation3::new(5e-3, 0.0, 0.0), Default::default());
+        let settled = settle(&mut session, [1000.0; 6], SETTLED, min_s, max_s).unwrap();
+        let error = (session.target.inverse() * session.state.peg)
+            .translation
+            .vector
+            .norm();
+        (settled, session.time_s(), error)
+    }
+
+    /// 5 mm x 0.9^k is within 0.2 mm from k = 31 on; then 13 periods (0.05 s) more.
+    #[test]
+    fn settling_holds_until_the_peg_has_stayed_at_its_target() {
+        let (settled, held_s, error) = settle_behind(0.1, 0.0, 1.0);
+        assert!(settled);
+        let periods = (held_s / PERIOD_S).round() as usize;
+        assert_eq!(periods, 31 + 13 - 1, "{held_s} s");
+        assert!(error < 2e-4, "{error}");
+        // A longer minimum is kept even when the peg is there sooner.
+        let (settled, held_s, _) = settle_behind(0.1, 0.4, 1.0);
+        assert!(settled && (held_s - 0.4).abs() < PERIOD_S, "{held_s}");
+    }
+
+    #[test]
+    fn settling_gives_up_after_its_longest_hold_when_the_peg_cannot_get_there() {
+        let (settled, held_s, error) = settle_behind(0.0, 0.0, 0.6);
+        assert!(!settled);
+        assert!((held_s - 0.6).abs() < PERIOD_S, "{held_s}");
+        assert!((error - 5e-3).abs() < 1e-12);
+    }
 }

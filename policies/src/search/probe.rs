@@ -215,6 +215,35 @@ enum Glide {
     OutOfTime,
 }
 
+/// How a glide's target moves along its line.
+#[derive(Clone, Copy)]
+enum Pace {
+    /// At the glide's speed throughout: traces and touches, which meet the part at a
+    /// known speed.
+    Steady,
+    /// Minimum-jerk, starting and ending at rest, [`SMOOTH_STRETCH`] times as long: the
+    /// moves in free space. A constant-speed move starts and stops with a jolt that the
+    /// compliant arm answers with millimetres of swing.
+    Smooth,
+}
+
+impl Pace {
+    /// The fraction of the way at `fraction` of the glide's time.
+    fn progress(self, fraction: f64) -> f64 {
+        match self {
+            Self::Steady => fraction,
+            Self::Smooth => {
+                let t = fraction;
+                t * t * t * (10.0 + t * (-15.0 + 6.0 * t))
+            }
+        }
+    }
+}
+
+/// How much longer a [`Pace::Smooth`] glide takes than a steady one: its peak speed is
+/// 1.875 / this times the nominal.
+const SMOOTH_STRETCH: f64 = 1.5;
+
 #[derive(Clone, Copy)]
 enum Halt {
     Never,
@@ -250,8 +279,9 @@ impl Prober<'_> {
         (peg * Point3::from(self.corner * 1e-3)).coords * 1e3
     }
 
-    /// Moves the stylus target in a straight line to `to` (mm, `frame`) at `speed_mm_s`,
-    /// stopping early on `halt`; samples the free poses on the way when `record_free`.
+    /// Moves the stylus target in a straight line to `to` (mm, `frame`) at `speed_mm_s`
+    /// and `pace`, stopping early on `halt`; a trace ([`Halt::Wall`]) samples the free
+    /// poses on the way.
     fn glide(
         &mut self,
         session: &mut Session<'_>,
@@ -259,14 +289,34 @@ impl Prober<'_> {
         to: Vector3<f64>,
         speed_mm_s: f64,
         halt: Halt,
-        record_free: bool,
+        pace: Pace,
+    ) -> Result<Glide, Stop> {
+        let goal = self.stylus_rel(&to);
+        self.glide_tip(session, frame, goal, speed_mm_s, halt, pace)
+    }
+
+    /// Moves the tip target in a straight line (and the shortest turn) to `goal`
+    /// (frame-relative, m), as [`Self::glide`].
+    fn glide_tip(
+        &mut self,
+        session: &mut Session<'_>,
+        frame: &Isometry3<f64>,
+        goal: Isometry3<f64>,
+        speed_mm_s: f64,
+        halt: Halt,
+        pace: Pace,
     ) -> Result<Glide, Stop> {
         let start = frame.inverse() * session.target;
-        let goal = self.stylus_rel(&to);
+        // A trace samples the free poses it passes: where the walls are not.
+        let record_free = matches!(halt, Halt::Wall(_));
         // A turn counts as the distance a point 25 mm out travels.
         let distance = ((goal.translation.vector - start.translation.vector).norm() * 1e3)
             .max(start.rotation.angle_to(&goal.rotation) * 25.0);
-        let steps = ((distance / speed_mm_s) / session.control_period_s)
+        let stretch = match pace {
+            Pace::Steady => 1.0,
+            Pace::Smooth => SMOOTH_STRETCH,
+        };
+        let steps = ((stretch * distance / speed_mm_s) / session.control_period_s)
             .ceil()
             .max(1.0) as usize;
         let sample_every = ((FREE_SAMPLE_S / session.control_period_s).round() as usize).max(1);
@@ -274,7 +324,7 @@ impl Prober<'_> {
             if session.time_s() > self.deadline_s {
                 return Ok(Glide::OutOfTime);
             }
-            let rel = start.lerp_slerp(&goal, k as f64 / steps as f64);
+            let rel = start.lerp_slerp(&goal, pace.progress(k as f64 / steps as f64));
             let state = session.impedance(frame * rel, self.params.stiffness)?;
             let force = frame.rotation.inverse()
                 * Vector3::new(state.wrench[0], state.wrench[1], state.wrench[2]);
@@ -289,8 +339,17 @@ impl Prober<'_> {
             if stopped {
                 return Ok(Glide::Stopped(session.state.peg, force));
             }
-            if record_free && k % sample_every == 0 {
-                self.free.push(session.state.peg);
+            // Free means no sensed contact and the stylus at its commanded depth: a
+            // stylus riding up the mouth's edge below the wall force is touching (PyBullet,
+            // gear, seed 1, trial 66: two such samples overlapped the true walls by
+            // 0.75-1.06 mm and pulled the fit 1.7 deg off).
+            if record_free && k % sample_every == 0 && !session.state.contact {
+                let corner = Point3::from(self.corner * 1e-3);
+                let commanded_z = (rel * corner).z;
+                let measured_z = ((frame.inverse() * session.state.peg) * corner).z;
+                if (measured_z - commanded_z).abs() * 1e3 <= DEPTH_TOLERANCE_MM {
+                    self.free.push(session.state.peg);
+                }
             }
         }
         Ok(Glide::Arrived)
@@ -327,7 +386,7 @@ impl Prober<'_> {
                 Vector3::new(here.x, here.y, lifted),
                 p.move_speed_mm_s,
                 Halt::Never,
-                false,
+                Pace::Smooth,
             )? {
                 return Ok(None);
             }
@@ -337,7 +396,7 @@ impl Prober<'_> {
                 point,
                 p.move_speed_mm_s,
                 Halt::Never,
-                false,
+                Pace::Smooth,
             )? {
                 return Ok(None);
             }
@@ -348,7 +407,7 @@ impl Prober<'_> {
                 bottom,
                 TOUCH_SPEED_MM_S,
                 Halt::Contact,
-                false,
+                Pace::Steady,
             )? {
                 Glide::OutOfTime => return Ok(None),
                 Glide::Arrived => continue, // nothing there (off the block): skip it
@@ -363,7 +422,7 @@ impl Prober<'_> {
                 point,
                 p.move_speed_mm_s,
                 Halt::Never,
-                false,
+                Pace::Smooth,
             )?;
         }
         if touches.len() < 3 {
@@ -397,9 +456,18 @@ impl Prober<'_> {
 
 /// A trace also stops when the vertical force exceeds this many times the wall force.
 const EDGE_FACTOR: f64 = 2.0;
-/// Hold above each dip point before lowering the stylus, so that it dips where planned
-/// (the compliant arm lags a fast move by millimetres), s.
+/// Shortest hold above each dip point before lowering the stylus, so that it dips where
+/// planned (the compliant arm lags a fast move by millimetres), s.
 const DIP_SETTLE_S: f64 = 0.3;
+/// When a peg held in free space counts as at its target: well inside the 3.5 mm
+/// clearance above the face and the dip's 0.15 mm depth tolerance.
+const SETTLED: primitives::Settled = primitives::Settled {
+    position_m: 2e-4,
+    angle_rad: 0.5 * std::f64::consts::PI / 180.0,
+    for_s: 0.05,
+};
+/// The longest settle, s: then the search goes on from wherever the peg is.
+const SETTLE_MAX_S: f64 = 1.5;
 /// Sim time between the free poses sampled while tracing, s.
 const FREE_SAMPLE_S: f64 = 0.25;
 /// Height above the estimated face at which each touch starts, and how far below it
@@ -632,7 +700,7 @@ impl Prober<'_> {
         for degrees in directions {
             // Lift, turn the stylus towards the trace, dip again at the centre.
             self.lift(session, face)?;
-            self.aim(*degrees);
+            self.turn_to(session, face, *degrees)?;
             let Some(centre) = self.lower(session, face, [centre.x, centre.y])? else {
                 continue; // the cap would sit on the face here: skip this direction
             };
@@ -646,7 +714,7 @@ impl Prober<'_> {
                 far,
                 p.trace_speed_mm_s,
                 Halt::Wall(p.wall_force_n),
-                true,
+                Pace::Steady,
             )? {
                 Glide::OutOfTime => return Ok(contacts),
                 Glide::Arrived => None,
@@ -668,7 +736,7 @@ impl Prober<'_> {
                     at_wall,
                     p.trace_speed_mm_s,
                     Halt::Never,
-                    false,
+                    Pace::Smooth,
                 )?;
                 let to = at_wall + side * (sign * p.max_sideways_mm);
                 match self.glide(
@@ -677,7 +745,7 @@ impl Prober<'_> {
                     to,
                     p.trace_speed_mm_s,
                     Halt::Wall(p.wall_force_n),
-                    true,
+                    Pace::Steady,
                 )? {
                     Glide::OutOfTime => return Ok(contacts),
                     Glide::Arrived => {}
@@ -687,7 +755,14 @@ impl Prober<'_> {
                         }
                         let mut off = self.stylus_at(session, face) - side * (sign * p.back_off_mm);
                         off.z = dip;
-                        self.glide(session, face, off, p.trace_speed_mm_s, Halt::Never, false)?;
+                        self.glide(
+                            session,
+                            face,
+                            off,
+                            p.trace_speed_mm_s,
+                            Halt::Never,
+                            Pace::Smooth,
+                        )?;
                     }
                 }
             }
@@ -721,8 +796,59 @@ impl Prober<'_> {
             up,
             self.params.move_speed_mm_s,
             Halt::Never,
-            false,
+            Pace::Smooth,
         )
+    }
+
+    /// Aims the stylus along `direction_deg` ([`Self::aim`]) by turning the peg about its
+    /// tip, raised first so that no point of the end face comes lower than [`CLEAR_MM`]
+    /// above the face whatever the orientation on the way, and held until the arm is at
+    /// rest again. (Turning while gliding, the far side of the cross dipped into the
+    /// mouth and struck its wall: 0.029 mm on PyBullet, seed 1, trial 64. A 90 deg turn of
+    /// the tilt's heading in 0.45 s swings the tip 5-9 mm off its target on either
+    /// engine, the more the stiffer the rotation: glide on before it settles and the
+    /// swing carries the peg into the face.)
+    fn turn_to(
+        &mut self,
+        session: &mut Session<'_>,
+        face: &Isometry3<f64>,
+        direction_deg: f64,
+    ) -> Result<Glide, Stop> {
+        let before = self.rotation;
+        self.aim(direction_deg);
+        if before.angle_to(&self.rotation) < 1e-9 {
+            return Ok(Glide::Arrived);
+        }
+        let mut tip = (face.inverse() * session.target).translation.vector;
+        let reach_m = self
+            .profile
+            .iter()
+            .map(|v| v[0].hypot(v[1]))
+            .fold(0.0, f64::max)
+            * 1e-3;
+        let clear_m = CLEAR_MM * 1e-3 + reach_m * self.tilt_rad.sin();
+        if tip.z < clear_m {
+            tip.z = clear_m;
+            let raised = Isometry3::from_parts(Translation3::from(tip), before);
+            let move_speed = self.params.move_speed_mm_s;
+            self.glide_tip(session, face, raised, move_speed, Halt::Never, Pace::Smooth)?;
+        }
+        let turned = Isometry3::from_parts(Translation3::from(tip), self.rotation);
+        let speed = self.params.move_speed_mm_s;
+        let glide = self.glide_tip(session, face, turned, speed, Halt::Never, Pace::Smooth)?;
+        self.settle(session, SETTLED, 0.0)?;
+        Ok(glide)
+    }
+
+    /// Holds the target (free space) until the peg is `settled` there: at least `min_s`,
+    /// at most [`SETTLE_MAX_S`].
+    fn settle(
+        &self,
+        session: &mut Session<'_>,
+        settled: primitives::Settled,
+        min_s: f64,
+    ) -> Result<bool, Stop> {
+        primitives::settle(session, self.params.stiffness, settled, min_s, SETTLE_MAX_S)
     }
 
     /// Moves the stylus (lifted) over `xy` and lowers it to the dip depth; where it is
@@ -736,23 +862,42 @@ impl Prober<'_> {
     ) -> Result<Option<Vector3<f64>>, Stop> {
         let p = self.params;
         let above = Vector3::new(x, y, CLEAR_MM);
-        if let Glide::OutOfTime =
-            self.glide(session, face, above, p.move_speed_mm_s, Halt::Never, false)?
-        {
+        if let Glide::OutOfTime = self.glide(
+            session,
+            face,
+            above,
+            p.move_speed_mm_s,
+            Halt::Never,
+            Pace::Smooth,
+        )? {
             return Ok(None);
         }
-        self.hold(session, DIP_SETTLE_S)?;
+        self.settle(session, SETTLED, DIP_SETTLE_S)?;
         // The face's height is measured by now: fast to just above it, slow through it.
         let near = Vector3::new(x, y, NEAR_FACE_MM);
         if !matches!(
-            self.glide(session, face, near, p.move_speed_mm_s, Halt::Contact, false)?,
+            self.glide(
+                session,
+                face,
+                near,
+                p.move_speed_mm_s,
+                Halt::Contact,
+                Pace::Smooth
+            )?,
             Glide::Arrived
         ) {
             return Ok(None);
         }
         let down = Vector3::new(x, y, -p.dip_depth_mm);
         if !matches!(
-            self.glide(session, face, down, TOUCH_SPEED_MM_S, Halt::Contact, false)?,
+            self.glide(
+                session,
+                face,
+                down,
+                TOUCH_SPEED_MM_S,
+                Halt::Contact,
+                Pace::Steady
+            )?,
             Glide::Arrived
         ) {
             return Ok(None);
@@ -851,6 +996,8 @@ mod tests {
 
     use super::*;
     use crate::part::{PartKind, PartSpec};
+    use crate::robot::{Command, ControlMode, Robot, RobotError, RobotState};
+    use crate::session::Limits;
 
     fn ell() -> Part {
         let mut spec = PartSpec::builtin(PartKind::Polygon, 0.5);
@@ -978,6 +1125,95 @@ mod tests {
             let height = |v: &[f64; 2]| (tilt * Vector3::new(v[0], v[1], 0.0)).z;
             let lowest = profile.iter().map(height).fold(f64::INFINITY, f64::min);
             assert!((height(&corner) - lowest).abs() < 1e-12, "{direction}");
+        }
+    }
+
+    /// A peg that goes where it is commanded, except that over one stretch of a trace
+    /// along x it rides 0.3 mm high (up a mouth's edge) and over another the contact flag
+    /// is up (touching a wall below the wall force).
+    struct RidingArm {
+        state: RobotState,
+    }
+
+    const RIDES_UP_MM: [f64; 2] = [2.5, 3.5];
+    const TOUCHES_MM: [f64; 2] = [7.0, 8.0];
+
+    fn within(x_mm: f64, [from, to]: [f64; 2]) -> bool {
+        (from..=to).contains(&x_mm)
+    }
+
+    impl Robot for RidingArm {
+        fn command(&mut self, command: &Command) -> Result<RobotState, RobotError> {
+            let ControlMode::CartesianImpedance { target, .. } = &command.mode else {
+                return Err(RobotError::Backend("impedance only".into()));
+            };
+            let x_mm = target.translation.x * 1e3;
+            self.state.time_s += command.duration_s;
+            self.state.peg = *target;
+            if within(x_mm, RIDES_UP_MM) {
+                self.state.peg.translation.z += 3e-4;
+            }
+            self.state.contact = within(x_mm, TOUCHES_MM);
+            Ok(self.state.clone())
+        }
+    }
+
+    #[test]
+    fn a_trace_keeps_as_free_only_poses_at_depth_and_out_of_contact() {
+        let part = Part::build(&PartSpec::builtin(PartKind::Gear, 0.3)).unwrap();
+        let params = ProbeParams::default();
+        let search = SearchParams::default();
+        let mut prober = Prober {
+            params: &params,
+            search: &search,
+            corner: Vector3::zeros(),
+            rotation: UnitQuaternion::identity(),
+            tilt_rad: 0.0,
+            cap_mm: 1.0,
+            profile: part.profile.vertices().to_vec(),
+            deadline_s: 100.0,
+            free: Vec::new(),
+        };
+        let start = RobotState {
+            time_s: 0.0,
+            q: [0.0; 7],
+            flange: Isometry3::identity(),
+            peg: Isometry3::identity(),
+            wrench: [0.0; 6],
+            contact: false,
+            penetration_m: 0.0,
+        };
+        let mut robot = RidingArm {
+            state: start.clone(),
+        };
+        let limits = Limits {
+            jam_force_n: 1e9,
+            time_limit_s: 100.0,
+            jam_filter_s: 0.02,
+        };
+        let mut session = Session::new(&mut robot, limits, 0.004, 1.0, start);
+        let frame = Isometry3::identity();
+        let to = Vector3::new(10.0, 0.0, 0.0);
+        let glide = prober.glide(
+            &mut session,
+            &frame,
+            to,
+            params.trace_speed_mm_s,
+            Halt::Wall(params.wall_force_n),
+            Pace::Steady,
+        );
+        assert!(matches!(glide, Ok(Glide::Arrived)));
+        // A sample every 63 of the glide's 417 periods (0.25 s at 6 mm/s): samples 1 to 6,
+        // less the second and fifth, where the peg was not free.
+        let free_x: Vec<f64> = prober
+            .free
+            .iter()
+            .map(|pose| pose.translation.x * 1e3)
+            .collect();
+        let expected = [1.0, 3.0, 4.0, 6.0].map(|k| k * 63.0 / 417.0 * 10.0);
+        assert_eq!(free_x.len(), expected.len(), "{free_x:?}");
+        for (x, e) in free_x.iter().zip(expected) {
+            assert!((x - e).abs() < 1e-9, "{free_x:?} against {expected:?}");
         }
     }
 }
