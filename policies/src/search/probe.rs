@@ -1216,4 +1216,84 @@ mod tests {
             assert!((x - e).abs() < 1e-9, "{free_x:?} against {expected:?}");
         }
     }
+
+    /// Records the targets it is sent; the peg goes exactly there.
+    struct TargetLog {
+        state: RobotState,
+        targets: Vec<Vector3<f64>>,
+    }
+
+    impl Robot for TargetLog {
+        fn command(&mut self, command: &Command) -> Result<RobotState, RobotError> {
+            let ControlMode::CartesianImpedance { target, .. } = &command.mode else {
+                return Err(RobotError::Backend("impedance only".into()));
+            };
+            self.state.time_s += command.duration_s;
+            self.state.peg = *target;
+            self.targets.push(target.translation.vector);
+            Ok(self.state.clone())
+        }
+    }
+
+    /// A free move starts and ends at rest, takes [`SMOOTH_STRETCH`] times as long as a
+    /// steady one and peaks at 1.875 / that times its speed (the minimum-jerk profile).
+    #[test]
+    fn a_smooth_glide_starts_and_ends_at_rest() {
+        let params = ProbeParams::default();
+        let search = SearchParams::default();
+        let steps_of = |pace: Pace| {
+            let mut prober = Prober {
+                params: &params,
+                search: &search,
+                corner: Vector3::zeros(),
+                rotation: UnitQuaternion::identity(),
+                tilt_rad: 0.0,
+                cap_mm: 1.0,
+                profile: Vec::new(),
+                deadline_s: 100.0,
+                free: Vec::new(),
+            };
+            let start = RobotState {
+                time_s: 0.0,
+                q: [0.0; 7],
+                flange: Isometry3::identity(),
+                peg: Isometry3::identity(),
+                wrench: [0.0; 6],
+                contact: false,
+                penetration_m: 0.0,
+            };
+            let mut robot = TargetLog {
+                state: start.clone(),
+                targets: vec![Vector3::zeros()],
+            };
+            let limits = Limits {
+                jam_force_n: 1e9,
+                time_limit_s: 100.0,
+                jam_filter_s: 0.02,
+            };
+            let mut session = Session::new(&mut robot, limits, 0.004, 1.0, start);
+            let to = Vector3::new(10.0, 0.0, 0.0);
+            let frame = Isometry3::identity();
+            prober
+                .glide(&mut session, &frame, to, 40.0, Halt::Never, pace)
+                .unwrap();
+            let targets = robot.targets;
+            targets
+                .windows(2)
+                .map(|w| (w[1] - w[0]).norm() * 1e3)
+                .collect::<Vec<f64>>()
+        };
+        let steady = steps_of(Pace::Steady);
+        let smooth = steps_of(Pace::Smooth);
+        // 10 mm at 40 mm/s is 62.5 periods of 4 ms: 63 steady steps.
+        assert_eq!(steady.len(), 63);
+        assert_eq!(smooth.len(), (SMOOTH_STRETCH * 62.5f64).ceil() as usize);
+        let nominal = 40.0 * 0.004;
+        let (first, last) = (smooth[0], smooth[smooth.len() - 1]);
+        assert!(first < 0.01 * nominal && last < 0.01 * nominal, "{first} {last}");
+        let peak = smooth.iter().copied().fold(0.0, f64::max);
+        let expected_peak = 1.875 / SMOOTH_STRETCH * nominal;
+        assert!((peak - expected_peak).abs() < 0.01 * expected_peak, "{peak}");
+        assert!((smooth.iter().sum::<f64>() - 10.0).abs() < 1e-9);
+    }
 }
