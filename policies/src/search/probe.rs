@@ -1290,10 +1290,16 @@ mod tests {
         assert_eq!(smooth.len(), (SMOOTH_STRETCH * 62.5f64).ceil() as usize);
         let nominal = 40.0 * 0.004;
         let (first, last) = (smooth[0], smooth[smooth.len() - 1]);
-        assert!(first < 0.01 * nominal && last < 0.01 * nominal, "{first} {last}");
+        assert!(
+            first < 0.01 * nominal && last < 0.01 * nominal,
+            "{first} {last}"
+        );
         let peak = smooth.iter().copied().fold(0.0, f64::max);
         let expected_peak = 1.875 / SMOOTH_STRETCH * nominal;
-        assert!((peak - expected_peak).abs() < 0.01 * expected_peak, "{peak}");
+        assert!(
+            (peak - expected_peak).abs() < 0.01 * expected_peak,
+            "{peak}"
+        );
         assert!((smooth.iter().sum::<f64>() - 10.0).abs() < 1e-9);
     }
 }
