@@ -552,7 +552,7 @@ fn probe_stages(
             report.face_touches = touches;
             face_frame(hole_estimate, &normal, offset)
         }
-        None => return prober.fall_back(session, hole_estimate),
+        None => return prober.fall_back(session, hole_estimate, None),
     };
     report.penetration.face_m = session.end_stage();
     let model = MouthModel::new(part);
@@ -590,7 +590,7 @@ fn probe_stages(
         }
     }
     let Some(centre) = centre else {
-        return prober.fall_back(session, hole_estimate);
+        return prober.fall_back(session, hole_estimate, Some(&face));
     };
     if fit.is_none_or(|f| {
         f.rms_mm > p.max_fit_rms_mm || f.ambiguous(p.max_fit_rms_mm) || f.kept < FEW_CONTACTS
@@ -602,7 +602,7 @@ fn probe_stages(
     report.wall_contacts = contacts.len();
     report.contacts.clone_from(&contacts);
     let Some(fit) = fit else {
-        return prober.fall_back(session, hole_estimate);
+        return prober.fall_back(session, hole_estimate, Some(&face));
     };
     report.fit = Some(fit);
     let [x, y, yaw] = fit.hole_in_face;
@@ -613,7 +613,7 @@ fn probe_stages(
         );
     report.hole_estimate = Some(estimate);
     if fit.rms_mm > p.max_fit_rms_mm {
-        return prober.fall_back(session, hole_estimate);
+        return prober.fall_back(session, hole_estimate, Some(&face));
     }
     report.trusted = true;
     prober.insert(session, &face, &estimate)
@@ -786,18 +786,24 @@ impl Prober<'_> {
     }
 
     /// Raises the stylus straight up to [`CLEAR_MM`] above the face (or leaves it where
-    /// it is, if higher).
+    /// it is, if higher). A lift runs to its end even past the deadline: whatever comes
+    /// next moves the peg sideways, and with the budget spent during a dip the insertion's
+    /// first move dragged the stylus out through the mouth's wall (PyBullet, cross, seed
+    /// 1, trial 58: 16 % of the clearance).
     fn lift(&mut self, session: &mut Session<'_>, face: &Isometry3<f64>) -> Result<Glide, Stop> {
         let here = self.stylus_at(session, face);
         let up = Vector3::new(here.x, here.y, here.z.max(CLEAR_MM));
-        self.glide(
+        let deadline_s = std::mem::replace(&mut self.deadline_s, f64::INFINITY);
+        let glide = self.glide(
             session,
             face,
             up,
             self.params.move_speed_mm_s,
             Halt::Never,
             Pace::Smooth,
-        )
+        );
+        self.deadline_s = deadline_s;
+        glide
     }
 
     /// Aims the stylus along `direction_deg` ([`Self::aim`]) by turning the peg about its
@@ -960,12 +966,18 @@ impl Prober<'_> {
         spiral_search(session, estimate, &fine)
     }
 
-    /// The spiral about the original estimate for what is left of the budget.
+    /// The spiral about the original estimate for what is left of the budget; lifted
+    /// off the `face` first, once it is measured (a trace ends in the mouth, a failed dip
+    /// on the face).
     fn fall_back(
         &mut self,
         session: &mut Session<'_>,
         hole_estimate: &Isometry3<f64>,
+        face: Option<&Isometry3<f64>>,
     ) -> Result<bool, Stop> {
+        if let Some(face) = face {
+            self.lift(session, face)?;
+        }
         let remaining = self.deadline_s - session.time_s();
         if remaining <= 0.0 {
             return Ok(false);
@@ -1301,5 +1313,66 @@ mod tests {
             "{peak}"
         );
         assert!((smooth.iter().sum::<f64>() - 10.0).abs() < 1e-9);
+    }
+
+    /// With the budget spent while the stylus is dipped, a lift still takes it out of
+    /// the mouth (and an ordinary glide does not move).
+    #[test]
+    fn a_lift_finishes_after_the_deadline() {
+        let params = ProbeParams::default();
+        let search = SearchParams::default();
+        let mut prober = Prober {
+            params: &params,
+            search: &search,
+            corner: Vector3::zeros(),
+            rotation: UnitQuaternion::identity(),
+            tilt_rad: 0.0,
+            cap_mm: 1.0,
+            profile: Vec::new(),
+            deadline_s: 1.0,
+            free: Vec::new(),
+        };
+        let dipped = Isometry3::translation(0.002, 0.0, -0.001);
+        let start = RobotState {
+            time_s: 5.0,
+            q: [0.0; 7],
+            flange: Isometry3::identity(),
+            peg: dipped,
+            wrench: [0.0; 6],
+            contact: false,
+            penetration_m: 0.0,
+        };
+        let mut robot = TargetLog {
+            state: start.clone(),
+            targets: Vec::new(),
+        };
+        let limits = Limits {
+            jam_force_n: 1e9,
+            time_limit_s: 100.0,
+            jam_filter_s: 0.02,
+        };
+        let mut session = Session::new(&mut robot, limits, 0.004, 1.0, start);
+        session.target = dipped;
+        let face = Isometry3::identity();
+        let sideways = prober
+            .glide(
+                &mut session,
+                &face,
+                Vector3::new(10.0, 0.0, -1.0),
+                40.0,
+                Halt::Never,
+                Pace::Smooth,
+            )
+            .unwrap();
+        assert!(matches!(sideways, Glide::OutOfTime));
+        assert_eq!(session.state.peg, dipped);
+        let lift = prober.lift(&mut session, &face).unwrap();
+        assert!(matches!(lift, Glide::Arrived));
+        let stylus = prober.stylus_at(&session, &face);
+        assert!(
+            (stylus - Vector3::new(2.0, 0.0, CLEAR_MM)).norm() < 1e-9,
+            "{stylus}"
+        );
+        assert_eq!(prober.deadline_s, 1.0);
     }
 }
