@@ -456,9 +456,10 @@ impl Prober<'_> {
 
 /// A trace also stops when the vertical force exceeds this many times the wall force.
 const EDGE_FACTOR: f64 = 2.0;
-/// Shortest hold above each dip point before lowering the stylus, so that it dips where
-/// planned (the compliant arm lags a fast move by millimetres), s.
-const DIP_SETTLE_S: f64 = 0.3;
+/// Shortest hold above each dip point before lowering the stylus, s; the settle
+/// ([`SETTLED`]) is what makes it dip where planned (the compliant arm lags a fast move
+/// by millimetres). A fixed 0.3 s hold did that before the settle existed.
+const DIP_SETTLE_S: f64 = 0.1;
 /// When a peg held in free space counts as at its target: well inside the 3.5 mm
 /// clearance above the face and the dip's 0.15 mm depth tolerance.
 const SETTLED: primitives::Settled = primitives::Settled {
@@ -490,6 +491,14 @@ const DEPTH_TOLERANCE_MM: f64 = 0.15;
 /// compliant arm sags up to 2 mm below its target (cross, MuJoCo), and at 1.5 mm the
 /// stylus scraped the face at speed (32 um penetration, a third of the cross's clearance).
 const CLEAR_MM: f64 = 3.5;
+/// How much higher than [`CLEAR_MM`] the peg turns between trace directions, mm, and
+/// how fast (a point 25 mm out, mm/s): the turn swings the compliant arm, and the swing
+/// outlasts it. At the move speed (40 mm/s) and [`CLEAR_MM`] the tip swung 9 mm aside and
+/// 2.9 mm down 0.3 s after a 90 deg turn of the tilt's heading, the tilt 3.5 deg past its
+/// target, and the end face struck the block (cross, PyBullet, seed 1, trial 76: 0.016
+/// mm); half the speed halves the swing (measured without the search: 8.6 -> 4.2 mm).
+const TURN_MARGIN_MM: f64 = 8.0;
+const TURN_SPEED_MM_S: f64 = 20.0;
 /// Where a dip slows to the touch speed, mm above the face.
 const NEAR_FACE_MM: f64 = 1.5;
 
@@ -807,9 +816,9 @@ impl Prober<'_> {
     }
 
     /// Aims the stylus along `direction_deg` ([`Self::aim`]) by turning the peg about its
-    /// tip, raised first so that no point of the end face comes lower than [`CLEAR_MM`]
-    /// above the face whatever the orientation on the way, and held until the arm is at
-    /// rest again. (Turning while gliding, the far side of the cross dipped into the
+    /// tip, raised first so that no point of the end face comes lower than [`CLEAR_MM`] +
+    /// [`TURN_MARGIN_MM`] above the face whatever the orientation on the way, turned
+    /// slowly ([`TURN_SPEED_MM_S`]) and held until the arm is at rest again. (Turning while gliding, the far side of the cross dipped into the
     /// mouth and struck its wall: 0.029 mm on PyBullet, seed 1, trial 64. A 90 deg turn of
     /// the tilt's heading in 0.45 s swings the tip 5-9 mm off its target on either
     /// engine, the more the stiffer the rotation: glide on before it settles and the
@@ -832,7 +841,7 @@ impl Prober<'_> {
             .map(|v| v[0].hypot(v[1]))
             .fold(0.0, f64::max)
             * 1e-3;
-        let clear_m = CLEAR_MM * 1e-3 + reach_m * self.tilt_rad.sin();
+        let clear_m = (CLEAR_MM + TURN_MARGIN_MM) * 1e-3 + reach_m * self.tilt_rad.sin();
         if tip.z < clear_m {
             tip.z = clear_m;
             let raised = Isometry3::from_parts(Translation3::from(tip), before);
@@ -840,8 +849,14 @@ impl Prober<'_> {
             self.glide_tip(session, face, raised, move_speed, Halt::Never, Pace::Smooth)?;
         }
         let turned = Isometry3::from_parts(Translation3::from(tip), self.rotation);
-        let speed = self.params.move_speed_mm_s;
-        let glide = self.glide_tip(session, face, turned, speed, Halt::Never, Pace::Smooth)?;
+        let glide = self.glide_tip(
+            session,
+            face,
+            turned,
+            TURN_SPEED_MM_S,
+            Halt::Never,
+            Pace::Smooth,
+        )?;
         self.settle(session, SETTLED, 0.0)?;
         Ok(glide)
     }
