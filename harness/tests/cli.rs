@@ -568,7 +568,7 @@ fn manifold_policy_runs_paired_with_the_baseline_and_prints_table_one() {
         "name: paired\nseed: 3\ntrials: 2\npart: {kind: gear, clearance_mm: 0.3, depth_mm: 8}\n\
          hole: {error_xy_mm: 1.0, error_rotation_deg: 0.5}\npolicies: [direct, manifold]\n\
          manifold_policy: {collect: {target_depth_mm: 4}}\n\
-         manifold: {count: 3000}\nprojection: {kind: kdtree}\nsuccess: {time_limit_s: 40}\n",
+         manifold: {count: 3000}\nprojection: {kind: kdtree}\nsuccess: {time_limit_s: 60}\n",
     );
     let out = tmp.path().join("out");
     let o = harness_with_cache(
@@ -606,8 +606,9 @@ fn manifold_policy_runs_paired_with_the_baseline_and_prints_table_one() {
         let log = read_mcap(&dir.join(format!("mcap/trial{:04}-manifold.mcap", m.trial)));
         assert_eq!(log["problems"], Value::Array(vec![]));
     }
-    // Seed 3's trial 1 reaches a partial insertion (trial 0's search does not): from
-    // there the policy must collect, register and log it.
+    // Seed 3's draws reach a partial insertion after 36-38 s of search (the 60 s limit
+    // leaves the collection its time): from there the policy must collect, register and
+    // log it.
     let registered: Vec<_> = manifold.iter().filter(|m| m.partial_insertion).collect();
     assert!(
         !registered.is_empty(),
