@@ -292,15 +292,7 @@ mod tests {
     fn arm(gain: f64) -> LaggingArm {
         LaggingArm {
             gain,
-            state: RobotState {
-                time_s: 0.0,
-                q: [0.0; 7],
-                flange: Isometry3::identity(),
-                peg: Isometry3::identity(),
-                wrench: [0.0; 6],
-                contact: false,
-                penetration_m: 0.0,
-            },
+            state: RobotState::at_rest(Isometry3::identity()),
         }
     }
 
@@ -314,12 +306,7 @@ mod tests {
     fn settle_behind(gain: f64, min_s: f64, max_s: f64) -> (bool, f64, f64) {
         let mut robot = arm(gain);
         let initial = robot.state.clone();
-        let limits = Limits {
-            jam_force_n: 1e9,
-            time_limit_s: 100.0,
-            jam_filter_s: 0.02,
-        };
-        let mut session = Session::new(&mut robot, limits, PERIOD_S, 1.0, initial);
+        let mut session = Session::new(&mut robot, Limits::unlimited(), PERIOD_S, 1.0, initial);
         session.target =
             Isometry3::from_parts(Translation3::new(5e-3, 0.0, 0.0), Default::default());
         let settled = settle(&mut session, [1000.0; 6], SETTLED, min_s, max_s).unwrap();

@@ -35,15 +35,7 @@ impl PrismStandIn {
         Self {
             collider: PrismCollider::for_part(part),
             hole,
-            state: RobotState {
-                time_s: 0.0,
-                q: [0.0; 7],
-                flange: start,
-                peg: start,
-                wrench: [0.0; 6],
-                contact: false,
-                penetration_m: 0.0,
-            },
+            state: RobotState::at_rest(start),
             contact_threshold_n: 2.0,
         }
     }

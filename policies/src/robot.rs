@@ -43,6 +43,20 @@ pub struct RobotState {
 }
 
 impl RobotState {
+    /// At rest at time zero with the peg (and flange) at `peg`, nothing sensed: where a
+    /// stand-in robot starts.
+    pub fn at_rest(peg: Isometry3<f64>) -> Self {
+        Self {
+            time_s: 0.0,
+            q: [0.0; 7],
+            flange: peg,
+            peg,
+            wrench: [0.0; 6],
+            contact: false,
+            penetration_m: 0.0,
+        }
+    }
+
     pub fn force_norm(&self) -> f64 {
         let [fx, fy, fz, ..] = self.wrench;
         (fx * fx + fy * fy + fz * fz).sqrt()

@@ -16,6 +16,18 @@ pub struct Limits {
     pub jam_filter_s: f64,
 }
 
+#[cfg(test)]
+impl Limits {
+    /// For stand-in robots, whose forces are springs only: no jam, time enough.
+    pub(crate) fn unlimited() -> Self {
+        Self {
+            jam_force_n: 1e9,
+            time_limit_s: 100.0,
+            jam_filter_s: 0.02,
+        }
+    }
+}
+
 /// Why a policy stopped before it finished.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum Stop {
@@ -156,15 +168,7 @@ mod tests {
     }
 
     fn at_rest() -> RobotState {
-        RobotState {
-            time_s: 0.0,
-            q: [0.0; 7],
-            flange: Isometry3::identity(),
-            peg: Isometry3::identity(),
-            wrench: [0.0; 6],
-            contact: false,
-            penetration_m: 0.0,
-        }
+        RobotState::at_rest(Isometry3::identity())
     }
 
     #[test]

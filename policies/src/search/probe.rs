@@ -1155,6 +1155,26 @@ mod tests {
         }
     }
 
+    /// A prober holding the peg upright (its tip is the stylus), `profile` its outline.
+    fn upright_prober<'p>(
+        params: &'p ProbeParams,
+        search: &'p SearchParams,
+        profile: Vec<Point2>,
+        deadline_s: f64,
+    ) -> Prober<'p> {
+        Prober {
+            params,
+            search,
+            corner: Vector3::zeros(),
+            rotation: UnitQuaternion::identity(),
+            tilt_rad: 0.0,
+            cap_mm: 1.0,
+            profile,
+            deadline_s,
+            free: Vec::new(),
+        }
+    }
+
     /// A peg that goes where it is commanded, except that over one stretch of a trace
     /// along x it rides 0.3 mm high (up a mouth's edge) and over another the contact flag
     /// is up (touching a wall below the wall force).
@@ -1190,35 +1210,12 @@ mod tests {
         let part = Part::build(&PartSpec::builtin(PartKind::Gear, 0.3)).unwrap();
         let params = ProbeParams::default();
         let search = SearchParams::default();
-        let mut prober = Prober {
-            params: &params,
-            search: &search,
-            corner: Vector3::zeros(),
-            rotation: UnitQuaternion::identity(),
-            tilt_rad: 0.0,
-            cap_mm: 1.0,
-            profile: part.profile.vertices().to_vec(),
-            deadline_s: 100.0,
-            free: Vec::new(),
-        };
-        let start = RobotState {
-            time_s: 0.0,
-            q: [0.0; 7],
-            flange: Isometry3::identity(),
-            peg: Isometry3::identity(),
-            wrench: [0.0; 6],
-            contact: false,
-            penetration_m: 0.0,
-        };
+        let mut prober = upright_prober(&params, &search, part.profile.vertices().to_vec(), 100.0);
+        let start = RobotState::at_rest(Isometry3::identity());
         let mut robot = RidingArm {
             state: start.clone(),
         };
-        let limits = Limits {
-            jam_force_n: 1e9,
-            time_limit_s: 100.0,
-            jam_filter_s: 0.02,
-        };
-        let mut session = Session::new(&mut robot, limits, 0.004, 1.0, start);
+        let mut session = Session::new(&mut robot, Limits::unlimited(), 0.004, 1.0, start);
         let frame = Isometry3::identity();
         let to = Vector3::new(10.0, 0.0, 0.0);
         let glide = prober.glide(
@@ -1269,36 +1266,13 @@ mod tests {
         let params = ProbeParams::default();
         let search = SearchParams::default();
         let steps_of = |pace: Pace| {
-            let mut prober = Prober {
-                params: &params,
-                search: &search,
-                corner: Vector3::zeros(),
-                rotation: UnitQuaternion::identity(),
-                tilt_rad: 0.0,
-                cap_mm: 1.0,
-                profile: Vec::new(),
-                deadline_s: 100.0,
-                free: Vec::new(),
-            };
-            let start = RobotState {
-                time_s: 0.0,
-                q: [0.0; 7],
-                flange: Isometry3::identity(),
-                peg: Isometry3::identity(),
-                wrench: [0.0; 6],
-                contact: false,
-                penetration_m: 0.0,
-            };
+            let mut prober = upright_prober(&params, &search, Vec::new(), 100.0);
+            let start = RobotState::at_rest(Isometry3::identity());
             let mut robot = TargetLog {
                 state: start.clone(),
                 targets: vec![Vector3::zeros()],
             };
-            let limits = Limits {
-                jam_force_n: 1e9,
-                time_limit_s: 100.0,
-                jam_filter_s: 0.02,
-            };
-            let mut session = Session::new(&mut robot, limits, 0.004, 1.0, start);
+            let mut session = Session::new(&mut robot, Limits::unlimited(), 0.004, 1.0, start);
             let to = Vector3::new(10.0, 0.0, 0.0);
             let frame = Isometry3::identity();
             prober
@@ -1336,37 +1310,17 @@ mod tests {
     fn a_lift_finishes_after_the_deadline() {
         let params = ProbeParams::default();
         let search = SearchParams::default();
-        let mut prober = Prober {
-            params: &params,
-            search: &search,
-            corner: Vector3::zeros(),
-            rotation: UnitQuaternion::identity(),
-            tilt_rad: 0.0,
-            cap_mm: 1.0,
-            profile: Vec::new(),
-            deadline_s: 1.0,
-            free: Vec::new(),
-        };
+        let mut prober = upright_prober(&params, &search, Vec::new(), 1.0);
         let dipped = Isometry3::translation(0.002, 0.0, -0.001);
         let start = RobotState {
             time_s: 5.0,
-            q: [0.0; 7],
-            flange: Isometry3::identity(),
-            peg: dipped,
-            wrench: [0.0; 6],
-            contact: false,
-            penetration_m: 0.0,
+            ..RobotState::at_rest(dipped)
         };
         let mut robot = TargetLog {
             state: start.clone(),
             targets: Vec::new(),
         };
-        let limits = Limits {
-            jam_force_n: 1e9,
-            time_limit_s: 100.0,
-            jam_filter_s: 0.02,
-        };
-        let mut session = Session::new(&mut robot, limits, 0.004, 1.0, start);
+        let mut session = Session::new(&mut robot, Limits::unlimited(), 0.004, 1.0, start);
         session.target = dipped;
         let face = Isometry3::identity();
         let sideways = prober
