@@ -828,11 +828,11 @@ impl Prober<'_> {
         session: &mut Session<'_>,
         face: &Isometry3<f64>,
         direction_deg: f64,
-    ) -> Result<Glide, Stop> {
+    ) -> Result<(), Stop> {
         let before = self.rotation;
         self.aim(direction_deg);
         if before.angle_to(&self.rotation) < 1e-9 {
-            return Ok(Glide::Arrived);
+            return Ok(());
         }
         let mut tip = (face.inverse() * session.target).translation.vector;
         let reach_m = self
@@ -849,7 +849,7 @@ impl Prober<'_> {
             self.glide_tip(session, face, raised, move_speed, Halt::Never, Pace::Smooth)?;
         }
         let turned = Isometry3::from_parts(Translation3::from(tip), self.rotation);
-        let glide = self.glide_tip(
+        self.glide_tip(
             session,
             face,
             turned,
@@ -858,7 +858,7 @@ impl Prober<'_> {
             Pace::Smooth,
         )?;
         self.settle(session, SETTLED, 0.0)?;
-        Ok(glide)
+        Ok(())
     }
 
     /// Holds the target (free space) until the peg is `settled` there: at least `min_s`,
