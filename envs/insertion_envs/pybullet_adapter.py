@@ -30,6 +30,12 @@ from .errors import ConfigError
 from .transforms import mat_to_quat, quat_to_mat
 
 
+# Cached contact points deeper than this are re-measured (``penetration``): above a
+# resting contact's 0.1 um (zero slop), well below a tenth of the tightest clearance
+# (0.01 mm). A re-measure is one narrowphase query per suspect pair.
+FRESH_CHECK_ABOVE_M = 2.0e-6
+
+
 def _chunks(items, size=16):
     return [items[k:k + size] for k in range(0, len(items), size)]
 
@@ -281,9 +287,28 @@ class PybulletAdapter:
         return len(self._contacts)
 
     def penetration(self):
+        """Deepest overlap of the peg and the block after the last step.
+
+        Bullet keeps contact points in a persistent manifold and refreshes a cached
+        point's depth along the normal it was found with, so a point whose edges have
+        since slid past each other reports a growing depth with no overlap at all and no
+        force (docs/physics.md: 0.89 mm reported, 0.000 mm exact). A point deeper than
+        ``FRESH_CHECK_ABOVE_M`` is measured again by a fresh narrowphase query of its
+        (peg link, block body) pair, which sees the shapes as they are now."""
         if not self._contacts:
             return 0.0
-        return max(0.0, -min(pt[8] for pt in self._contacts))
+        deepest_trusted = 0.0
+        suspect_pairs = set()
+        for pt in self._contacts:
+            depth = -pt[8]
+            if depth > FRESH_CHECK_ABOVE_M:
+                suspect_pairs.add((pt[2], pt[3]))
+            else:
+                deepest_trusted = max(deepest_trusted, depth)
+        for body, link in suspect_pairs:
+            fresh = pybullet.getClosestPoints(self.body, body, 0.0, linkIndexA=link, physicsClientId=self.client)
+            deepest_trusted = max([deepest_trusted] + [-q[8] for q in fresh])
+        return deepest_trusted
 
     def contact_wrench(self):
         """Force and torque that the hole exerts on the peg: world frame, torque about the

@@ -122,3 +122,38 @@ def test_without_engine_warnings_a_nan_state_is_still_unstable():
     env.adapter.set_kinematic_state(np.full(7, np.nan))
     with pytest.raises(SimulatorUnstable, match="NaN"):
         env.step("cartesian_impedance", above_hole(0.005), [1000.0] * 3 + [30.0] * 3, 1.0, 0.004)
+
+
+def _pressed_beside_the_hole(env):
+    env.reset(0, HOLE, above_hole(0.0002, dx=0.02))
+    for _ in range(50):
+        env.step("cartesian_impedance", above_hole(-0.005, dx=0.02), [1000.0] * 3 + [30.0] * 3, 1.0, 0.004)
+    assert env.adapter.in_contact()
+
+
+def test_a_cached_contact_point_the_shapes_do_not_confirm_is_no_penetration():
+    # Bullet refreshes a cached point's depth along its old normal; once the shapes have
+    # moved apart sideways the point can report a deep overlap that is not there. Here
+    # the cached points of a pressed peg claim 0.5 mm while the peg now hangs 5 mm above
+    # the block: the fresh query sees no overlap.
+    env = make_env(square_scene("pybullet"))
+    _pressed_beside_the_hole(env)
+    a = env.adapter
+    stale = [pt[:8] + (pt[8] - 0.0005,) + pt[9:] for pt in a._contacts]
+    env.reset(0, HOLE, above_hole(0.005, dx=0.02))
+    a._contacts = stale
+    assert -min(pt[8] for pt in a._contacts) > 0.0004
+    assert a.penetration() == 0.0
+
+
+@pytest.mark.parametrize("overlap", [0.00005, 0.0002])
+def test_a_real_overlap_is_measured_in_full(overlap):
+    # The peg placed (kinematically) into the block's top face beside the hole: the
+    # re-measured penetration is the placed overlap, to Bullet's float32 poses.
+    env = make_env(square_scene("pybullet"))
+    env.reset(0, HOLE, above_hole(-overlap, dx=0.02))
+    a = env.adapter
+    pybullet.performCollisionDetection(physicsClientId=a.client)
+    a._contacts = pybullet.getContactPoints(bodyA=a.body, physicsClientId=a.client)
+    assert a._contacts
+    assert abs(a.penetration() - overlap) < 2e-6, a.penetration()
