@@ -44,10 +44,44 @@ pub struct CollectParams {
     /// rotational stiffness lets stage 2's swings reach both tilt walls at depth without
     /// pressing hard on them (the force is about k_rot x over-travel / depth).
     pub stiffness: [[f64; 6]; 2],
+    /// The frame the collection runs in (see [`CollectFrame`]).
+    pub frame: CollectFrame,
     /// What stage 2 moves about (see [`Stage2Centre`]).
     pub stage2_centre: Stage2Centre,
     /// Which stages' contact poses are registered (see [`ObservedStages`]).
     pub observed_stages: ObservedStages,
+}
+
+/// The frame stage 1 of the collection runs in, and the one stage 2's centre is taken
+/// in. The paper's spiral search ends with no estimate, so its collection runs about the
+/// initial one; the probe search ends with a fit of the hole to its wall contacts
+/// (micrometres and hundredths of a degree off at the median), and spiralling and tilting
+/// about a frame 5 mm and 5 deg off levers a peg that is 1 mm in out of the hole
+/// (docs/results.md: the cross's trial 1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CollectFrame {
+    /// The policy's initial hole estimate, as the paper's.
+    Initial,
+    /// The probe search's fitted hole estimate when the search trusted its fit; the
+    /// initial estimate otherwise (the spiral search, an untrusted fit).
+    Search,
+}
+
+/// The frame a collection runs in, given how the search went.
+pub fn collection_frame(
+    frame: CollectFrame,
+    search: Option<&crate::search::SearchOutcome>,
+    initial: &Isometry3<f64>,
+) -> Isometry3<f64> {
+    let fitted = search
+        .and_then(|outcome| outcome.probe.as_ref())
+        .filter(|report| report.trusted)
+        .and_then(|report| report.hole_estimate);
+    match (frame, fitted) {
+        (CollectFrame::Search, Some(fit)) => fit,
+        _ => *initial,
+    }
 }
 
 /// Which stages' contact poses go to Algorithm 1. Stage 1 works the peg down against the
@@ -71,7 +105,7 @@ pub enum ObservedStages {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Stage2Centre {
-    /// The initial hole estimate, as in stage 1.
+    /// The collection's frame ([`CollectFrame`]), as in stage 1.
     Initial,
     /// Algorithm 1 on stage 1's observations.
     Registered,
@@ -121,6 +155,7 @@ impl Default for CollectParams {
                 // of yaw freedom would press its arms with over 100 N.
                 [2000.0, 2000.0, 1000.0, 15.0, 15.0, 3.0],
             ],
+            frame: CollectFrame::Search,
             stage2_centre: Stage2Centre::Measured,
             observed_stages: ObservedStages::Second,
         }
@@ -230,9 +265,10 @@ pub fn search_then_collect(
     if !crate::search::reach_partial_insertion(session, hole_estimate, search)? {
         return Ok(None);
     }
+    let frame = collection_frame(params.frame, session.search.as_ref(), hole_estimate);
     collect_observations(
         session,
-        hole_estimate,
+        &frame,
         params,
         projection,
         registration_params,
@@ -278,20 +314,18 @@ pub fn measured_frame(hole_estimate: &Isometry3<f64>, late: &[Isometry3<f64>]) -
 /// `projection`) adds its wall time to `registration_time_s`.
 pub fn collect_observations(
     session: &mut Session<'_>,
-    hole_estimate: &Isometry3<f64>,
+    frame: &Isometry3<f64>,
     params: &CollectParams,
     projection: Option<&dyn Projection>,
     registration_params: &RegistrationParams,
     registration_time_s: &mut f64,
 ) -> Result<Collection, Stop> {
-    let start_depth = -primitives::measured_rel(session, hole_estimate)
-        .translation
-        .z;
+    let start_depth = -primitives::measured_rel(session, frame).translation.z;
     let target = start_depth + params.target_depth_mm * 1e-3;
     let stage1_s = params.t_obs_s * params.first_stage_fraction;
     let stage1 = collect_stage(
         session,
-        hole_estimate,
+        frame,
         &Stage {
             duration_s: stage1_s,
             from_depth_m: start_depth,
@@ -314,15 +348,15 @@ pub fn collect_observations(
             let first = downsample(&stage1.contacts, params.observations);
             register_timed(
                 &first,
-                hole_estimate,
+                frame,
                 projection,
                 registration_params,
                 registration_time_s,
             )?
             .estimate
         }
-        Stage2Centre::Measured => measured_frame(hole_estimate, &stage1.late),
-        _ => *hole_estimate,
+        Stage2Centre::Measured => measured_frame(frame, &stage1.late),
+        _ => *frame,
     };
     // The hole's depth is known (z held), so the target depth carries over.
     let depth = -primitives::measured_rel(session, &centre).translation.z;
@@ -354,6 +388,49 @@ pub fn collect_observations(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::search::SearchOutcome;
+    use crate::search::probe::ProbeReport;
+
+    fn outcome(probe: Option<ProbeReport>) -> SearchOutcome {
+        SearchOutcome {
+            duration_s: 30.0,
+            engaged_at: Some(Isometry3::identity()),
+            probe,
+            max_penetration_m: 0.0,
+        }
+    }
+
+    #[test]
+    fn the_collection_runs_about_the_search_fit_only_when_it_was_trusted() {
+        let initial = Isometry3::translation(0.55, 0.0, 0.1);
+        let fit = Isometry3::new(
+            nalgebra::Vector3::new(0.553, -0.002, 0.1),
+            nalgebra::Vector3::new(0.05, -0.03, 0.07),
+        );
+        let report = |trusted| ProbeReport {
+            hole_estimate: Some(fit),
+            trusted,
+            ..ProbeReport::default()
+        };
+        let frame = |kind, search: Option<&SearchOutcome>| collection_frame(kind, search, &initial);
+        assert_eq!(
+            frame(CollectFrame::Search, Some(&outcome(Some(report(true))))),
+            fit
+        );
+        // An untrusted fit, a search with no fit (the spiral) and no search: the initial
+        // estimate.
+        assert_eq!(
+            frame(CollectFrame::Search, Some(&outcome(Some(report(false))))),
+            initial
+        );
+        assert_eq!(frame(CollectFrame::Search, Some(&outcome(None))), initial);
+        assert_eq!(frame(CollectFrame::Search, None), initial);
+        // The paper's collection ignores the fit.
+        assert_eq!(
+            frame(CollectFrame::Initial, Some(&outcome(Some(report(true))))),
+            initial
+        );
+    }
 
     #[test]
     fn the_measured_window_covers_the_slowest_oscillation_and_at_least_a_second() {
