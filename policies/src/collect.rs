@@ -84,9 +84,10 @@ pub fn collection_frame(
     }
 }
 
-/// Which stages' contact poses go to Algorithm 1. Stage 1 works the peg down against the
-/// initial estimate's tilt, so its contacts sit on the side that tilt pushes the peg to;
-/// only stage 2, at depth and about a better centre, can reach both walls.
+/// Which stages' contact poses go to Algorithm 1. Stage 1 works the peg down against its
+/// frame's tilt (with `frame: initial`, the initial estimate's, up to 5 deg off), so its
+/// contacts sit on the side that tilt pushes the peg to; only stage 2, at depth and about
+/// a better centre, can reach both walls.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ObservedStages {
