@@ -32,7 +32,9 @@ from .transforms import mat_to_quat, quat_to_mat
 
 # Cached contact points deeper than this are re-measured (``penetration``): above a
 # resting contact's 0.1 um (zero slop), well below a tenth of the tightest clearance
-# (0.01 mm). A re-measure is one narrowphase query per suspect pair.
+# (0.01 mm). A re-measure is one narrowphase query per suspect pair: 25 us on the gear's
+# block against 48 us for the engine step of a peg pressed on it (this machine), paid
+# only by the steps that have a point that deep (impacts, not resting contacts).
 FRESH_CHECK_ABOVE_M = 2.0e-6
 
 
@@ -297,18 +299,15 @@ class PybulletAdapter:
         (peg link, block body) pair, which sees the shapes as they are now."""
         if not self._contacts:
             return 0.0
-        deepest_trusted = 0.0
-        suspect_pairs = set()
-        for pt in self._contacts:
-            depth = -pt[8]
-            if depth > FRESH_CHECK_ABOVE_M:
-                suspect_pairs.add((pt[2], pt[3]))
-            else:
-                deepest_trusted = max(deepest_trusted, depth)
+        deepest = -min(pt[8] for pt in self._contacts)
+        if deepest <= FRESH_CHECK_ABOVE_M:  # every step but those with a deep point
+            return max(0.0, deepest)
+        trusted = [-pt[8] for pt in self._contacts if -pt[8] <= FRESH_CHECK_ABOVE_M]
+        suspect_pairs = {(pt[2], pt[3]) for pt in self._contacts if -pt[8] > FRESH_CHECK_ABOVE_M}
         for body, link in suspect_pairs:
             fresh = pybullet.getClosestPoints(self.body, body, 0.0, linkIndexA=link, physicsClientId=self.client)
-            deepest_trusted = max([deepest_trusted] + [-q[8] for q in fresh])
-        return deepest_trusted
+            trusted.extend(-q[8] for q in fresh)
+        return max([0.0] + trusted)
 
     def contact_wrench(self):
         """Force and torque that the hole exerts on the peg: world frame, torque about the
