@@ -370,8 +370,8 @@ fn manifold_build_caches_and_eval_reports_errors_and_times() {
             "{row}: no translation error at all is not an error: {out}"
         );
     }
-    // Held-out inputs are 1 mm / 1 deg offsets: their error before projection is of
-    // that order.
+    // Held-out inputs are offset by up to `projection.mlp.offset_mm` (0.5 mm by
+    // default): their error before projection is of that order.
     let unprojected = figures("no projection");
     assert!(unprojected[0] > 0.05 && unprojected[0] < 1.0, "{out}");
     let times = figures("time per 100 poses: kd-tree");

@@ -24,12 +24,23 @@ const BUILTIN_PARTS: [(PartKind, f64); 3] = [
 ];
 
 fn sample(kind: PartKind, clearance: f64, count: usize, seed: u64) -> Vec<Pose6> {
+    sample_with_rays(kind, clearance, count, seed, ManifoldSpec::default().rays)
+}
+
+fn sample_with_rays(
+    kind: PartKind,
+    clearance: f64,
+    count: usize,
+    seed: u64,
+    rays: RayDirections,
+) -> Vec<Pose6> {
     let part = Part::build(&PartSpec::builtin(kind, clearance)).unwrap();
     let mut sampler = GeometricSampler::new(&part).unwrap();
     let spec = ManifoldSpec {
         count,
         seed,
         region: Region::default(),
+        rays,
         ..ManifoldSpec::default()
     };
     sampler.sample(&spec, &mut |_| {}).unwrap()
@@ -250,7 +261,10 @@ fn mae(a: &[Pose6], b: &[Pose6]) -> (f64, f64) {
 
 #[test]
 fn small_mlp_learns_the_projection_and_round_trips() {
-    let poses = sample(PartKind::Gear, 0.3, 3000, 1);
+    // Box rays: the bound below is stated for their manifold. With free-space rays 3000
+    // poses spread over the tilted corners too, and the nearest sample is as far in tilt
+    // as the query's own offset (identity and MLP both about 0.26 deg here).
+    let poses = sample_with_rays(PartKind::Gear, 0.3, 3000, 1, RayDirections::Region);
     let scale = MetricScale::default();
     let kd = KdProjection::new(poses, scale).unwrap();
     let config = MlpConfig {
@@ -259,6 +273,9 @@ fn small_mlp_learns_the_projection_and_round_trips() {
         batch_size: 256,
         epochs: 40,
         learning_rate: 3e-3,
+        // The paper's offsets, which the held-out inputs below are drawn with.
+        offset_mm: 1.0,
+        offset_deg: 1.0,
         ..MlpConfig::default()
     };
     let (mlp, report) = MlpProjection::train(config.clone(), &kd, &scale, &mut |_, _| {}).unwrap();

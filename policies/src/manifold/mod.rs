@@ -84,7 +84,9 @@ impl Default for ManifoldSpec {
             count: 80_000,
             region: Region::default(),
             seed: 0,
-            rays: RayDirections::Region,
+            // The collection swings the peg wall to wall in tilt: its contacts sit in the
+            // tilted corners, which box rays leave nearly empty (docs/manifold.md).
+            rays: RayDirections::FreeSpace,
             contact: contact::ContactSamplerParams::default(),
         }
     }

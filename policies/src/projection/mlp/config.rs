@@ -49,8 +49,10 @@ impl Default for MlpConfig {
             learning_rate: 3e-3,
             batch_size: 1024,
             epochs: 15,
-            offset_mm: 1.0,
-            offset_deg: 1.0,
+            // Registration queries lie within the observations' scatter about M; inputs
+            // within +-0.5 of it fit better there than +-1 (docs/manifold.md).
+            offset_mm: 0.5,
+            offset_deg: 0.5,
             seed: 0,
         }
     }
