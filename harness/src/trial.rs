@@ -174,8 +174,13 @@ pub fn run_trial(
         time_limit_s: scenario.success.time_limit_s,
         jam_filter_s: scenario.success.jam_filter_s,
     };
+    let mut tracked = DepthTrack {
+        inner: cell,
+        true_hole_inverse: true_hole.inverse(),
+        depths_mm: Vec::new(),
+    };
     let mut session = Session::new(
-        cell,
+        &mut tracked,
         limits,
         scenario.control.period_s,
         scenario.control.damping_ratio,
@@ -254,6 +259,12 @@ pub fn run_trial(
     record.peak_force_n = session.peak_force_n;
     record.max_penetration_mm = session.peak_penetration_m * 1e3;
     record.sim_time_s = session.time_s();
+    let collection_window = session
+        .partial_insertion_at_s
+        .zip(session.collection_ended_at_s);
+    drop(session);
+    record.collection_min_depth_mm =
+        collection_window.and_then(|(from, to)| tracked.shallowest_mm(from, to));
     (record.outcome, record.reason) = match result {
         Ok(Finish::Pushed { .. }) if depth_mm >= full_mm => (
             Outcome::Inserted,
@@ -287,6 +298,39 @@ pub fn run_trial(
             .map(|_| belief.registration_time_s),
         record,
         belief,
+    }
+}
+
+/// The true tip depth below the mouth after every command, for the record only (the
+/// policy never sees it): whether a collection kept the partial insertion.
+struct DepthTrack<'a> {
+    inner: &'a mut dyn TrialCell,
+    true_hole_inverse: Isometry3<f64>,
+    /// (sim time s, depth mm) after each command.
+    depths_mm: Vec<(f64, f64)>,
+}
+
+impl Robot for DepthTrack<'_> {
+    fn command(
+        &mut self,
+        command: &policies::robot::Command,
+    ) -> Result<policies::robot::RobotState, RobotError> {
+        let state = self.inner.command(command)?;
+        let depth_mm = -(self.true_hole_inverse * state.peg).translation.z * 1e3;
+        self.depths_mm.push((state.time_s, depth_mm));
+        Ok(state)
+    }
+}
+
+impl DepthTrack<'_> {
+    /// The shallowest depth between `from_s` and `to_s` (inclusive), if any command ended
+    /// in that window.
+    fn shallowest_mm(&self, from_s: f64, to_s: f64) -> Option<f64> {
+        self.depths_mm
+            .iter()
+            .filter(|(t, _)| *t >= from_s - 1e-9 && *t <= to_s + 1e-9)
+            .map(|(_, d)| *d)
+            .reduce(f64::min)
     }
 }
 
@@ -500,6 +544,48 @@ mod tests {
             "{}",
             r.reason
         );
+    }
+
+    #[test]
+    fn the_collection_records_how_shallow_the_tip_got_after_the_partial_insertion() {
+        let hole_error = [2.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let r = outcome_of(
+            PolicyKind::Measured,
+            &mut StandInCell::new(15.0),
+            "",
+            hole_error,
+        );
+        assert!(r.partial_insertion, "{r:?}");
+        let shallowest = r.collection_min_depth_mm.unwrap_or(f64::NAN);
+        let engaged = r.engaged_depth_mm.unwrap_or(f64::NAN);
+        // The window opens at the partial insertion: never deeper than the tip was then.
+        assert!(
+            shallowest > 0.0 && shallowest <= engaged + 1e-9,
+            "{shallowest} mm against {engaged} mm engaged"
+        );
+        assert!(!r.lost_partial_insertion());
+        // No collection, no window: the direct policy, and a search that found nothing.
+        let r = outcome(&mut StandInCell::new(15.0), "", hole_error);
+        assert!(
+            r.partial_insertion && r.collection_min_depth_mm.is_none(),
+            "{r:?}"
+        );
+        let far = [9.5, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let r = outcome_of(PolicyKind::Measured, &mut StandInCell::new(15.0), "", far);
+        assert!(r.collection_min_depth_mm.is_none(), "{r:?}");
+    }
+
+    #[test]
+    fn the_depth_track_takes_the_shallowest_depth_inside_its_window_only() {
+        let mut cell = StandInCell::new(15.0);
+        let track = DepthTrack {
+            inner: &mut cell,
+            true_hole_inverse: Isometry3::identity(),
+            depths_mm: vec![(1.0, -3.0), (2.0, 1.5), (3.0, 0.7), (4.0, 2.0), (5.0, -1.0)],
+        };
+        assert_eq!(track.shallowest_mm(2.0, 4.0), Some(0.7));
+        assert_eq!(track.shallowest_mm(4.0, 4.0), Some(2.0));
+        assert_eq!(track.shallowest_mm(6.0, 7.0), None);
     }
 
     #[test]

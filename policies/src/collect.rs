@@ -267,15 +267,16 @@ pub fn search_then_collect(
         return Ok(None);
     }
     let frame = collection_frame(params.frame, session.search.as_ref(), hole_estimate);
-    collect_observations(
+    let collection = collect_observations(
         session,
         &frame,
         params,
         projection,
         registration_params,
         registration_time_s,
-    )
-    .map(Some)
+    )?;
+    session.collection_ended_at_s = Some(session.time_s());
+    Ok(Some(collection))
 }
 
 /// What a collection gathered.

@@ -57,6 +57,10 @@ pub struct Session<'r> {
     /// Sim time at which the search reached a partial insertion, if it did: the state
     /// the paper's comparison starts from.
     pub partial_insertion_at_s: Option<f64>,
+    /// Sim time at which the observation collection ended, if one ran to its end: with
+    /// [`Self::partial_insertion_at_s`] the window in which it must keep the tip in the
+    /// hole.
+    pub collection_ended_at_s: Option<f64>,
     /// How the search went, once it has run.
     pub search: Option<crate::search::SearchOutcome>,
     filtered_force_n: f64,
@@ -89,6 +93,7 @@ impl<'r> Session<'r> {
             peak_penetration_m: initial.penetration_m,
             stage_peak_penetration_m: initial.penetration_m,
             partial_insertion_at_s: None,
+            collection_ended_at_s: None,
             search: None,
             filtered_force_n: initial.force_norm(),
             state: initial,

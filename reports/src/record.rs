@@ -117,6 +117,18 @@ pub struct TrialRecord {
     /// the search did).
     #[serde(default)]
     pub search_max_penetration_mm: Option<f64>,
+    /// The shallowest the tip was below the true mouth between the partial insertion and
+    /// the end of the observation collection, mm (`null` without a finished collection).
+    /// At or below zero the collection lost the partial insertion.
+    #[serde(default)]
+    pub collection_min_depth_mm: Option<f64>,
+}
+
+impl TrialRecord {
+    /// Whether the observation collection lifted the tip out of the hole it had entered.
+    pub fn lost_partial_insertion(&self) -> bool {
+        self.collection_min_depth_mm.is_some_and(|d| d <= 0.0)
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -221,6 +233,7 @@ impl TrialRecord {
             registration_from_truth_error: None,
             probe: None,
             search_max_penetration_mm: None,
+            collection_min_depth_mm: None,
             estimated: false,
             registration_iterations: 0,
             partial_insertion: false,

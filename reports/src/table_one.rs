@@ -42,6 +42,9 @@ pub struct PartColumn {
     /// Pairs in which both policies' searches reached a partial insertion (the search is
     /// the same code on the same draw, so they agree unless a limit cut one short).
     pub partial_insertions: usize,
+    /// Manifold trials whose collection lifted the tip out of the hole after the partial
+    /// insertion ([`TrialRecord::lost_partial_insertion`]).
+    pub lost_in_collection: usize,
     /// Success over those pairs only: the paper's protocol, whose comparison starts from
     /// a partial insertion. NaN without any.
     pub success_direct_partial: f64,
@@ -183,6 +186,10 @@ pub fn columns(records: &[TrialRecord]) -> BTreeMap<(String, String), PartColumn
                 success_direct: success_rate(&pairs, false),
                 success_manifold: success_rate(&pairs, true),
                 partial_insertions: partial.len(),
+                lost_in_collection: pairs
+                    .iter()
+                    .filter(|(_, m)| m.lost_partial_insertion())
+                    .count(),
                 success_direct_partial: success_rate(&partial, false),
                 success_manifold_partial: success_rate(&partial, true),
                 measured: everything
@@ -218,7 +225,7 @@ pub fn table(records: &[TrialRecord], registration_s: &BTreeMap<String, Vec<f64>
         let _ = write!(out, " {:>18}", format!("{part}/{backend}"));
     }
     out.push('\n');
-    let rows: [(&str, fn(&PartColumn) -> String); 13] = [
+    let rows: [(&str, fn(&PartColumn) -> String); 14] = [
         ("Clearance [mm]", |c| format!("{:.1}", c.clearance_mm)),
         ("Paired trials", |c| c.paired_trials.to_string()),
         ("Registered", |c| c.registered.to_string()),
@@ -245,6 +252,9 @@ pub fn table(records: &[TrialRecord], registration_s: &BTreeMap<String, Vec<f64>
         }),
         ("Partial insertions (search)", |c| {
             c.partial_insertions.to_string()
+        }),
+        ("  lost in the collection", |c| {
+            c.lost_in_collection.to_string()
         }),
         ("  from there, direct [%]", |c| {
             format!("{:.1}", 100.0 * c.success_direct_partial)
@@ -355,6 +365,36 @@ mod tests {
         assert_eq!(c.partial_insertions, 1);
         assert!(c.success_direct_partial.abs() < 1e-12);
         assert!((c.success_manifold_partial - 1.0).abs() < 1e-12);
+        assert_eq!(c.lost_in_collection, 0, "no collection depth on record");
+    }
+
+    #[test]
+    fn counts_collections_that_lifted_the_tip_out_of_the_hole() {
+        let with_depth = |trial: u32, policy: &str, depth: Option<f64>| TrialRecord {
+            collection_min_depth_mm: depth,
+            ..record(trial, policy, Outcome::Inserted, [0.0; 6], 10)
+        };
+        let records = vec![
+            with_depth(0, "direct", None),
+            with_depth(0, "manifold", Some(1.2)),
+            with_depth(2, "direct", None),
+            // At the mouth: out of the hole it had entered.
+            with_depth(2, "manifold", Some(0.0)),
+            with_depth(3, "direct", None),
+            with_depth(3, "manifold", Some(-0.4)),
+            // A direct trial never collects: its depth is not counted.
+            with_depth(4, "direct", Some(-1.0)),
+            with_depth(4, "manifold", None),
+        ];
+        let cols = columns(&records);
+        let c = &cols[&("gear".to_owned(), "mujoco".to_owned())];
+        assert_eq!(c.lost_in_collection, 2);
+        let text = table(&records, &BTreeMap::new());
+        let row = text
+            .lines()
+            .find(|l| l.trim_start().starts_with("lost in the collection"))
+            .unwrap();
+        assert_eq!(row.split_whitespace().last(), Some("2"), "{text}");
     }
 
     #[test]
