@@ -176,7 +176,7 @@ pub fn run_trial(
     };
     let mut tracked = DepthTrack {
         inner: cell,
-        true_hole_inverse: true_hole.inverse(),
+        true_hole,
         depths_mm: Vec::new(),
     };
     let mut session = Session::new(
@@ -231,7 +231,7 @@ pub fn run_trial(
         record.search_time_s = Some(outcome.duration_s);
         record.search_max_penetration_mm = Some(outcome.max_penetration_m * 1e3);
         if let Some(tip) = &outcome.engaged_at {
-            let depth_mm = -(true_hole.inverse() * tip).translation.z * 1e3;
+            let depth_mm = depth_below_mouth_mm(&true_hole, tip);
             record.engaged_depth_mm = Some(depth_mm);
             record.false_detection = depth_mm < scenario.search.engage_depth_mm / 2.0;
         }
@@ -253,7 +253,7 @@ pub fn run_trial(
                 }),
             });
     }
-    let depth_mm = -(true_hole.inverse() * session.state.peg).translation.z * 1e3;
+    let depth_mm = depth_below_mouth_mm(&true_hole, &session.state.peg);
     let full_mm = part.spec.depth_mm - scenario.success.depth_tolerance_mm;
     record.depth_mm = depth_mm;
     record.peak_force_n = session.peak_force_n;
@@ -301,11 +301,20 @@ pub fn run_trial(
     }
 }
 
+/// How far the peg tip `tip` (base frame) is below the mouth of `hole`, mm (negative
+/// above it).
+fn depth_below_mouth_mm(hole: &Isometry3<f64>, tip: &Isometry3<f64>) -> f64 {
+    -hole
+        .inverse_transform_point(&nalgebra::Point3::from(tip.translation.vector))
+        .z
+        * 1e3
+}
+
 /// The true tip depth below the mouth after every command, for the record only (the
 /// policy never sees it): whether a collection kept the partial insertion.
 struct DepthTrack<'a> {
     inner: &'a mut dyn TrialCell,
-    true_hole_inverse: Isometry3<f64>,
+    true_hole: Isometry3<f64>,
     /// (sim time s, depth mm) after each command.
     depths_mm: Vec<(f64, f64)>,
 }
@@ -316,7 +325,7 @@ impl Robot for DepthTrack<'_> {
         command: &policies::robot::Command,
     ) -> Result<policies::robot::RobotState, RobotError> {
         let state = self.inner.command(command)?;
-        let depth_mm = -(self.true_hole_inverse * state.peg).translation.z * 1e3;
+        let depth_mm = depth_below_mouth_mm(&self.true_hole, &state.peg);
         self.depths_mm.push((state.time_s, depth_mm));
         Ok(state)
     }
@@ -580,7 +589,7 @@ mod tests {
         let mut cell = StandInCell::new(15.0);
         let track = DepthTrack {
             inner: &mut cell,
-            true_hole_inverse: Isometry3::identity(),
+            true_hole: Isometry3::identity(),
             depths_mm: vec![(1.0, -3.0), (2.0, 1.5), (3.0, 0.7), (4.0, 2.0), (5.0, -1.0)],
         };
         assert_eq!(track.shallowest_mm(2.0, 4.0), Some(0.7));
