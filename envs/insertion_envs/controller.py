@@ -15,7 +15,7 @@ The impedance law runs as a compiled kernel (:mod:`insertion_envs.impedance`);
 import numpy as np
 
 from .errors import ConfigError
-from .impedance import impedance_torque, pack_command, pack_posture
+from .impedance import impedance_torque, pack_command, pack_posture, workspace
 from .transforms import pose_to_pos_mat, rotation_log
 
 JOINT_POSITION = "joint_position"
@@ -31,7 +31,9 @@ class Controller:
         self.null_damping_ratio = float(null_damping_ratio)
         self.joint_stiffness = np.asarray(joint_stiffness, dtype=float)
         self.mode = None
+        self.stiffness, self._stiffness_given = None, None
         self.null_posture = None  # a property: packs the kernel's posture vector
+        self._workspace = workspace(adapter.dof)
 
     def set_command(self, mode, target, stiffness, damping_ratio):
         if mode not in MODES:
@@ -44,10 +46,12 @@ class Controller:
                 raise ConfigError(f"command.target: joint_position needs {self.adapter.dof} angles")
         else:
             self.p_target, self.r_target = pose_to_pos_mat(target)
-            values = [float(v) for v in stiffness]
-            if len(values) != 6 or min(values) < 0:
-                raise ConfigError("command.stiffness: six non-negative values (N/m x3, N m/rad x3)")
-            self.stiffness = np.array(values)
+            given = list(stiffness)
+            if given != self._stiffness_given:  # checked once while it stays the same
+                checked = np.array(given, dtype=float)
+                if checked.shape != (6,) or not checked.min() >= 0:  # NaN fails too
+                    raise ConfigError("command.stiffness: six non-negative values (N/m x3, N m/rad x3)")
+                self.stiffness, self._stiffness_given = checked, given
             self._command = pack_command(self.p_target, self.r_target, self.stiffness, self.damping_ratio)
 
     @property
@@ -68,7 +72,7 @@ class Controller:
             kd = 2.0 * self.damping_ratio * np.sqrt(self.joint_stiffness * np.diag(m))
             tau = self.joint_stiffness * (self.q_target - q) - kd * qd + a.bias_forces()
             return np.clip(tau, -self.torque_limits, self.torque_limits)
-        return impedance_torque(*a.control_inputs(), self._command, self._posture)
+        return impedance_torque(*a.control_inputs(), self._command, self._posture, self._workspace)
 
     def reference_torque(self):
         """The impedance law in numpy at the adapter's current state (tests)."""

@@ -8,7 +8,8 @@ every engine, so a difference between engines is the engines'.
 An adapter (one file each) builds the scene from the config and answers, at the current
 state: ``q``, ``qd``, ``time``, the TCP and flange poses, the TCP Jacobian, the mass
 matrix and bias forces; it resets, places the hole, applies torques and steps; and it
-reports contacts (``in_contact``, ``penetration``, ``contact_wrench``) and ``warnings``.
+reports contacts (``in_contact``, also ``apply_torque_and_step``'s answer, ``penetration``,
+``contact_wrench``) and ``warnings``.
 ``ik_tolerance`` is the engine's own precision.
 
 - ``mujoco_adapter.MujocoAdapter``: the reference (double precision, soft contacts
@@ -17,6 +18,7 @@ reports contacts (``in_contact``, ``penetration``, ``contact_wrench``) and ``war
   contacts with margins), to see whether a result survives a change of engine.
 """
 
+import math
 import time
 
 import numpy as np
@@ -26,6 +28,10 @@ from .controller import Controller
 from .errors import ConfigError, SimulatorUnstable
 from .scene import require
 from .transforms import pos_mat_to_pose, pose_to_pos_mat, rotation_log
+
+
+# Control periods of sensor noise drawn at once.
+_NOISE_BLOCK = 256
 
 
 class Env:
@@ -45,7 +51,7 @@ class Env:
             null_damping_ratio=require(config, "controller.null_damping_ratio"),
             joint_stiffness=require(config, "controller.joint_stiffness"),
         )
-        self.rng = np.random.default_rng(0)
+        self._seed_noise(0)
         self.physics_steps = 0
         # Whether the adapter's derived quantities (kinematics, dynamics; MuJoCo's
         # collision detection) are those of the current state: ``_state`` leaves them so,
@@ -56,7 +62,7 @@ class Env:
     def reset(self, seed, hole_pose, peg_pose):
         """Places the hole block at ``hole_pose`` and the robot so that the peg tip is at
         ``peg_pose`` (both base frame), at rest; holds that pose under impedance."""
-        self.rng = np.random.default_rng(seed)
+        self._seed_noise(seed)
         self._prepared = False
         self.adapter.set_hole_pose(*pose_to_pos_mat(hole_pose))
         q = self.inverse_kinematics(peg_pose)
@@ -102,26 +108,32 @@ class Env:
         # force-torque sensor with an anti-aliasing filter at the client rate would;
         # single-step impact impulses would otherwise read as jams.
         wrench_sum = np.zeros(6)
-        for i in range(steps):
-            if i > 0 or not self._prepared:
-                a.prepare()
-            a.apply_torque_and_step(self.controller.torque())
-            if a.in_contact():
+        # Bound once: in free motion the loop's own lookups are a fifth of a step.
+        prepare, torque, apply_and_step = a.prepare, self.controller.torque, a.apply_torque_and_step
+        skip_prepare = self._prepared
+        for _ in range(steps):
+            if skip_prepare:
+                skip_prepare = False
+            else:
+                prepare()
+            if apply_and_step(torque()):  # in contact after the step
                 penetration = max(penetration, a.penetration())
                 wrench_sum += a.contact_wrench()
         self._prepared = False
         self.physics_steps += steps
-        self._check(penetration)
         state = self._state(penetration, wrench_sum / steps)
+        self._check(penetration, state["q"])
         # Wall time inside the engine and control law, so the harness can tell what the
         # call across the boundary itself costs (harness bench).
         state["step_wall_s"] = time.perf_counter() - started
         return state
 
-    def _check(self, penetration):
+    def _check(self, penetration, q):
+        """After the state is read (``q``, a list): MuJoCo's own checks of the step ran
+        in that read's ``prepare``, so its warnings are this period's."""
         a = self.adapter
         # One sum carries any NaN or infinity of either vector.
-        if not np.isfinite(a.q().sum() + a.qd().sum()):
+        if not math.isfinite(sum(q) + float(a.qd().sum())):
             raise SimulatorUnstable(f"state became NaN/inf at t={a.time():.4f} s")
         if penetration > self.max_penetration:
             raise SimulatorUnstable(
@@ -136,20 +148,33 @@ class Env:
         a = self.adapter
         a.prepare()  # poses at the state reached, not at the start of the last step
         self._prepared = True
-        noisy = wrench.copy()
-        if self._noisy:
-            # One draw of six (force, then torque); a zero deviation adds exactly zero.
-            noisy += self.rng.normal(0.0, self._noise_scale)
+        noisy = (wrench + self._next_noise() if self._noisy else wrench).tolist()
         return {
             "time": a.time(),
             "q": a.q().tolist(),
             "flange_pose": pos_mat_to_pose(*a.flange_pose()),
             "peg_pose": pos_mat_to_pose(*a.tcp_pose()),
-            "wrench": noisy.tolist(),
-            "contact": bool(np.linalg.norm(noisy[:3]) > self.contact_threshold),
+            "wrench": noisy,
+            "contact": math.hypot(*noisy[:3]) > self.contact_threshold,
             "penetration": float(penetration),
             "physics_steps": self.physics_steps,
         }
+
+    def _seed_noise(self, seed):
+        self.rng = np.random.default_rng(seed)
+        self._noise_rows = np.empty((0, 6))
+        self._noise_row = 0
+
+    def _next_noise(self):
+        """Six draws (force, then torque) per control period, taken from a block drawn at
+        once: the same numbers as one ``rng.normal(0, scale)`` per period (the generator
+        fills arrays element by element; tested), at a tenth of the per-call cost."""
+        if self._noise_row == len(self._noise_rows):
+            self._noise_rows = self.rng.standard_normal((_NOISE_BLOCK, 6)) * self._noise_scale
+            self._noise_row = 0
+        row = self._noise_rows[self._noise_row]
+        self._noise_row += 1
+        return row
 
     def close(self):
         self.adapter.close()

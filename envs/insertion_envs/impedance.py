@@ -8,7 +8,8 @@ module); a test holds the two versions equal to 1e-9 on random states.
 
 Solves use Cholesky factors: the mass matrix and the inverse task inertia are symmetric
 positive definite. Products are loops: numba's ``@`` needs SciPy's BLAS, a dependency
-these 7 x 7 products do not need.
+these 7 x 7 products do not need. Scratch arrays come from a workspace the controller
+allocates once: allocating them per call was half the kernel's time.
 """
 
 import numpy as np
@@ -40,35 +41,9 @@ def _rotation_log(r):
 
 
 @njit(cache=True)
-def _matmul(a, b):
-    n, k = a.shape
-    m = b.shape[1]
-    out = np.zeros((n, m))
-    for i in range(n):
-        for j in range(m):
-            s = 0.0
-            for t in range(k):
-                s += a[i, t] * b[t, j]
-            out[i, j] = s
-    return out
-
-
-@njit(cache=True)
-def _matvec(a, x):
-    n, k = a.shape
-    out = np.zeros(n)
-    for i in range(n):
-        s = 0.0
-        for t in range(k):
-            s += a[i, t] * x[t]
-        out[i] = s
-    return out
-
-
-@njit(cache=True)
-def _cholesky(a):
+def _cholesky_in_place(a, low):
+    """``low`` (n x n, overwritten) with low low^T = a; a symmetric positive definite."""
     n = a.shape[0]
-    low = np.zeros((n, n))
     for j in range(n):
         s = a[j, j]
         for k in range(j):
@@ -79,26 +54,25 @@ def _cholesky(a):
             for k in range(j):
                 s -= low[i, k] * low[j, k]
             low[i, j] = s / low[j, j]
-    return low
+        for i in range(j):
+            low[i, j] = 0.0
 
 
 @njit(cache=True)
-def _cholesky_solve(low, b):
-    """X with (low low^T) X = b, b an n x m matrix."""
-    n, m = b.shape
-    x = b.copy()
-    for c in range(m):
+def _cholesky_solve_rows(low, x):
+    """Overwrites each row b of ``x`` (m x n) with the solution of (low low^T) y = b."""
+    n = low.shape[0]
+    for c in range(x.shape[0]):
         for i in range(n):
-            s = x[i, c]
+            s = x[c, i]
             for k in range(i):
-                s -= low[i, k] * x[k, c]
-            x[i, c] = s / low[i, i]
+                s -= low[i, k] * x[c, k]
+            x[c, i] = s / low[i, i]
         for i in range(n - 1, -1, -1):
-            s = x[i, c]
+            s = x[c, i]
             for k in range(i + 1, n):
-                s -= low[k, i] * x[k, c]
-            x[i, c] = s / low[i, i]
-    return x
+                s -= low[k, i] * x[c, k]
+            x[c, i] = s / low[i, i]
 
 
 # Layout of the command vector (``pack_command``): what changes once per control period.
@@ -109,7 +83,7 @@ _USE_NULL, _KN, _ZETA_N, _POSTURE = 0, 1, 2, 3
 
 def pack_command(p_target, r_target, stiffness, damping_ratio):
     """One float vector for the kernel: fewer arguments, less of numba's per-call cost."""
-    return np.concatenate([p_target, np.ravel(r_target), stiffness, [damping_ratio]])
+    return np.concatenate((p_target, np.ravel(r_target), stiffness, (damping_ratio,)))
 
 
 def pack_posture(null_posture, null_stiffness, null_damping_ratio, torque_limits):
@@ -120,45 +94,107 @@ def pack_posture(null_posture, null_stiffness, null_damping_ratio, torque_limits
     return np.concatenate([[use, null_stiffness, null_damping_ratio], posture, torque_limits])
 
 
+def workspace(dof):
+    """The kernel's scratch memory for a robot of ``dof`` joints, allocated once."""
+    return np.empty(2 * 6 * dof + dof * dof + 3 * 36 + 9 + 2 * dof)
+
+
 @njit(cache=True)
-def impedance_torque(q, qd, mass, bias, p, r, jac, command, posture):
+def impedance_torque(q, qd, mass, bias, p, r, jac, command, posture, work):
     """Joint torques of the impedance law (errors and stiffness in the tool frame,
     damping from the task inertia, dynamically consistent null-space posture), clipped.
-    ``command`` and ``posture`` are ``pack_command`` and ``pack_posture``."""
+    ``command`` and ``posture`` are ``pack_command`` and ``pack_posture``; ``work`` is
+    ``workspace(dof)``, so the law allocates nothing but the torque it returns."""
     dof = q.shape[0]
-    p_target = command[_P:_R]
-    r_target = command[_R:_K].reshape((3, 3))
     stiffness = command[_K:_ZETA]
     damping_ratio = command[_ZETA]
     null_stiffness, null_damping_ratio = posture[_KN], posture[_ZETA_N]
     null_posture = posture[_POSTURE:_POSTURE + dof]
     torque_limits = posture[_POSTURE + dof:]
-    err_world = np.empty(6)
-    err_world[:3] = p_target - p
-    r_t = np.ascontiguousarray(r.T)
-    err_world[3:] = _rotation_log(_matmul(r_target, r_t))
+    # Scratch views: the tool-frame Jacobian, M^-1 J^T stored by rows (J M^-1), the
+    # Cholesky factors, the inverse task inertia and the task inertia.
+    o = 0
+    jac_tool = work[o:o + 6 * dof].reshape((6, dof))
+    o += 6 * dof
+    jac_m_inv = work[o:o + 6 * dof].reshape((6, dof))
+    o += 6 * dof
+    low = work[o:o + dof * dof].reshape((dof, dof))
+    o += dof * dof
+    inverse_inertia = work[o:o + 36].reshape((6, 6))
+    o += 36
+    low6 = work[o:o + 36].reshape((6, 6))
+    o += 36
+    task_inertia = work[o:o + 36].reshape((6, 6))
+    o += 36
+    r_err = work[o:o + 9].reshape((3, 3))
+    o += 9
+    tau0 = work[o:o + dof]
+    o += dof
+    jm_tau0 = work[o:o + dof]  # only its first six entries: (J M^-1) tau0
+    # Rotation error R_target R^T, and both errors in the tool frame (R^T e).
+    for i in range(3):
+        for j in range(3):
+            s = 0.0
+            for k in range(3):
+                s += command[_R + 3 * i + k] * r[j, k]
+            r_err[i, j] = s
+    w = _rotation_log(r_err)
     err_tool = np.empty(6)
-    err_tool[:3] = _matvec(r_t, err_world[:3])
-    err_tool[3:] = _matvec(r_t, err_world[3:])
-    jac_tool = np.empty((6, dof))
-    jac_tool[:3, :] = _matmul(r_t, jac[:3, :])
-    jac_tool[3:, :] = _matmul(r_t, jac[3:, :])
-    jac_tool_t = np.ascontiguousarray(jac_tool.T)
-    vel_tool = _matvec(jac_tool, qd)
-    m_inv_jt = _cholesky_solve(_cholesky(mass), jac_tool_t)
-    task_inertia = _cholesky_solve(_cholesky(_matmul(jac_tool, m_inv_jt)), np.eye(6))
+    for i in range(3):
+        err_tool[i] = r[0, i] * (command[_P] - p[0]) + r[1, i] * (command[_P + 1] - p[1]) + r[2, i] * (command[_P + 2] - p[2])
+        err_tool[3 + i] = r[0, i] * w[0] + r[1, i] * w[1] + r[2, i] * w[2]
+    for i in range(3):
+        for c in range(dof):
+            jac_tool[i, c] = r[0, i] * jac[0, c] + r[1, i] * jac[1, c] + r[2, i] * jac[2, c]
+            jac_tool[3 + i, c] = r[0, i] * jac[3, c] + r[1, i] * jac[4, c] + r[2, i] * jac[5, c]
+    # J M^-1 (rows solved against the mass matrix's factor) and the task inertia.
+    _cholesky_in_place(mass, low)
+    jac_m_inv[:, :] = jac_tool
+    _cholesky_solve_rows(low, jac_m_inv)
+    for i in range(6):
+        for j in range(6):
+            s = 0.0
+            for c in range(dof):
+                s += jac_tool[i, c] * jac_m_inv[j, c]
+            inverse_inertia[i, j] = s
+    _cholesky_in_place(inverse_inertia, low6)
+    for i in range(6):
+        for j in range(6):
+            task_inertia[i, j] = 1.0 if i == j else 0.0
+    _cholesky_solve_rows(low6, task_inertia)
     wrench = np.empty(6)
     for k in range(6):
+        v = 0.0
+        for c in range(dof):
+            v += jac_tool[k, c] * qd[c]
         d = 2.0 * damping_ratio * np.sqrt(stiffness[k] * max(task_inertia[k, k], 0.0))
-        wrench[k] = stiffness[k] * err_tool[k] - d * vel_tool[k]
-    tau = _matvec(jac_tool_t, wrench) + bias
+        wrench[k] = stiffness[k] * err_tool[k] - d * v
+    tau = np.empty(dof)
+    for c in range(dof):
+        s = bias[c]
+        for k in range(6):
+            s += jac_tool[k, c] * wrench[k]
+        tau[c] = s
     if posture[_USE_NULL] > 0.0:
-        tau0 = np.empty(dof)
         for i in range(dof):
             dn = 2.0 * null_damping_ratio * np.sqrt(null_stiffness * mass[i, i])
             tau0[i] = null_stiffness * (null_posture[i] - q[i]) - dn * qd[i]
-        moved = _matvec(task_inertia, _matvec(np.ascontiguousarray(m_inv_jt.T), tau0))
-        tau += tau0 - _matvec(jac_tool_t, moved)
+        # tau0 minus what it would do to the TCP: J^T Lambda (J M^-1) tau0.
+        for k in range(6):
+            s = 0.0
+            for c in range(dof):
+                s += jac_m_inv[k, c] * tau0[c]
+            jm_tau0[k] = s
+        for k in range(6):
+            s = 0.0
+            for j in range(6):
+                s += task_inertia[k, j] * jm_tau0[j]
+            wrench[k] = s
+        for c in range(dof):
+            s = tau0[c]
+            for k in range(6):
+                s -= jac_tool[k, c] * wrench[k]
+            tau[c] += s
     for i in range(dof):
         tau[i] = min(torque_limits[i], max(-torque_limits[i], tau[i]))
     return tau

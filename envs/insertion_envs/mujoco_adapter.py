@@ -112,6 +112,19 @@ class MujocoAdapter:
         # Rows 0-2 linear, 3-5 angular: mj_jacSite writes both halves in place.
         self._jac = np.zeros((6, m.nv))
         self._mass = np.zeros((m.nv, m.nv))
+        self._jac_rows = (self._jac[:3], self._jac[3:])
+        # The controller's inputs as views of MuJoCo's buffers, made once: MjData never
+        # moves its arrays (mj_resetData included), and making the views costs more per
+        # physics step than the law's arithmetic.
+        d = self.data
+        self._control_inputs = (
+            d.qpos[self.qadr], d.qvel, self._mass, d.qfrc_bias,
+            d.site_xpos[self.tcp], d.site_xmat[self.tcp].reshape(3, 3), self._jac,
+        )  # fmt: skip
+        self._qfrc_applied = d.qfrc_applied
+        self._warning_counts = d.warning.number  # a view: clearing it clears MuJoCo's
+        self._tcp_pos, self._tcp_mat = self._control_inputs[4], self._control_inputs[5]
+        self._flange_pos, self._flange_mat = d.site_xpos[self.flange], d.site_xmat[self.flange].reshape(3, 3)
 
     # --- state -----------------------------------------------------------------
     def q(self):
@@ -152,13 +165,13 @@ class MujocoAdapter:
         mujoco.mj_step1(self.model, self.data)
 
     def tcp_pose(self):
-        return self.data.site_xpos[self.tcp].copy(), self.data.site_xmat[self.tcp].reshape(3, 3).copy()
+        return self._tcp_pos.copy(), self._tcp_mat.copy()
 
     def flange_pose(self):
-        return self.data.site_xpos[self.flange].copy(), self.data.site_xmat[self.flange].reshape(3, 3).copy()
+        return self._flange_pos.copy(), self._flange_mat.copy()
 
     def tcp_jacobian(self):
-        mujoco.mj_jacSite(self.model, self.data, self._jac[:3], self._jac[3:], self.tcp)
+        mujoco.mj_jacSite(self.model, self.data, self._jac_rows[0], self._jac_rows[1], self.tcp)
         return self._jac.copy()
 
     def mass_matrix(self):
@@ -174,15 +187,14 @@ class MujocoAdapter:
         controller's hot path, without the accessors' copies."""
         m, d = self.model, self.data
         mujoco.mj_fullM(m, d, self._mass)
-        mujoco.mj_jacSite(m, d, self._jac[:3], self._jac[3:], self.tcp)
-        return (
-            d.qpos[self.qadr], d.qvel, self._mass, d.qfrc_bias,
-            d.site_xpos[self.tcp], d.site_xmat[self.tcp].reshape(3, 3), self._jac,
-        )  # fmt: skip
+        mujoco.mj_jacSite(m, d, self._jac_rows[0], self._jac_rows[1], self.tcp)
+        return self._control_inputs
 
     def apply_torque_and_step(self, tau):
-        self.data.qfrc_applied[:] = tau
+        """One physics step under ``tau``; whether the peg touches the block after it."""
+        self._qfrc_applied[:] = tau
         mujoco.mj_step2(self.model, self.data)
+        return self.data.ncon > 0
 
     def raw_steps(self, tau, n):
         """``n`` engine steps holding torques ``tau``, nothing else (harness bench)."""
@@ -222,13 +234,11 @@ class MujocoAdapter:
 
     def warnings(self):
         """Names of the MuJoCo warnings raised since the last call (then cleared)."""
-        counts = self.data.warning.number
+        counts = self._warning_counts
         if not counts.any():
             return []
-        found = []
-        for i in np.flatnonzero(counts):
-            found.append(f"{mujoco.mjtWarning(int(i)).name} (x{counts[i]})")
-            self.data.warning[int(i)].number = 0
+        found = [f"{mujoco.mjtWarning(int(i)).name} (x{counts[i]})" for i in np.flatnonzero(counts)]
+        counts[:] = 0
         return found
 
     def close(self):

@@ -261,6 +261,7 @@ class PybulletAdapter:
         return self._q, self._qd, self.mass_matrix(), self.bias_forces(), p, r, self.tcp_jacobian()
 
     def apply_torque_and_step(self, tau):
+        """One physics step under ``tau``; whether the peg touches the block after it."""
         c = self.client
         pybullet.setJointMotorControlArray(
             self.body, self.joints, pybullet.TORQUE_CONTROL, forces=[float(t) for t in tau], physicsClientId=c
@@ -271,14 +272,20 @@ class PybulletAdapter:
         # them, so every contact of the robot is a peg/hole contact: one call for all.
         self._contacts = pybullet.getContactPoints(bodyA=self.body, physicsClientId=c)
         self._read_joints()
+        return len(self._contacts) > 0
 
     def raw_steps(self, tau, n):
-        """``n`` engine steps holding torques ``tau``, nothing else (harness bench)."""
+        """``n`` engine steps holding torques ``tau``, nothing else (harness bench).
+
+        Bullet clears a torque command after each step, so holding one is a call per step
+        (without it the arm fell away from the block, and the face-contact state measured
+        free fall: 11,000 steps/s)."""
         c = self.client
-        pybullet.setJointMotorControlArray(
-            self.body, self.joints, pybullet.TORQUE_CONTROL, forces=[float(t) for t in tau], physicsClientId=c
-        )
+        forces = [float(t) for t in tau]
         for _ in range(n):
+            pybullet.setJointMotorControlArray(
+                self.body, self.joints, pybullet.TORQUE_CONTROL, forces=forces, physicsClientId=c
+            )
             pybullet.stepSimulation(physicsClientId=c)
 
     # --- contact ----------------------------------------------------------------

@@ -6,26 +6,27 @@ import numpy as np
 
 
 def quat_to_mat(q):
-    # Python floats, not numpy: this runs on every control period.
+    # Python floats and one flat array: this runs on every control period.
     w, x, y, z = (float(v) for v in q)
     return np.array(
         [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
+            1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
+            2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+            2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
+        ]  # fmt: skip
+    ).reshape(3, 3)
 
 
 def mat_to_quat(r):
     """Unit quaternion (w first, w >= 0) of a rotation matrix, as a list of floats."""
-    r = r.tolist()
-    t = r[0][0] + r[1][1] + r[2][2]
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = np.ravel(r).tolist()
+    t = r00 + r11 + r22
     if t > 0:
         s = math.sqrt(t + 1.0) * 2
-        q = [0.25 * s, (r[2][1] - r[1][2]) / s, (r[0][2] - r[2][0]) / s, (r[1][0] - r[0][1]) / s]
+        q = [0.25 * s, (r21 - r12) / s, (r02 - r20) / s, (r10 - r01) / s]
     else:
-        diag = [r[0][0], r[1][1], r[2][2]]
+        r = ((r00, r01, r02), (r10, r11, r12), (r20, r21, r22))
+        diag = [r00, r11, r22]
         i = diag.index(max(diag))
         j, k = (i + 1) % 3, (i + 2) % 3
         s = math.sqrt(1.0 + r[i][i] - r[j][j] - r[k][k]) * 2
@@ -34,9 +35,10 @@ def mat_to_quat(r):
         q[i + 1] = 0.25 * s
         q[j + 1] = (r[j][i] + r[i][j]) / s
         q[k + 1] = (r[k][i] + r[i][k]) / s
-    norm = math.sqrt(sum(v * v for v in q))
-    sign = 1.0 if q[0] >= 0 else -1.0
-    return [sign * v / norm for v in q]
+    w, x, y, z = q
+    norm = math.sqrt(w * w + x * x + y * y + z * z)
+    sign = 1.0 if w >= 0 else -1.0
+    return [sign * w / norm, sign * x / norm, sign * y / norm, sign * z / norm]
 
 
 def rotation_log(r):
@@ -58,14 +60,16 @@ def rotation_log(r):
 
 def pose_to_pos_mat(pose):
     try:
-        values = [float(v) for v in pose]
+        x, y, z, qw, qx, qy, qz = (float(v) for v in pose)
     except (TypeError, ValueError):
-        values = []
-    if len(values) != 7 or not all(math.isfinite(v) for v in values):
+        raise ValueError(f"a pose is [x, y, z, qw, qx, qy, qz], got {list(pose)}") from None
+    norm2 = qw * qw + qx * qx + qy * qy + qz * qz
+    # One sum carries any NaN or infinity; a zero quaternion is no rotation.
+    if not math.isfinite(x + y + z + norm2) or norm2 == 0.0:
         raise ValueError(f"a pose is [x, y, z, qw, qx, qy, qz], got {list(pose)}")
-    norm = math.sqrt(sum(v * v for v in values[3:]))
-    return np.array(values[:3]), quat_to_mat([v / norm for v in values[3:]])
+    norm = math.sqrt(norm2)
+    return np.array([x, y, z]), quat_to_mat([qw / norm, qx / norm, qy / norm, qz / norm])
 
 
 def pos_mat_to_pose(p, r):
-    return [float(v) for v in p] + mat_to_quat(r)
+    return np.asarray(p, dtype=float).tolist() + mat_to_quat(r)

@@ -1,5 +1,6 @@
 """``harness bench``'s measurements, on the square test scene for every backend."""
 
+import numpy as np
 import pytest
 
 from insertion_envs import BACKENDS, bench, make_env
@@ -36,3 +37,23 @@ def test_walls_clip_the_tilt_in_the_hole_on_both_sides(backend):
     print(backend, gain, lag_ms, low, high, peak)
     assert -2.0 < low < -0.8 and 0.8 < high < 2.0, (low, high)
     assert peak > 2.0, peak  # pressed on the walls: the contact threshold is 2 N
+
+
+def test_the_engine_alone_stays_in_each_canonical_state(backend):
+    """The bench's raw steps hold the controller's last torques; the state they measure
+    must be the one named (Bullet drops a torque command after each step: held once,
+    the arm fell off the block face and the 'face contact' rate was free fall's)."""
+    env = make_env(square_scene(backend))
+    stiffness = [1000.0, 1000.0, 1000.0, 30.0, 30.0, 30.0]
+    for name, start, target in bench.canonical_states(0.015, 0.0101):
+        env.reset(0, bench.HOLE, start)
+        for _ in range(100):
+            state = env.step("cartesian_impedance", target, stiffness, 1.0, 0.004)
+        tip = np.array(state["peg_pose"][:3])
+        contacts = env.adapter.contact_count()
+        env.adapter.prepare()
+        env.adapter.raw_steps(np.asarray(env.controller.torque()), 400)
+        env.adapter.prepare()
+        drift = np.linalg.norm(env.adapter.tcp_pose()[0] - tip)
+        assert drift < 0.5e-3, (name, drift)
+        assert (env.adapter.contact_count() > 0) == (contacts > 0), name

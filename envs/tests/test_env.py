@@ -90,6 +90,23 @@ def test_same_seed_same_trajectory_with_noise(backend):
     assert trajectory(43) != first, "another seed draws other sensor noise"
 
 
+def test_the_sensor_noise_is_one_normal_draw_per_period_from_the_seed():
+    """The noise comes in blocks; a block must hold the numbers that one
+    ``normal(0, scale)`` call per control period would have drawn, also across a block's
+    end and after a reset."""
+    config = square_scene("mujoco")
+    config["sensor"]["force_noise_std"] = 0.5
+    config["sensor"]["torque_noise_std"] = 0.02
+    env = make_env(config)
+    scale = np.array([0.5] * 3 + [0.02] * 3)
+    for seed in (7, 8):
+        env.reset(seed, HOLE, above_hole(0.02))
+        expected = np.random.default_rng(seed)
+        expected.normal(0.0, scale)  # the reset's own state took the first draw
+        for period in range(600):  # more than two blocks
+            assert np.array_equal(env._next_noise(), expected.normal(0.0, scale)), period
+
+
 def test_runaway_penetration_is_reported_as_unstable(backend):
     config = square_scene(backend)
     config["physics"]["max_penetration"] = 1e-9
