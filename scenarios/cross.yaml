@@ -17,3 +17,10 @@ success:
   time_limit_s: 120
   jam_force_n: 60
 policies: [direct, manifold]
+# Used when projection.kind is mlp: the cross's 0.1 mm clearance wants training inputs
+# nearer the manifold than the default +-0.5 mm, and twice the epochs to fit them
+# (seed 2, 30 draws: translation MAE 0.108 -> 0.020 mm; docs/results.md).
+projection:
+  mlp:
+    offset_mm: 0.25
+    epochs: 30

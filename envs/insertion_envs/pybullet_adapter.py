@@ -221,7 +221,8 @@ class PybulletAdapter:
 
     # --- kinematics and dynamics at the current state ---------------------------
     def prepare(self):
-        self._read_joints()
+        """Nothing to do: every change of state (a step, a reset, a kinematic state)
+        reads the joints back, and PyBullet computes the rest on request."""
 
     def _link_pose(self, link):
         s = pybullet.getLinkState(self.body, link, computeForwardKinematics=True, physicsClientId=self.client)

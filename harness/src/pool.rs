@@ -52,8 +52,15 @@ fn spawn(
     let mut command = Command::new(exe);
     // One BLAS thread per worker: numpy's small solves gain nothing from threads, and N
     // workers each starting one per core oversubscribe the machine (measured, gear,
-    // 8 trials on 2 cores: -j 2 / -j 1 went from 1.52 to 1.80).
-    for var in ["OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"] {
+    // 8 trials on 2 cores: -j 2 / -j 1 went from 1.52 to 1.80). The same for rayon, which
+    // candle's matrix products use: a product split over two threads waits for the one
+    // the other worker's physics holds off its core.
+    for var in [
+        "OPENBLAS_NUM_THREADS",
+        "OMP_NUM_THREADS",
+        "MKL_NUM_THREADS",
+        "RAYON_NUM_THREADS",
+    ] {
         if std::env::var_os(var).is_none() {
             command.env(var, "1");
         }

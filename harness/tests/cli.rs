@@ -1212,7 +1212,13 @@ fn bench_prints_every_figure_as_a_ratio() {
             );
         }
     }
-    for row in ["kd-tree (2000 poses)", "mlp 4 x 256"] {
+    for row in [
+        "kd-tree (2000 poses), mean",
+        "mlp 4 x 256, mean",
+        "kd-tree (2000 poses), point-to-plane",
+        "mlp 4 x 256, point-to-plane",
+        "exact, point-to-plane",
+    ] {
         let [project, every_iteration, stopped, iterations] = numbers(row)[..] else {
             panic!(
                 "{row}: projection, registration (all iterations, stopped) and the stopped one's iterations wanted:\n{out}"

@@ -387,26 +387,32 @@ fn projections(ctx: &Ctx, scenario: &Scenario, part: &policies::part::Part) -> R
     };
     let exact = ExactProjection::new(part);
     outln!(
-        "{:<24} {:>14} {:>24} {:>30}",
-        "projection",
+        "{:<38} {:>14} {:>24} {:>30}",
+        "projection, solver",
         "100 poses, ms",
         format!("register x {} iters, ms", mean.iterations),
         "register, convergence stop, ms"
     );
+    // Each sampled projection with the paper's solver and with the default one (the
+    // policy's, point-to-plane), so the table shows what a trial pays.
+    let kd_name = format!("kd-tree ({} poses)", poses.len());
+    let mlp_name = format!(
+        "mlp {} x {}",
+        scenario.projection.mlp.hidden_layers, scenario.projection.mlp.width
+    );
     let mut times = Vec::new();
     for (name, projection, params) in [
+        (format!("{kd_name}, mean"), &kd as &dyn Projection, &mean),
+        (format!("{mlp_name}, mean"), &mlp as &dyn Projection, &mean),
         (
-            format!("kd-tree ({} poses)", poses.len()),
+            format!("{kd_name}, point-to-plane"),
             &kd as &dyn Projection,
-            &mean,
+            &point_to_plane,
         ),
         (
-            format!(
-                "mlp {} x {}",
-                scenario.projection.mlp.hidden_layers, scenario.projection.mlp.width
-            ),
+            format!("{mlp_name}, point-to-plane"),
             &mlp as &dyn Projection,
-            &mean,
+            &point_to_plane,
         ),
         (
             "exact, point-to-plane".to_owned(),
@@ -432,16 +438,17 @@ fn projections(ctx: &Ctx, scenario: &Scenario, part: &policies::part::Part) -> R
         let (all, _) = register_ms(&every(params))?;
         let (stopped, iterations) = register_ms(params)?;
         outln!(
-            "{name:<24} {project:>14.3} {all:>24.1} {:>30}",
+            "{name:<38} {project:>14.3} {all:>24.1} {:>30}",
             format!("{stopped:.1} ({iterations} iters)")
         );
         times.push((project, all));
     }
     outln!(
-        "ratio mlp / kd-tree: projection {:.2}, registration {:.2} (100 observations, {} \
-         iterations each)",
+        "ratio mlp / kd-tree: projection {:.2}, registration {:.2} with the mean, {:.2} \
+         point-to-plane (100 observations, {} iterations each)",
         times[1].0 / times[0].0,
         times[1].1 / times[0].1,
+        times[3].1 / times[2].1,
         mean.iterations
     );
     Ok(())
