@@ -278,3 +278,19 @@ def test_joint_friction_holds_a_joint_against_a_smaller_torque(backend):
     assert np.max(held) < 1e-4, held
     assert turned(1.0, 1.5)[6] > 0.05
     assert turned(0.0, 1.0)[6] > 0.05
+
+
+def test_a_step_says_whether_it_ended_in_contact(backend):
+    """``apply_torque_and_step``'s answer is the env's contact test per physics step: it
+    must be the adapter's own contact state after that step, free and pressed alike."""
+    env = make_env(square_scene(backend))
+    a = env.adapter
+    env.reset(0, HOLE, above_hole(0.003, dx=0.025))
+    env.controller.set_command("cartesian_impedance", above_hole(-0.01, dx=0.025), SOFT, 1.0)
+    answers = []
+    for _ in range(400):  # 3 mm above the block's top face, then pressed onto it
+        a.prepare()
+        touching = a.apply_torque_and_step(env.controller.torque())
+        assert touching == a.in_contact() == (a.contact_count() > 0)
+        answers.append(touching)
+    assert not answers[0] and answers[-1], "the peg should start free and end on the face"
