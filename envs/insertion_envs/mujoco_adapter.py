@@ -117,14 +117,13 @@ class MujocoAdapter:
         # moves its arrays (mj_resetData included), and making the views costs more per
         # physics step than the law's arithmetic.
         d = self.data
+        self._tcp_pos, self._tcp_mat = d.site_xpos[self.tcp], d.site_xmat[self.tcp].reshape(3, 3)
+        self._flange_pos, self._flange_mat = d.site_xpos[self.flange], d.site_xmat[self.flange].reshape(3, 3)
         self._control_inputs = (
-            d.qpos[self.qadr], d.qvel, self._mass, d.qfrc_bias,
-            d.site_xpos[self.tcp], d.site_xmat[self.tcp].reshape(3, 3), self._jac,
+            d.qpos[self.qadr], d.qvel, self._mass, d.qfrc_bias, self._tcp_pos, self._tcp_mat, self._jac,
         )  # fmt: skip
         self._qfrc_applied = d.qfrc_applied
         self._warning_counts = d.warning.number  # a view: clearing it clears MuJoCo's
-        self._tcp_pos, self._tcp_mat = self._control_inputs[4], self._control_inputs[5]
-        self._flange_pos, self._flange_mat = d.site_xpos[self.flange], d.site_xmat[self.flange].reshape(3, 3)
 
     # --- state -----------------------------------------------------------------
     def q(self):

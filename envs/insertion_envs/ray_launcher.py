@@ -73,7 +73,8 @@ def main(argv=None):
     scenario = os.path.abspath(os.path.join(args.run_dir, "scenario.yaml"))
     env = {k: v for k, v in os.environ.items() if k not in ("HARNESS_PYTHON", "VIRTUAL_ENV")}
     # A task holds one CPU: one thread for BLAS and for rayon (candle's matrix products),
-    # as the harness's own workers have, or a node's shards oversubscribe its cores.
+    # as the harness's own workers have (harness/src/pool.rs, the same list), or a node's
+    # shards oversubscribe its cores.
     for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "RAYON_NUM_THREADS"):
         env.setdefault(var, "1")
     task = ray.remote(num_cpus=1, max_retries=0)(run_shard)

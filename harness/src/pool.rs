@@ -54,7 +54,8 @@ fn spawn(
     // workers each starting one per core oversubscribe the machine (measured, gear,
     // 8 trials on 2 cores: -j 2 / -j 1 went from 1.52 to 1.80). The same for rayon, which
     // candle's matrix products use: a product split over two threads waits for the one
-    // the other worker's physics holds off its core.
+    // the other worker's physics holds off its core. (envs/insertion_envs/ray_launcher.py
+    // sets the same list for its tasks.)
     for var in [
         "OPENBLAS_NUM_THREADS",
         "OMP_NUM_THREADS",
