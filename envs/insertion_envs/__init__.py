@@ -5,7 +5,6 @@ from a scene config (a dict the harness fills from the scenario file).
 """
 
 from . import scene
-from .env import Env
 from .errors import ConfigError, SimulatorUnstable
 from .scene import require
 
@@ -14,6 +13,8 @@ BACKENDS = ("mujoco", "pybullet")
 
 def make_env(config):
     """The env for ``config``, checked against the harness's scene schema first."""
+    from .env import Env  # imported here: numba's import alone takes a second
+
     scene.check(config)
     backend = require(config, "backend")
     if backend == "mujoco":
@@ -33,6 +34,16 @@ def versions():
     from importlib.metadata import version
 
     return {name: version(name) for name in ("mujoco", "pybullet", "numpy")}
+
+
+def __getattr__(name):
+    # ``insertion_envs.Env`` without importing the env (and numba) with the package: a
+    # run with workers asks the package for ``versions`` only, before they start.
+    if name == "Env":
+        from .env import Env
+
+        return Env
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 __all__ = ["ConfigError", "Env", "SimulatorUnstable", "make_env", "versions", "BACKENDS"]

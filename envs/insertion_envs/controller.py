@@ -15,8 +15,8 @@ The impedance law runs as a compiled kernel (:mod:`insertion_envs.impedance`);
 import numpy as np
 
 from .errors import ConfigError
-from .impedance import impedance_torque, pack_command, pack_posture, workspace
-from .transforms import pose_to_pos_mat, rotation_log
+from .impedance import _K, _P, _R, impedance_torque, pack_pose_command, pack_posture, workspace
+from .transforms import rotation_log
 
 JOINT_POSITION = "joint_position"
 CARTESIAN_IMPEDANCE = "cartesian_impedance"
@@ -45,14 +45,24 @@ class Controller:
             if self.q_target.shape != (self.adapter.dof,):
                 raise ConfigError(f"command.target: joint_position needs {self.adapter.dof} angles")
         else:
-            self.p_target, self.r_target = pose_to_pos_mat(target)
             given = list(stiffness)
             if given != self._stiffness_given:  # checked once while it stays the same
                 checked = np.array(given, dtype=float)
                 if checked.shape != (6,) or not checked.min() >= 0:  # NaN fails too
                     raise ConfigError("command.stiffness: six non-negative values (N/m x3, N m/rad x3)")
                 self.stiffness, self._stiffness_given = checked, given
-            self._command = pack_command(self.p_target, self.r_target, self.stiffness, self.damping_ratio)
+                self._stiffness_floats = checked.tolist()
+            self._command = pack_pose_command(target, self._stiffness_floats, self.damping_ratio)
+
+    @property
+    def p_target(self):
+        """The Cartesian target's position (base frame, m), from the packed command."""
+        return self._command[_P:_R].copy()
+
+    @property
+    def r_target(self):
+        """The Cartesian target's rotation matrix, from the packed command."""
+        return self._command[_R:_K].reshape(3, 3).copy()
 
     @property
     def null_posture(self):
@@ -64,6 +74,13 @@ class Controller:
         self._posture = pack_posture(
             self._null_posture, self.null_stiffness, self.null_damping_ratio, self.torque_limits
         )
+
+    def law_inputs(self):
+        """``(command, posture, workspace)`` of the impedance law, for an adapter that runs
+        the law inside its own step loop; None in joint-position mode."""
+        if self.mode != CARTESIAN_IMPEDANCE:
+            return None
+        return self._command, self._posture, self._workspace
 
     def torque(self):
         a = self.adapter

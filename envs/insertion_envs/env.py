@@ -27,7 +27,8 @@ from . import robot
 from .controller import Controller
 from .errors import ConfigError, SimulatorUnstable
 from .scene import require
-from .transforms import pos_mat_to_pose, pose_to_pos_mat, rotation_log
+from .state import pack_state, state_buffer
+from .transforms import pose_to_pos_mat, rotation_log
 
 
 # Control periods of sensor noise drawn at once.
@@ -58,6 +59,11 @@ class Env:
         # and the next step's first ``prepare`` would only repeat it (in contact that is
         # most of a physics step's cost).
         self._prepared = False
+        # The adapter's compiled step loop, where it has one (MuJoCo); False runs the
+        # per-step path (tests compare the two).
+        self._compiled_steps = hasattr(adapter, "steps_under_law")
+        self._state_vector = state_buffer(adapter.dof)
+        self._finite = True
 
     def reset(self, seed, hole_pose, peg_pose):
         """Places the hole block at ``hole_pose`` and the robot so that the peg tip is at
@@ -111,7 +117,21 @@ class Env:
         # Bound once: in free motion the loop's own lookups are a fifth of a step.
         prepare, torque, apply_and_step = a.prepare, self.controller.torque, a.apply_torque_and_step
         skip_prepare = self._prepared
-        for _ in range(steps):
+        law = self.controller.law_inputs() if self._compiled_steps else None
+        if law is not None:
+            # The engine and the law in one compiled loop (MuJoCo), back here after a
+            # step that ends in contact: the same steps, one call across the binding.
+            done = 0
+            while done < steps:
+                done += a.steps_under_law(*law, steps - done, skip_prepare)
+                skip_prepare = False
+                if a.in_contact():
+                    penetration = max(penetration, a.penetration())
+                    wrench_sum += a.contact_wrench()
+            steps_left = 0
+        else:
+            steps_left = steps
+        for _ in range(steps_left):
             if skip_prepare:
                 skip_prepare = False
             else:
@@ -122,18 +142,18 @@ class Env:
         self._prepared = False
         self.physics_steps += steps
         state = self._state(penetration, wrench_sum / steps)
-        self._check(penetration, state["q"])
+        self._check(penetration)
         # Wall time inside the engine and control law, so the harness can tell what the
         # call across the boundary itself costs (harness bench).
         state["step_wall_s"] = time.perf_counter() - started
         return state
 
-    def _check(self, penetration, q):
-        """After the state is read (``q``, a list): MuJoCo's own checks of the step ran
-        in that read's ``prepare``, so its warnings are this period's."""
+    def _check(self, penetration):
+        """After the state is read (``_state``, which also tells whether the joint state
+        is finite): MuJoCo's own checks of the step ran in that read's ``prepare``, so its
+        warnings are this period's."""
         a = self.adapter
-        # One sum carries any NaN or infinity of either vector.
-        if not math.isfinite(sum(q) + float(a.qd().sum())):
+        if not self._finite:
             raise SimulatorUnstable(f"state became NaN/inf at t={a.time():.4f} s")
         if penetration > self.max_penetration:
             raise SimulatorUnstable(
@@ -149,11 +169,19 @@ class Env:
         a.prepare()  # poses at the state reached, not at the start of the last step
         self._prepared = True
         noisy = (wrench + self._next_noise() if self._noisy else wrench).tolist()
+        if hasattr(a, "state_views"):  # MuJoCo: its buffers, no copies
+            arrays = a.state_views()
+        else:
+            (flange_p, flange_r), (peg_p, peg_r) = a.flange_pose(), a.tcp_pose()
+            arrays = (a.q(), a.qd(), flange_p, flange_r, peg_p, peg_r)
+        # One sum carries any NaN or infinity of either joint vector.
+        self._finite = pack_state(*arrays, self._state_vector)
+        values, n = self._state_vector.tolist(), a.dof
         return {
             "time": a.time(),
-            "q": a.q().tolist(),
-            "flange_pose": pos_mat_to_pose(*a.flange_pose()),
-            "peg_pose": pos_mat_to_pose(*a.tcp_pose()),
+            "q": values[:n],
+            "flange_pose": values[n:n + 7],
+            "peg_pose": values[n + 7:],
             "wrench": noisy,
             "contact": math.hypot(*noisy[:3]) > self.contact_threshold,
             "penetration": float(penetration),

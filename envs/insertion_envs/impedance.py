@@ -15,6 +15,8 @@ allocates once: allocating them per call was half the kernel's time.
 import numpy as np
 from numba import njit
 
+from .transforms import quat_rows, unit_pose
+
 
 @njit(cache=True)
 def _rotation_log(r):
@@ -84,6 +86,15 @@ _USE_NULL, _KN, _ZETA_N, _POSTURE = 0, 1, 2, 3
 def pack_command(p_target, r_target, stiffness, damping_ratio):
     """One float vector for the kernel: fewer arguments, less of numba's per-call cost."""
     return np.concatenate((p_target, np.ravel(r_target), stiffness, (damping_ratio,)))
+
+
+def pack_pose_command(pose, stiffness, damping_ratio):
+    """:func:`pack_command` of a target pose ``[x, y, z, qw, qx, qy, qz]`` (checked as
+    :func:`~insertion_envs.transforms.pose_to_pos_mat` checks it) and ``stiffness`` (six
+    floats), built from Python floats in one array: the same numbers, at a third of the
+    cost of the matrix and the concatenation (it runs every control period)."""
+    x, y, z, qw, qx, qy, qz = unit_pose(pose)
+    return np.array([x, y, z, *quat_rows(qw, qx, qy, qz), *stiffness, damping_ratio])
 
 
 def pack_posture(null_posture, null_stiffness, null_damping_ratio, torque_limits):

@@ -12,10 +12,12 @@ Physics choices for sub-millimetre clearance (values come from the scenario's
   begins exactly at touch.
 """
 
+import ctypes
+
 import mujoco
 import numpy as np
 
-from . import robot
+from . import fused, robot
 from .impedance import spatial_to_flange_wrench
 from .scene import require
 from .errors import ConfigError
@@ -28,6 +30,20 @@ def _choice(table, value, field):
     if value not in table:
         raise ConfigError(f"{field}: {value!r} is not one of {', '.join(table)}")
     return table[value]
+
+
+def _contact_count_view(data):
+    """A one-element int32 view of ``mjData.ncon``, for the compiled loop. The bindings
+    give ``ncon`` by value only; in mjData it follows the timer statistics directly
+    (mjdata.h, MuJoCo 4.0, pinned), and it is checked here against the counts after it
+    (``ne, nf, nl, nefc, nJ``) and after every compiled loop against ``data.ncon``."""
+    timer = data.timer.duration
+    address = timer.ctypes.data + timer.strides[0] * len(timer)
+    counts = np.ctypeslib.as_array((ctypes.c_int32 * 6).from_address(address))
+    expected = [data.ncon, data.ne, data.nf, data.nl, data.nefc, data.nJ]
+    if counts.tolist() != expected:
+        raise RuntimeError(f"mjData's layout is not MuJoCo 4.0's: counts {counts.tolist()}, expected {expected}")
+    return counts[:1]
 
 
 class MujocoAdapter:
@@ -122,10 +138,36 @@ class MujocoAdapter:
         self._control_inputs = (
             d.qpos[self.qadr], d.qvel, self._mass, d.qfrc_bias, self._tcp_pos, self._tcp_mat, self._jac,
         )  # fmt: skip
+        self._wrench_views = (d.cfrc_ext[self.peg_body], d.subtree_com[self.peg_root], self._flange_pos)
+        self._state_views = (d.qpos[self.qadr], d.qvel, self._flange_pos, self._flange_mat, self._tcp_pos, self._tcp_mat)
         self._qfrc_applied = d.qfrc_applied
         self._warning_counts = d.warning.number  # a view: clearing it clears MuJoCo's
+        # The compiled loop's fixed arguments: MuJoCo's functions, model, data, the TCP
+        # site, the contact count's view, the applied forces, the law's inputs.
+        self._fused_args = (
+            fused.mujoco_functions(), m._address, d._address, self.tcp, _contact_count_view(d),
+            self._qfrc_applied, *self._control_inputs,
+        )  # fmt: skip
+
+    # --- the control law at physics rate, compiled with the step ----------------
+    def steps_under_law(self, command, posture, work, steps, prepared):
+        """Up to ``steps`` physics steps under the impedance law (``command``, ``posture``
+        and ``work`` as :func:`insertion_envs.impedance.impedance_torque` takes them), in
+        one compiled loop; returns how many it took: fewer only when a step ended in
+        contact (the env reads that step's contact, then calls again). ``prepared``:
+        ``prepare`` has run at the current state."""
+        taken = fused.steps_until_contact(*self._fused_args, command, posture, work, steps, prepared)
+        ncon = self._fused_args[4][0]
+        if ncon != self.data.ncon:  # the view is where _contact_count_view said
+            raise RuntimeError(f"MuJoCo's contact count read {ncon}, the bindings say {self.data.ncon}")
+        return taken
 
     # --- state -----------------------------------------------------------------
+    def state_views(self):
+        """``q, qd``, flange position and rotation, TCP position and rotation: views of
+        MuJoCo's buffers for the env's per-period state (read them before the next step)."""
+        return self._state_views
+
     def q(self):
         return self.data.qpos[self.qadr].copy()
 
@@ -212,7 +254,7 @@ class MujocoAdapter:
         n = self.data.ncon
         if n == 0:
             return 0.0
-        return max(0.0, -float(np.min(self.data.contact.dist[:n])))
+        return max(0.0, -fused.smallest(self.data.contact.dist, n))
 
     def contact_wrench(self):
         """Force and torque that the hole exerts on the peg: world frame, torque about the
@@ -227,14 +269,12 @@ class MujocoAdapter:
             return np.zeros(6)
         mujoco.mj_rnePostConstraint(self.model, d)
         # cfrc_ext is a spatial force about the subtree centre of mass of the robot's root.
-        return spatial_to_flange_wrench(
-            d.cfrc_ext[self.peg_body], d.subtree_com[self.peg_root], d.site_xpos[self.flange]
-        )
+        return spatial_to_flange_wrench(*self._wrench_views)
 
     def warnings(self):
         """Names of the MuJoCo warnings raised since the last call (then cleared)."""
         counts = self._warning_counts
-        if not counts.any():
+        if not fused.any_nonzero(counts):  # numpy's any() costs as much as a step's law
             return []
         found = [f"{mujoco.mjtWarning(int(i)).name} (x{counts[i]})" for i in np.flatnonzero(counts)]
         counts[:] = 0

@@ -5,16 +5,19 @@ import math
 import numpy as np
 
 
+def quat_rows(w, x, y, z):
+    """The rotation matrix of the unit quaternion (w, x, y, z), row by row, as 9 floats."""
+    return [
+        1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
+        2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+        2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
+    ]  # fmt: skip
+
+
 def quat_to_mat(q):
     # Python floats and one flat array: this runs on every control period.
     w, x, y, z = (float(v) for v in q)
-    return np.array(
-        [
-            1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
-            2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
-            2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
-        ]  # fmt: skip
-    ).reshape(3, 3)
+    return np.array(quat_rows(w, x, y, z)).reshape(3, 3)
 
 
 def mat_to_quat(r):
@@ -58,7 +61,9 @@ def rotation_log(r):
     return w * (angle / (2.0 * np.sin(angle)))
 
 
-def pose_to_pos_mat(pose):
+def unit_pose(pose):
+    """``[x, y, z, qw, qx, qy, qz]`` checked (finite, a non-zero quaternion) as floats,
+    the quaternion normalised."""
     try:
         x, y, z, qw, qx, qy, qz = (float(v) for v in pose)
     except (TypeError, ValueError):
@@ -68,7 +73,12 @@ def pose_to_pos_mat(pose):
     if not math.isfinite(x + y + z + norm2) or norm2 == 0.0:
         raise ValueError(f"a pose is [x, y, z, qw, qx, qy, qz], got {list(pose)}")
     norm = math.sqrt(norm2)
-    return np.array([x, y, z]), quat_to_mat([qw / norm, qx / norm, qy / norm, qz / norm])
+    return x, y, z, qw / norm, qx / norm, qy / norm, qz / norm
+
+
+def pose_to_pos_mat(pose):
+    x, y, z, qw, qx, qy, qz = unit_pose(pose)
+    return np.array([x, y, z]), quat_to_mat([qw, qx, qy, qz])
 
 
 def pos_mat_to_pose(p, r):

@@ -294,3 +294,28 @@ def test_a_step_says_whether_it_ended_in_contact(backend):
         assert touching == a.in_contact() == (a.contact_count() > 0)
         answers.append(touching)
     assert not answers[0] and answers[-1], "the peg should start free and end on the face"
+
+
+def test_the_compiled_step_loop_gives_the_per_step_path_to_the_bit():
+    """MuJoCo's compiled loop (engine and law in one call per period, back to Python at
+    each contact) runs the same functions in the same order as the per-step path: the
+    same states, wrenches and penetrations, bit for bit, free, on the face and in the
+    hole; and its view of MuJoCo's contact count agrees with the bindings'."""
+    runs = []
+    for compiled in (True, False):
+        env = make_env(square_scene("mujoco"))
+        env._compiled_steps = compiled
+        state = env.reset(3, HOLE, above_hole(0.004, dx=0.0004))
+        states = []
+        for i in range(1000):  # pressed on the mouth's rim, then into the hole and on its floor
+            target = above_hole(max(0.004 - 2e-5 * i, -0.017), dx=0.0004 if i < 350 else 0.0)
+            state = env.step("cartesian_impedance", target, SOFT, 1.0, 0.004)
+            states.append(state)
+            assert env.adapter._fused_args[4][0] == env.adapter.data.ncon
+        runs.append(states)
+    compiled, per_step = runs
+    touching = sum(np.linalg.norm(s["wrench"][:3]) > 1.0 for s in per_step)
+    assert touching > 100, f"the path should spend time in contact ({touching} periods)"
+    for a, b in zip(compiled, per_step):
+        for key in ("q", "peg_pose", "wrench", "penetration", "physics_steps"):
+            assert a[key] == b[key], (key, a["time"])

@@ -108,7 +108,7 @@ pub fn scene_config(scenario: &Scenario, part: &Part) -> SceneConfig {
         peg_length_m: part.spec.peg_length_mm * 1e-3,
         peg_density: ph.peg_density,
         physics: ScenePhysics {
-            timestep: ph.timestep_s,
+            timestep: scenario.engine_timestep_s(),
             solref_timeconst: ph.solref_timeconst_s,
             solref_dampratio: ph.solref_dampratio,
             solimp: ph.solimp,

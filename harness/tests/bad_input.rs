@@ -342,8 +342,15 @@ fn scenario_cases() -> Vec<(&'static str, String, &'static str)> {
         ),
         (
             "PyBullet step too coarse",
-            "name: t\nbackend: pybullet\npart: {kind: cross, clearance_mm: 0.1}\n".into(),
-            "physics.timestep_s",
+            "name: t\nbackend: pybullet\npart: {kind: cross, clearance_mm: 0.1}\n\
+             pybullet: {timestep_s: 0.0005}\n"
+                .into(),
+            "pybullet.timestep_s",
+        ),
+        (
+            "PyBullet step that does not divide the control period",
+            with("pybullet: {timestep_s: 0.0003}"),
+            "pybullet.timestep_s",
         ),
         (
             "negative joint damping",

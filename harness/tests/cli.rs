@@ -869,13 +869,20 @@ fn pybullet_backend_runs_end_to_end_from_the_flag() {
 
 #[test]
 fn pybullet_refuses_a_step_too_coarse_for_the_cross() {
-    let o = harness(&["run", "scenarios/cross.yaml", "--backend", "pybullet"]);
+    let tmp = tempfile::tempdir().unwrap();
+    let cross = std::fs::read_to_string(root().join("scenarios/cross.yaml")).unwrap();
+    let path = write_scenario(
+        tmp.path(),
+        &format!("{cross}\npybullet: {{timestep_s: 0.001}}\n"),
+    );
+    let o = harness(&["run", path.to_str().unwrap(), "--backend", "pybullet"]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
     let err = text(&o.stderr);
+    // The largest step of the 4 ms control period within a tenth of 0.1 mm: 4 ms / 14.
     assert!(
-        err.contains("physics.timestep_s")
-            && err.contains("0.000444")
-            && err.contains("scenarios/cross.yaml"),
+        err.contains("pybullet.timestep_s")
+            && err.contains("0.000286")
+            && err.contains("scenario.yaml"),
         "{err}"
     );
 }
@@ -1232,6 +1239,10 @@ fn bench_prints_every_figure_as_a_ratio() {
             "{row}: {iterations} iterations:\n{out}"
         );
     }
+    let [first_registration] = numbers("kd-tree (2000 poses), p-t-p, planes unfitted")[..] else {
+        panic!("the kd-tree's first registration, one figure wanted:\n{out}");
+    };
+    within(first_registration, 0.0, 60_000.0, "first registration ms");
 }
 
 /// A local Ray head on 127.0.0.1, stopped however the test ends.

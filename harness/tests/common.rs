@@ -26,17 +26,14 @@ pub fn python() {
     });
 }
 
-/// A 10 mm deep hole of `part` on `backend`, at the step the harness accepts for it (on
-/// PyBullet the 0.1 mm cross needs a finer one than the 1 ms default).
+/// A 10 mm deep hole of `part` on `backend` (on PyBullet at the step the harness picks
+/// for the part's clearance).
 pub fn scenario(part: &str, clearance: f64, backend: Backend) -> Scenario {
     let text = format!(
         "name: test\nbackend: mujoco\npart: {{kind: {part}, clearance_mm: {clearance}, depth_mm: 10}}\n"
     );
     let mut scenario = Scenario::parse(&text, Path::new("test.yaml")).unwrap();
     scenario.backend = backend;
-    if backend == Backend::Pybullet {
-        scenario.physics.timestep_s = scenario.pybullet_timestep_s();
-    }
     scenario.validate(Path::new("test.yaml")).unwrap();
     scenario
 }

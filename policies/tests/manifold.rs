@@ -302,6 +302,41 @@ fn small_mlp_learns_the_projection_and_round_trips() {
         "identity {identity_t} mm {identity_r} deg"
     );
 
+    // A registration's next evaluation: the normal is kept while the projection stays
+    // within NORMAL_REUSE_MM_DEG of where it was differentiated, and taken afresh after.
+    let some = &queries[..30];
+    let surface = mlp.project_onto_surface(some).unwrap();
+    let again = mlp.project_onto_surface_near(some, &surface).unwrap();
+    for (a, s) in again.iter().zip(&surface) {
+        assert_eq!(a.normal, s.normal);
+        assert_eq!(a.normal_at, s.normal_at);
+    }
+    let points: Vec<Pose6> = again.iter().map(|a| a.point).collect();
+    assert_eq!(points, mlp.project(some).unwrap());
+    let moved: Vec<Pose6> = some
+        .iter()
+        .map(|q| [q[0] + 0.5, q[1], q[2], q[3], q[4], q[5]])
+        .collect();
+    let fresh = mlp.project_onto_surface(&moved).unwrap();
+    let near = mlp.project_onto_surface_near(&moved, &surface).unwrap();
+    let mut kept = 0;
+    for ((n, f), s) in near.iter().zip(&fresh).zip(&surface) {
+        let from_before: f64 = (0..6).map(|k| (n.point[k] - s.normal_at[k]).abs()).sum();
+        if from_before > policies::projection::mlp::NORMAL_REUSE_MM_DEG {
+            // Differentiated in a smaller batch: the same up to float32 summation order.
+            let diff = (0..6)
+                .map(|k| (n.normal[k] - f.normal[k]).abs())
+                .fold(0.0, f64::max);
+            assert!(diff < 1e-3, "{:?} vs {:?}", n.normal, f.normal);
+            assert_eq!(n.normal_at, n.point);
+        } else {
+            assert_eq!(n.normal, s.normal);
+            kept += 1;
+        }
+    }
+    // 0.5 mm sideways moves most projections (the identity's share of the move).
+    assert!(kept < 15, "{kept} of 30 normals kept after a 0.5 mm move");
+
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("mlp.safetensors");
     mlp.save(&path, &Default::default()).unwrap();
@@ -523,6 +558,39 @@ fn the_kd_tree_surface_is_the_plane_through_its_nearest_samples() {
     );
     // The nearest sample itself is somewhere else on the plane.
     assert!(kd.nearest(&query) != s.point);
+}
+
+#[test]
+fn the_kd_tree_fits_each_samples_plane_once_and_answers_the_same_in_any_order() {
+    // The planes are cached per sample: a query's surface point may not depend on which
+    // queries came before it (a worker's registrations share one projection).
+    let poses = sample_with_rays(PartKind::Gear, 0.3, 3000, 1, RayDirections::Region);
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let queries: Vec<Pose6> = poses
+        .iter()
+        .step_by(30)
+        .map(|p| offset_pose(&mut rng, p, 0.3, 0.3))
+        .collect();
+    let first = KdProjection::new(poses.clone(), MetricScale::default()).unwrap();
+    let forward = first.project_onto_surface(&queries).unwrap();
+    let again = first.project_onto_surface(&queries).unwrap();
+    assert_eq!(forward, again);
+    let second = KdProjection::new(poses, MetricScale::default()).unwrap();
+    let mut reversed = queries.clone();
+    reversed.reverse();
+    let mut backward = second.project_onto_surface(&reversed).unwrap();
+    backward.reverse();
+    assert_eq!(forward, backward);
+    // Each point lies on a plane through samples near it: within the offset of the query.
+    for (s, q) in forward.iter().zip(&queries) {
+        let norm: f64 = s.normal.iter().map(|n| n * n).sum::<f64>().sqrt();
+        assert!((norm - 1.0).abs() < 1e-9, "{:?}", s.normal);
+        let moved: f64 = (0..6)
+            .map(|k| (s.point[k] - q[k]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        assert!(moved < 1.0, "{moved}");
+    }
 }
 
 #[test]

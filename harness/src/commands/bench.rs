@@ -37,6 +37,7 @@ use policies::manifold::Pose6;
 use policies::pose::{PoseVec, offset_pose};
 use policies::projection::Projection;
 use policies::projection::exact::ExactProjection;
+use policies::projection::kdtree::KdProjection;
 use policies::registration::{RegistrationParams, Solver, register};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -143,7 +144,7 @@ fn engines(
     Ok(())
 }
 
-/// The scenario on `backend` at the step the harness would require for its part there,
+/// The scenario on `backend` (on PyBullet at the step the harness picks for its part),
 /// with a label naming both; `None` (said on stdout) where validation refuses it.
 fn on_engine(
     path: &Path,
@@ -155,8 +156,11 @@ fn on_engine(
     on.log.mcap = false;
     let label = if backend == Backend::Pybullet && on.pybullet_timestep_s() < on.physics.timestep_s
     {
-        on.physics.timestep_s = on.pybullet_timestep_s();
-        format!("{} ({:.6} s step)", backend.name(), on.physics.timestep_s)
+        format!(
+            "{} ({:.6} s step)",
+            backend.name(),
+            on.pybullet_timestep_s()
+        )
     } else {
         backend.name().to_owned()
     };
@@ -443,6 +447,20 @@ fn projections(ctx: &Ctx, scenario: &Scenario, part: &policies::part::Part) -> R
         );
         times.push((project, all));
     }
+    // The rows above reuse the kd-tree's planes from their first registration; a worker's
+    // first trial fits them as it meets them.
+    let fresh =
+        KdProjection::new(poses.clone(), kd.scale()).map_err(|e| Failure::Runtime(e.into()))?;
+    let started = std::time::Instant::now();
+    register(&observations, &initial, &fresh, &point_to_plane)
+        .map_err(|e| Failure::Runtime(e.into()))?;
+    outln!(
+        "{:<38} {:>14} {:>24} {:>30.1}",
+        format!("{kd_name}, p-t-p, planes unfitted"),
+        "",
+        "",
+        started.elapsed().as_secs_f64() * 1e3
+    );
     outln!(
         "ratio mlp / kd-tree: projection {:.2}, registration {:.2} with the mean, {:.2} \
          point-to-plane (100 observations, {} iterations each)",

@@ -194,9 +194,18 @@ fn query(python: &Path, code: &str) -> Result<String, BootstrapError> {
     Ok(String::from_utf8_lossy(&out.stdout).into_owned())
 }
 
+/// Whether the required modules are installed: found on the path, not imported (importing
+/// numba, MuJoCo and PyBullet takes about a second, paid by every run and every worker
+/// before any trial starts). A module that is present but fails to import still fails
+/// the run, at the env's first import, with its traceback.
 fn check_imports(python: &Path) -> Result<(), String> {
+    let code = format!(
+        "import importlib.util, sys\n\
+         missing = [m for m in {REQUIRED_MODULES:?}.split(', ') if importlib.util.find_spec(m) is None]\n\
+         if missing:\n    sys.exit('ModuleNotFoundError: No module named ' + ', '.join(repr(m) for m in missing))"
+    );
     let out = Command::new(python)
-        .args(["-c", &format!("import {REQUIRED_MODULES}")])
+        .args(["-c", &code])
         .output()
         .map_err(|e| e.to_string())?;
     if out.status.success() {

@@ -20,7 +20,7 @@ use serde::{Deserialize, Serialize};
 
 pub use physics::{
     Cone, ControllerSpec, PhysicsSpec, PybulletSpec, RobotSpec, SensorSpec, Solver,
-    pybullet_jam_penetration_mm, pybullet_max_timestep_s,
+    pybullet_max_timestep_s, pybullet_peak_penetration_mm,
 };
 use yaml_error::parse_error;
 pub(crate) use yaml_error::unknown_key_message;

@@ -70,11 +70,16 @@ impl Default for PhysicsSpec {
 }
 
 /// PyBullet's contact and solver settings; docs/physics.md has the measurements behind
-/// each default. The timestep, friction coefficient, peg density and penetration limit
-/// come from `physics`.
+/// each default. The friction coefficient, peg density and penetration limit come from
+/// `physics`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PybulletSpec {
+    /// PyBullet's physics step, s. Unset (the default): the largest step within
+    /// `physics.timestep_s` that keeps the peak penetration within a tenth of the
+    /// clearance and divides the control period (`Scenario::pybullet_timestep_s`). Bullet
+    /// needs a finer step than MuJoCo for the same stiffness, so it has its own.
+    pub timestep_s: Option<f64>,
     /// Convex-convex contacts by the separating-axis test on the pieces' polyhedra
     /// (true) or by GJK/EPA on margin-grown hulls (false). SAT keeps a wall's normal at
     /// the mouth's rim, where GJK/EPA takes the top face's and lets the peg sink 0.1-0.2
@@ -102,6 +107,7 @@ pub struct PybulletSpec {
 impl Default for PybulletSpec {
     fn default() -> Self {
         Self {
+            timestep_s: None,
             sat: true,
             collision_margin_mm: 0.0,
             contact_breaking_threshold_mm: 0.1,
@@ -178,33 +184,103 @@ impl Default for SensorSpec {
     }
 }
 
-/// PyBullet's measured peak penetration while the peg is pressed with `force_n` against
-/// the block: 0.112 mm at 60 N with a 1 ms step, halving with the step (0.056 mm at
-/// 0.5 ms, 0.028 mm at 0.25 ms) and growing roughly as the square root of the force
-/// (0.049 / 0.092 / 0.112 mm at 10 / 30 / 60 N). Contact ERP, global ERP, CFM and solver
-/// iterations did not change it (docs/physics.md).
-pub fn pybullet_jam_penetration_mm(timestep_s: f64, force_n: f64) -> f64 {
-    0.112 * (timestep_s / 1e-3) * (force_n.max(0.0) / 60.0).sqrt()
+/// PyBullet's peak penetration over whole trials, per millisecond of step: the worst of
+/// the 50-draw runs of every policy (cross at a 0.444 ms step 0.0146 mm, in a
+/// collection pressing 11-14 N sideways; gear at 1 ms 0.029 mm). Penetration grows
+/// with the step (pressed at a fixed load it halves with it, and contact ERP, CFM, slop
+/// and solver iterations do not change it; docs/physics.md).
+pub const PYBULLET_PEAK_PENETRATION_MM_PER_MS: f64 = 0.033;
+
+/// The share of the clearance a trial's peak penetration may reach: a 0.1 mm fit stays
+/// a 0.1 mm fit (issue 14's target).
+pub const PYBULLET_PENETRATION_SHARE: f64 = 0.1;
+
+/// The peak penetration a PyBullet trial at `timestep_s` reaches, from
+/// [`PYBULLET_PEAK_PENETRATION_MM_PER_MS`].
+pub fn pybullet_peak_penetration_mm(timestep_s: f64) -> f64 {
+    PYBULLET_PEAK_PENETRATION_MM_PER_MS * timestep_s / 1e-3
 }
 
-/// The coarsest PyBullet step that keeps that penetration within half the clearance.
-pub fn pybullet_max_timestep_s(clearance_mm: f64, jam_force_n: f64) -> f64 {
-    let per_second = pybullet_jam_penetration_mm(1.0, jam_force_n);
-    if per_second > 0.0 {
-        0.5 * clearance_mm / per_second
-    } else {
-        f64::INFINITY
-    }
+/// The coarsest PyBullet step that keeps that penetration within
+/// [`PYBULLET_PENETRATION_SHARE`] of the clearance.
+pub fn pybullet_max_timestep_s(clearance_mm: f64) -> f64 {
+    PYBULLET_PENETRATION_SHARE * clearance_mm / PYBULLET_PEAK_PENETRATION_MM_PER_MS * 1e-3
 }
 
 impl Scenario {
-    /// The largest PyBullet step, no coarser than `physics.timestep_s`, that this part's
-    /// clearance allows ([`pybullet_max_timestep_s`]) and that divides the control period.
+    /// The step PyBullet runs at: `pybullet.timestep_s` when the scenario sets it, else
+    /// the largest step, no coarser than `physics.timestep_s`, that the part's clearance
+    /// allows ([`pybullet_max_timestep_s`]) and that divides the control period.
     pub fn pybullet_timestep_s(&self) -> f64 {
-        let max_dt = pybullet_max_timestep_s(self.part.clearance_mm, self.success.jam_force_n);
+        if let Some(step) = self.pybullet.timestep_s {
+            return step;
+        }
+        let max_dt = pybullet_max_timestep_s(self.part.clearance_mm);
         if self.physics.timestep_s <= max_dt {
             return self.physics.timestep_s;
         }
         self.control.period_s / (self.control.period_s / max_dt).ceil()
+    }
+
+    /// The step of the scenario's engine.
+    pub fn engine_timestep_s(&self) -> f64 {
+        match self.backend {
+            super::Backend::Mujoco => self.physics.timestep_s,
+            super::Backend::Pybullet => self.pybullet_timestep_s(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::scenario::Backend;
+    use crate::scenario::tests::parse;
+
+    fn on_pybullet(part: &str, clearance: f64, extra: &str) -> crate::scenario::Scenario {
+        let mut s = parse(&format!(
+            "name: t\npart: {{kind: {part}, clearance_mm: {clearance}}}\n{extra}"
+        ))
+        .unwrap();
+        s.backend = Backend::Pybullet;
+        s
+    }
+
+    #[test]
+    fn pybullet_picks_the_largest_step_of_the_period_within_a_tenth_of_the_clearance() {
+        // 4 ms periods; 0.1 x clearance / 0.033 mm per ms: 0.303, 0.909 and 3.03 ms.
+        for (part, clearance, steps) in [("cross", 0.1, 14.0), ("gear", 0.3, 5.0)] {
+            let s = on_pybullet(part, clearance, "");
+            let step = s.pybullet_timestep_s();
+            assert!((step - 0.004 / steps).abs() < 1e-12, "{part}: {step}");
+            assert!(super::pybullet_peak_penetration_mm(step) <= 0.1 * clearance);
+            // One step per period more would be coarser than the rule.
+            assert!(super::pybullet_peak_penetration_mm(0.004 / (steps - 1.0)) > 0.1 * clearance);
+            assert_eq!(s.engine_timestep_s(), step);
+            s.validate(std::path::Path::new("t.yaml")).unwrap();
+        }
+        // The extrusion's 1.0 mm allows more than physics.timestep_s: that one is kept.
+        let s = on_pybullet("extrusion", 1.0, "");
+        assert_eq!(s.pybullet_timestep_s(), 0.001);
+        // MuJoCo keeps physics.timestep_s whatever PyBullet would need.
+        let mut s = on_pybullet("cross", 0.1, "");
+        s.backend = Backend::Mujoco;
+        assert_eq!(s.engine_timestep_s(), 0.001);
+    }
+
+    #[test]
+    fn an_explicit_pybullet_step_is_used_when_fine_enough_and_refused_when_not() {
+        let s = on_pybullet("cross", 0.1, "pybullet: {timestep_s: 0.00025}\n");
+        assert_eq!(s.pybullet_timestep_s(), 0.00025);
+        s.validate(std::path::Path::new("t.yaml")).unwrap();
+        // Refused on load, whichever backend the file names.
+        let err = parse(
+            "name: t\npart: {kind: cross, clearance_mm: 0.1}\npybullet: {timestep_s: 0.0004}\n",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            err.contains("pybullet.timestep_s") && err.contains("0.000286"),
+            "{err}"
+        );
     }
 }

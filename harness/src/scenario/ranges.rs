@@ -638,6 +638,9 @@ pub(super) fn setting_fields(s: &Scenario) -> Vec<NumericField> {
     );
 
     let pb = &s.pybullet;
+    if let Some(step) = pb.timestep_s {
+        f.one("pybullet.timestep_s", step, Positive { max: 0.005 });
+    }
     f.one(
         "pybullet.collision_margin_mm",
         pb.collision_margin_mm,

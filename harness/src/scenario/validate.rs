@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use super::ranges::{self, NumericField};
-use super::{Backend, Scenario, ScenarioError, pybullet_jam_penetration_mm};
+use super::{Scenario, ScenarioError, pybullet_max_timestep_s, pybullet_peak_penetration_mm};
 
 /// Longest accepted polygon profile (see the check).
 const MAX_POLYGON_POINTS: usize = 200;
@@ -145,24 +145,33 @@ impl Scenario {
                 ),
             ));
         }
-        if self.backend == Backend::Pybullet {
-            let suggested = self.pybullet_timestep_s();
-            if self.physics.timestep_s > suggested {
+        if let Some(step) = self.pybullet.timestep_s {
+            let max_dt = pybullet_max_timestep_s(self.part.clearance_mm);
+            if step > max_dt * (1.0 + 1e-9) {
+                let period = self.control.period_s;
+                let suggested = period / (period / max_dt).ceil();
                 return Err(invalid(
-                    "physics.timestep_s",
+                    "pybullet.timestep_s",
                     format!(
-                        "{} s is too coarse for PyBullet at {} mm clearance: pressed at the {} N \
-                         jam force the peg would sink up to {:.3} mm into the hole's walls, more \
-                         than half the clearance, and trials would report nonsense. Use \
-                         physics.timestep_s: {suggested:.6} or less (docs/physics.md has the \
+                        "{step} s is too coarse for PyBullet at {} mm clearance: trials would \
+                         sink up to {:.3} mm into the hole's walls, more than a tenth of the \
+                         clearance. Use pybullet.timestep_s: {suggested:.6} or less, or leave \
+                         it unset and the harness picks it (docs/physics.md has the \
                          measurements)",
-                        self.physics.timestep_s,
                         self.part.clearance_mm,
-                        self.success.jam_force_n,
-                        pybullet_jam_penetration_mm(
-                            self.physics.timestep_s,
-                            self.success.jam_force_n
-                        )
+                        pybullet_peak_penetration_mm(step),
+                    ),
+                ));
+            }
+            let steps = self.control.period_s / step;
+            if (steps - steps.round()).abs() > 1e-6 {
+                return Err(invalid(
+                    "pybullet.timestep_s",
+                    format!(
+                        "{step} s is not a whole number of steps per control period ({} s); \
+                         use {} s",
+                        self.control.period_s,
+                        self.control.period_s / steps.ceil()
                     ),
                 ));
             }

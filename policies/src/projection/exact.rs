@@ -132,14 +132,14 @@ impl ExactProjection {
             *slope = (self.crossing(&moved, Some(here.at)).beyond - here.beyond) / NORMAL_STEP;
         }
         let norm = gradient.iter().map(|g| g * g).sum::<f64>().sqrt();
-        SurfacePoint {
-            point: here.point,
-            normal: if norm > 0.0 {
+        SurfacePoint::new(
+            here.point,
+            if norm > 0.0 {
                 gradient.map(|g| g / norm)
             } else {
                 [0.0; 6]
             },
-        }
+        )
     }
 }
 

@@ -1,5 +1,7 @@
 //! Exact projection: nearest neighbour in M with a kiddo `ImmutableKdTree`.
 
+use std::sync::OnceLock;
+
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 
 use nalgebra::Vector6;
@@ -16,6 +18,18 @@ pub struct KdProjection {
     tree: ImmutableKdTree<f64, 6>,
     poses: Vec<Pose6>,
     scale: MetricScale,
+    /// Each sample's local plane, fitted the first time a query lands nearest to it: a
+    /// registration asks for the same few hundred samples' planes in every iteration,
+    /// and a fit (24 neighbours, a 6x6 eigen-decomposition) costs ten nearest-neighbour
+    /// queries.
+    planes: Vec<OnceLock<LocalPlane>>,
+}
+
+/// A plane in the scaled metric: `normal . (S x - centre) = 0`.
+#[derive(Debug, Clone, Copy)]
+struct LocalPlane {
+    centre: Vector6<f64>,
+    normal: Vector6<f64>,
 }
 
 impl std::fmt::Debug for KdProjection {
@@ -34,49 +48,73 @@ impl KdProjection {
         let scaled: Vec<Pose6> = poses.iter().map(|p| scale.apply(p)).collect();
         let tree = ImmutableKdTree::new_from_slice(&scaled)
             .map_err(|e| ProjectionError::KdTree(format!("{e:?}")))?;
-        Ok(Self { tree, poses, scale })
+        let planes = std::iter::repeat_with(OnceLock::new)
+            .take(poses.len())
+            .collect();
+        Ok(Self {
+            tree,
+            poses,
+            scale,
+            planes,
+        })
     }
 
-    /// The projection of `query` onto the plane through its `k` nearest samples (fitted in
-    /// the scaled metric), with the plane's unit normal in pose coordinates.
-    fn on_local_plane(&self, query: &Pose6, k: usize) -> SurfacePoint {
+    /// The plane through the [`SURFACE_NEIGHBOURS`] samples nearest to sample `index`
+    /// (itself included), fitted in the scaled metric.
+    fn plane_at(&self, index: usize) -> &LocalPlane {
+        self.planes[index].get_or_init(|| {
+            let found = self
+                .tree
+                .query(&self.scale.apply(&self.poses[index]))
+                .nearest_n::<SquaredEuclidean<f64>>(
+                    std::num::NonZeroUsize::new(SURFACE_NEIGHBOURS)
+                        .unwrap_or(std::num::NonZeroUsize::MIN),
+                )
+                .execute();
+            let points: Vec<Vector6<f64>> = found
+                .iter()
+                .map(|hit| Vector6::from(self.scale.apply(&self.poses[hit.item as usize])))
+                .collect();
+            let n = points.len().max(1) as f64;
+            let centre = points.iter().fold(Vector6::zeros(), |a, p| a + p) / n;
+            let covariance = points.iter().fold(nalgebra::Matrix6::zeros(), |a, p| {
+                let d = p - centre;
+                a + d * d.transpose()
+            });
+            LocalPlane {
+                centre,
+                normal: Vector6::from(extreme_eigenvector(covariance, false)),
+            }
+        })
+    }
+
+    /// The projection of `query` onto the local plane of its nearest sample, with the
+    /// plane's unit normal in pose coordinates.
+    fn on_local_plane(&self, query: &Pose6) -> SurfacePoint {
         let scaled = self.scale.apply(query);
-        let found = self
-            .tree
-            .query(&scaled)
-            .nearest_n::<SquaredEuclidean<f64>>(
-                std::num::NonZeroUsize::new(k).unwrap_or(std::num::NonZeroUsize::MIN),
-            )
-            .execute();
-        let points: Vec<Vector6<f64>> = found
-            .iter()
-            .map(|hit| Vector6::from(self.scale.apply(&self.poses[hit.item as usize])))
-            .collect();
-        let n = points.len().max(1) as f64;
-        let mean = points.iter().fold(Vector6::zeros(), |a, p| a + p) / n;
-        let covariance = points.iter().fold(nalgebra::Matrix6::zeros(), |a, p| {
-            let d = p - mean;
-            a + d * d.transpose()
-        });
-        let normal = Vector6::from(extreme_eigenvector(covariance, false));
+        let LocalPlane { centre, normal } = *self.plane_at(self.nearest_index(query));
         let q = Vector6::from(scaled);
-        let on_plane = q - normal * normal.dot(&(q - mean));
+        let on_plane = q - normal * normal.dot(&(q - centre));
         // The plane n . (S x - mean) = 0 has the normal S n in pose coordinates.
         let unscaled = Vector6::from_fn(|i, _| normal[i] * self.scale.0[i]);
         let unscaled = unscaled / unscaled.norm().max(f64::MIN_POSITIVE);
-        SurfacePoint {
-            point: std::array::from_fn(|i| on_plane[i] / self.scale.0[i]),
-            normal: std::array::from_fn(|i| unscaled[i]),
-        }
+        SurfacePoint::new(
+            std::array::from_fn(|i| on_plane[i] / self.scale.0[i]),
+            std::array::from_fn(|i| unscaled[i]),
+        )
     }
 
     pub fn nearest(&self, query: &Pose6) -> Pose6 {
+        self.poses[self.nearest_index(query)]
+    }
+
+    fn nearest_index(&self, query: &Pose6) -> usize {
         let hit = self
             .tree
             .query(&self.scale.apply(query))
             .nearest_one::<SquaredEuclidean<f64>>()
             .execute();
-        self.poses[hit.item as usize]
+        hit.item as usize
     }
 
     /// [`Self::nearest`] when a manifold pose `known` is already near `query` (the pose a
@@ -115,6 +153,10 @@ impl KdProjection {
     pub fn poses(&self) -> &[Pose6] {
         &self.poses
     }
+
+    pub fn scale(&self) -> MetricScale {
+        self.scale
+    }
 }
 
 fn squared(a: &Pose6, b: &Pose6) -> f64 {
@@ -141,17 +183,14 @@ impl Projection for KdProjection {
             .collect())
     }
 
-    /// The plane through the nearest [`SURFACE_NEIGHBOURS`] samples: a nearest sample
-    /// alone has no normal, and between samples it lies off the surface by about their
-    /// spacing.
+    /// The plane through the [`SURFACE_NEIGHBOURS`] samples nearest to the query's
+    /// nearest sample: a nearest sample alone has no normal, and between samples it lies
+    /// off the surface by about their spacing.
     fn project_onto_surface(
         &self,
         queries: &[Pose6],
     ) -> Result<Vec<SurfacePoint>, ProjectionError> {
-        Ok(queries
-            .iter()
-            .map(|q| self.on_local_plane(q, SURFACE_NEIGHBOURS))
-            .collect())
+        Ok(queries.iter().map(|q| self.on_local_plane(q)).collect())
     }
 
     fn name(&self) -> &'static str {

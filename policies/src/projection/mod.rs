@@ -116,17 +116,15 @@ pub trait Projection {
                 }
                 let off_surface =
                     nalgebra::Matrix6::identity() - 0.5 * (jacobian + jacobian.transpose());
-                SurfacePoint {
-                    point: rows[0],
-                    normal: largest_eigenvector(off_surface),
-                }
+                SurfacePoint::new(rows[0], largest_eigenvector(off_surface))
             })
             .collect())
     }
     /// [`Self::project_onto_surface`], given each query's surface point from the call
     /// before (the registration's previous evaluation; the queries move little between
-    /// them). The result is the same up to the search's tolerance; a search may start
-    /// from `previous`.
+    /// them). The point is the same up to the search's tolerance; a search may start
+    /// from `previous`, and a projection whose normal is costly may keep `previous`'s for
+    /// a point that has moved little from where that normal was taken (`normal_at`).
     fn project_onto_surface_near(
         &self,
         queries: &[Pose6],
@@ -175,6 +173,21 @@ pub fn map_on_cores<I: Sync, T: Send>(
 pub struct SurfacePoint {
     pub point: Pose6,
     pub normal: [f64; 6],
+    /// Where `normal` was taken: `point`, unless the projection kept an earlier
+    /// evaluation's normal for a point that moved little
+    /// ([`Projection::project_onto_surface_near`]).
+    pub normal_at: Pose6,
+}
+
+impl SurfacePoint {
+    /// A point with the normal taken there.
+    pub fn new(point: Pose6, normal: [f64; 6]) -> Self {
+        Self {
+            point,
+            normal,
+            normal_at: point,
+        }
+    }
 }
 
 /// The unit eigenvector of the symmetric `m` with the largest eigenvalue.

@@ -20,8 +20,15 @@ use rand_chacha::ChaCha8Rng;
 pub use config::{Activation, MlpConfig, OptimizerKind};
 pub use train::TrainReport;
 
-use super::{Projection, ProjectionError};
+use super::{Projection, ProjectionError, SurfacePoint};
 use crate::manifold::Pose6;
+
+/// How far (mm + deg, in the pose metric's units) a query's projection may move from the
+/// point its normal was differentiated at before it is differentiated again. The normal is the
+/// surface's at the projection; within this the manifold's facets are flat to the
+/// differences' own accuracy, and a registration's later iterations move far less, so
+/// they pay one forward pass per query instead of seven.
+pub const NORMAL_REUSE_MM_DEG: f64 = 0.05;
 
 struct Layer {
     weight: Var,
@@ -121,6 +128,46 @@ impl Projection for MlpProjection {
             .zip(out)
             .map(|(q, d)| std::array::from_fn(|k| q[k] + f64::from(d[k]) * self.std[k]))
             .collect())
+    }
+
+    /// The projection from one forward pass; the normal is the previous evaluation's
+    /// where the projection has moved less than [`NORMAL_REUSE_MM_DEG`], else
+    /// differentiated afresh ([`Projection::project_onto_surface`]).
+    fn project_onto_surface_near(
+        &self,
+        queries: &[Pose6],
+        previous: &[SurfacePoint],
+    ) -> Result<Vec<SurfacePoint>, ProjectionError> {
+        if previous.len() != queries.len() {
+            return self.project_onto_surface(queries);
+        }
+        let points = self.project(queries)?;
+        // From where the kept normal was taken, so small moves do not add up.
+        let moved = |i: usize| {
+            (0..6)
+                .map(|k| (points[i][k] - previous[i].normal_at[k]).abs())
+                .sum::<f64>()
+        };
+        let stale: Vec<usize> = (0..queries.len())
+            .filter(|&i| moved(i) > NORMAL_REUSE_MM_DEG)
+            .collect();
+        let stale_queries: Vec<Pose6> = stale.iter().map(|&i| queries[i]).collect();
+        let mut fresh = self.project_onto_surface(&stale_queries)?.into_iter();
+        let mut surface: Vec<SurfacePoint> = points
+            .iter()
+            .zip(previous)
+            .map(|(point, before)| SurfacePoint {
+                point: *point,
+                normal: before.normal,
+                normal_at: before.normal_at,
+            })
+            .collect();
+        for &i in &stale {
+            if let Some(differentiated) = fresh.next() {
+                surface[i] = differentiated;
+            }
+        }
+        Ok(surface)
     }
 
     fn name(&self) -> &'static str {
