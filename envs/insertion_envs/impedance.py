@@ -77,22 +77,18 @@ def _cholesky_solve_rows(low, x):
             x[c, i] = s / low[i, i]
 
 
-# Layout of the command vector (``pack_command``): what changes once per control period.
+# Layout of the command vector (``pack_pose_command``): what changes once per control period.
 _P, _R, _K, _ZETA = 0, 3, 12, 18
 # Layout of the posture vector (``pack_posture``): what changes once per trial.
 _USE_NULL, _KN, _ZETA_N, _POSTURE = 0, 1, 2, 3
 
 
-def pack_command(p_target, r_target, stiffness, damping_ratio):
-    """One float vector for the kernel: fewer arguments, less of numba's per-call cost."""
-    return np.concatenate((p_target, np.ravel(r_target), stiffness, (damping_ratio,)))
-
-
 def pack_pose_command(pose, stiffness, damping_ratio):
-    """:func:`pack_command` of a target pose ``[x, y, z, qw, qx, qy, qz]`` (checked as
-    :func:`~insertion_envs.transforms.pose_to_pos_mat` checks it) and ``stiffness`` (six
-    floats), built from Python floats in one array: the same numbers, at a third of the
-    cost of the matrix and the concatenation (it runs every control period)."""
+    """One float vector for the kernel (fewer arguments, less of numba's per-call cost):
+    the target pose ``[x, y, z, qw, qx, qy, qz]`` (checked as
+    :func:`~insertion_envs.transforms.pose_to_pos_mat` checks it) as position and rotation
+    matrix, ``stiffness`` (six floats) and the damping ratio; built from Python floats in
+    one array, without the matrix and a concatenation (it runs every control period)."""
     x, y, z, qw, qx, qy, qz = unit_pose(pose)
     return np.array([x, y, z, *quat_rows(qw, qx, qy, qz), *stiffness, damping_ratio])
 
@@ -114,7 +110,7 @@ def workspace(dof):
 def impedance_torque(q, qd, mass, bias, p, r, jac, command, posture, work):
     """Joint torques of the impedance law (errors and stiffness in the tool frame,
     damping from the task inertia, dynamically consistent null-space posture), clipped.
-    ``command`` and ``posture`` are ``pack_command`` and ``pack_posture``; ``work`` is
+    ``command`` and ``posture`` are ``pack_pose_command`` and ``pack_posture``; ``work`` is
     ``workspace(dof)``, so the law allocates nothing but the torque it returns."""
     dof = q.shape[0]
     stiffness = command[_K:_ZETA]

@@ -79,7 +79,3 @@ def unit_pose(pose):
 def pose_to_pos_mat(pose):
     x, y, z, qw, qx, qy, qz = unit_pose(pose)
     return np.array([x, y, z]), quat_to_mat([qw, qx, qy, qz])
-
-
-def pos_mat_to_pose(p, r):
-    return np.asarray(p, dtype=float).tolist() + mat_to_quat(r)
