@@ -1183,8 +1183,21 @@ fn bench_prints_every_figure_as_a_ratio() {
     let within = |v: f64, lo: f64, hi: f64, what: &str| {
         assert!(v.is_finite() && v > lo && v < hi, "{what} = {v}:\n{out}");
     };
+    // Each engine's label, with the step PyBullet runs at where it is finer than the
+    // scenario's (the part's clearance asks for it): "pybullet (0.000800 s step)".
+    let label = |backend: &str| -> String {
+        out.lines()
+            .find_map(|l| {
+                let rest = l.strip_prefix(backend)?.strip_prefix(" (")?;
+                let step = rest.split(" s step)").next()?;
+                step.parse::<f64>().ok()?;
+                Some(format!("{backend} ({step} s step)"))
+            })
+            .unwrap_or_else(|| backend.to_owned())
+    };
     for backend in ["mujoco", "pybullet"] {
-        let [steps, real_time, boundary, wall] = numbers(backend)[..] else {
+        let backend = label(backend);
+        let [steps, real_time, boundary, wall] = numbers(&backend)[..] else {
             panic!("{backend}: four figures wanted:\n{out}");
         };
         within(steps, 100.0, 1e6, "physics steps/s");
@@ -1197,6 +1210,7 @@ fn bench_prints_every_figure_as_a_ratio() {
     }
     within(numbers("ratio -j 2 / -j 1:")[0], 0.2, 4.0, "-j 2 / -j 1");
     for backend in ["mujoco", "pybullet"] {
+        let backend = label(backend);
         for state in [
             "free motion above the block",
             "aligned in the hole, pressed on the floor",
