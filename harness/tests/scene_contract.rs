@@ -72,7 +72,19 @@ fn every_part_and_backend_crosses_in_si_units() {
                 "{kind}"
             );
             assert_eq!(config["peg_length_m"], part.spec.peg_length_mm * 1e-3);
-            assert_eq!(config["physics"]["timestep"], 0.0004);
+            // The engine's step: the scenario's, except PyBullet on the cross, whose 0.1 mm
+            // takes a finer one (a tenth of the clearance: 4 ms / 14).
+            let step = if backend == Backend::Pybullet && kind == "cross" {
+                0.004 / 14.0
+            } else {
+                0.0004
+            };
+            assert_eq!(
+                config["physics"]["timestep"],
+                step,
+                "{kind} on {}",
+                backend.name()
+            );
             assert!((config["physics"]["margin"].as_f64().unwrap() - 5e-5).abs() < 1e-15);
         }
     }
