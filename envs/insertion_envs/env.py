@@ -62,6 +62,7 @@ class Env:
         # The adapter's compiled step loop, where it has one (MuJoCo); False runs the
         # per-step path (tests compare the two).
         self._compiled_steps = hasattr(adapter, "steps_under_law")
+        self._state_views = getattr(adapter, "state_views", None)
         self._state_vector = state_buffer(adapter.dof)
         self._finite = True
 
@@ -128,17 +129,15 @@ class Env:
                 if a.in_contact():
                     penetration = max(penetration, a.penetration())
                     wrench_sum += a.contact_wrench()
-            steps_left = 0
         else:
-            steps_left = steps
-        for _ in range(steps_left):
-            if skip_prepare:
-                skip_prepare = False
-            else:
-                prepare()
-            if apply_and_step(torque()):  # in contact after the step
-                penetration = max(penetration, a.penetration())
-                wrench_sum += a.contact_wrench()
+            for _ in range(steps):
+                if skip_prepare:
+                    skip_prepare = False
+                else:
+                    prepare()
+                if apply_and_step(torque()):  # in contact after the step
+                    penetration = max(penetration, a.penetration())
+                    wrench_sum += a.contact_wrench()
         self._prepared = False
         self.physics_steps += steps
         state = self._state(penetration, wrench_sum / steps)
@@ -169,8 +168,8 @@ class Env:
         a.prepare()  # poses at the state reached, not at the start of the last step
         self._prepared = True
         noisy = (wrench + self._next_noise() if self._noisy else wrench).tolist()
-        if hasattr(a, "state_views"):  # MuJoCo: its buffers, no copies
-            arrays = a.state_views()
+        if self._state_views is not None:  # MuJoCo: its buffers, no copies
+            arrays = self._state_views()
         else:
             (flange_p, flange_r), (peg_p, peg_r) = a.flange_pose(), a.tcp_pose()
             arrays = (a.q(), a.qd(), flange_p, flange_r, peg_p, peg_r)

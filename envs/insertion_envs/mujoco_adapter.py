@@ -139,7 +139,8 @@ class MujocoAdapter:
             d.qpos[self.qadr], d.qvel, self._mass, d.qfrc_bias, self._tcp_pos, self._tcp_mat, self._jac,
         )  # fmt: skip
         self._wrench_views = (d.cfrc_ext[self.peg_body], d.subtree_com[self.peg_root], self._flange_pos)
-        self._state_views = (d.qpos[self.qadr], d.qvel, self._flange_pos, self._flange_mat, self._tcp_pos, self._tcp_mat)
+        q, qd = self._control_inputs[:2]
+        self._state_views = (q, qd, self._flange_pos, self._flange_mat, self._tcp_pos, self._tcp_mat)
         self._qfrc_applied = d.qfrc_applied
         self._warning_counts = d.warning.number  # a view: clearing it clears MuJoCo's
         # The compiled loop's fixed arguments: MuJoCo's functions, model, data, the TCP
