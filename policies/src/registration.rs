@@ -53,7 +53,9 @@ pub struct RegistrationParams {
     pub solver: Solver,
     pub composition: Composition,
     /// Stop when the estimate has moved less than this (translation mm plus rotation
-    /// deg) in each of the last `convergence_window` iterations. 0 runs every iteration.
+    /// deg) in each of the last `convergence_window` iterations; the mean solver also
+    /// stops, at its best fit, when its mean residual has not fallen for
+    /// `convergence_window` iterations. 0 runs every iteration.
     pub convergence_mm_deg: f64,
     pub convergence_window: usize,
     /// Besl and McKay's acceleration: when two successive moves of the estimate point the
@@ -119,6 +121,9 @@ pub fn register(
     let mut residual = f64::NAN;
     let mut iterations = 0;
     let mut projected: Vec<Pose6> = Vec::new();
+    // The lowest mean residual so far and its estimate, and the iterations since it.
+    let mut best_fit = (f64::INFINITY, estimate);
+    let mut since_best = 0;
     let mut still = 0; // consecutive iterations that moved the estimate less than the bound
     // The last move (mm, deg twist) while no jump has used it.
     let mut last_move: Option<Vector6<f64>> = None;
@@ -145,6 +150,22 @@ pub fn register(
             .map(|(a, b)| (0..6).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>().sqrt())
             .sum::<f64>()
             / vecs.len().max(1) as f64;
+        // `residual` is the current estimate's: stop at the best one once the fit has not
+        // improved for the window (a sampled or learned projection's bias along the
+        // surface otherwise makes the mean creep on, away from the best fit).
+        if params.convergence_mm_deg > 0.0 {
+            if residual < best_fit.0 {
+                best_fit = (residual, estimate);
+                since_best = 0;
+            } else {
+                since_best += 1;
+                if since_best >= params.convergence_window.max(1) {
+                    (residual, estimate) = best_fit;
+                    history.push(estimate);
+                    break;
+                }
+            }
+        }
         let deltas: Vec<Isometry3<f64>> = q
             .iter()
             .zip(&m)
@@ -217,6 +238,11 @@ const JACOBIAN_STEP: f64 = 1e-4;
 /// tilt) then cannot run away, and the normals' jumps where the surface has a crease
 /// (two walls touched at once) cannot make the steps cycle.
 const DAMPING: (f64, f64, f64, f64, f64) = (1e-3, 1e-7, 1e7, 3.0, 4.0);
+/// The least damping after a rejected step. Relative damping well below 1 barely shortens
+/// the step, so growing from the small values a run of accepted steps leaves took up to
+/// six full evaluations before a retry differed (the MLP's normals are seven forward
+/// passes each); at 1 the retry is about half the rejected step.
+const REJECTED_DAMPING_FLOOR: f64 = 1.0;
 /// The largest update one iteration takes, mm + deg: the planes are local.
 const MAX_STEP: f64 = 1.0;
 
@@ -321,7 +347,7 @@ fn register_point_to_plane(
             // Rejected: the estimate stays, and the history says so (one entry per
             // iteration, as the logs count them).
             history.push(estimate);
-            damping *= grow;
+            damping = (damping * grow).max(REJECTED_DAMPING_FLOOR);
             if damping > highest {
                 break;
             }

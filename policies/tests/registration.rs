@@ -92,8 +92,11 @@ fn consistent_composition_recovers_the_hole_and_the_paper_form_does_not() {
         assert!(t < 0.05 && rot < 0.05, "consistent: {t} mm, {rot} deg");
         assert_eq!(r.history.len(), r.iterations);
 
+        // Run to the end, the paper's form as written moves away; with the residual stop
+        // it ends at its best fit, which still is not the hole.
         let paper = RegistrationParams {
             composition: Composition::Paper,
+            convergence_mm_deg: 0.0,
             ..mean_solver()
         };
         let r = register(&c.observations, &c.initial, &kd, &paper).unwrap();
@@ -103,6 +106,17 @@ fn consistent_composition_recovers_the_hole_and_the_paper_form_does_not() {
             t > initial.0 || rot > initial.1,
             "the paper's form as written should move away"
         );
+        let stopped = RegistrationParams {
+            composition: Composition::Paper,
+            ..mean_solver()
+        };
+        let r = register(&c.observations, &c.initial, &kd, &stopped).unwrap();
+        let (t, rot) = error(&r.estimate, &c.truth);
+        assert!(
+            t > 0.05 || rot > 0.05,
+            "the paper's form should not recover the hole: {t} mm, {rot} deg from {initial:?}"
+        );
+        assert_eq!(r.history.len(), r.iterations);
     }
 }
 
@@ -232,6 +246,66 @@ impl Projection for Creeping<'_> {
     fn name(&self) -> &'static str {
         "creeping"
     }
+}
+
+/// The nearest manifold pose moved by an offset that grows with every call: a projection
+/// whose bias the estimate follows, so its fit keeps getting worse, as the MLP's does when
+/// Algorithm 1 creeps along its biased surface.
+struct Drifting<'a> {
+    kd: &'a KdProjection,
+    drift_per_call: Pose6,
+    calls: std::cell::Cell<f64>,
+}
+
+impl Projection for Drifting<'_> {
+    fn project(&self, queries: &[Pose6]) -> Result<Vec<Pose6>, ProjectionError> {
+        let calls = self.calls.get() + 1.0;
+        self.calls.set(calls);
+        Ok(queries
+            .iter()
+            .map(|q| {
+                let m = self.kd.nearest(q);
+                std::array::from_fn(|k| m[k] + calls * self.drift_per_call[k])
+            })
+            .collect())
+    }
+
+    fn name(&self) -> &'static str {
+        "drifting"
+    }
+}
+
+#[test]
+fn a_drifting_projection_stops_at_its_best_fit_instead_of_following_it() {
+    let manifold = gear_manifold(20_000);
+    let kd = KdProjection::new(manifold.clone(), MetricScale::default()).unwrap();
+    let drifting = || Drifting {
+        kd: &kd,
+        drift_per_call: [0.01, 0.0, 0.0, 0.0, 0.01, 0.0],
+        calls: std::cell::Cell::new(0.0),
+    };
+    let c = case(&manifold, PoseVec([0.3, -0.2, 0.0, 0.3, -0.2, 0.3]));
+    let stopped = register(&c.observations, &c.initial, &drifting(), &mean_solver()).unwrap();
+    let all = RegistrationParams {
+        convergence_mm_deg: 0.0,
+        ..mean_solver()
+    };
+    let full = register(&c.observations, &c.initial, &drifting(), &all).unwrap();
+    let (t_stopped, rot_stopped) = error(&stopped.estimate, &c.truth);
+    let (t_full, rot_full) = error(&full.estimate, &c.truth);
+    eprintln!(
+        "stopped after {} iterations: {t_stopped:.4} mm {rot_stopped:.4} deg, residual {:.4}; \
+         all 50: {t_full:.4} mm {rot_full:.4} deg, residual {:.4}",
+        stopped.iterations, stopped.residual, full.residual
+    );
+    assert!(stopped.iterations < 25, "ran {} iterations", stopped.iterations);
+    assert_eq!(stopped.history.len(), stopped.iterations);
+    assert_eq!(stopped.history.last(), Some(&stopped.estimate));
+    assert!(stopped.residual < full.residual, "the stop kept a worse fit");
+    assert!(
+        t_stopped + rot_stopped < t_full + rot_full,
+        "stopping at the best fit should leave the estimate nearer the hole"
+    );
 }
 
 #[test]
