@@ -298,10 +298,17 @@ fn a_drifting_projection_stops_at_its_best_fit_instead_of_following_it() {
          all 50: {t_full:.4} mm {rot_full:.4} deg, residual {:.4}",
         stopped.iterations, stopped.residual, full.residual
     );
-    assert!(stopped.iterations < 25, "ran {} iterations", stopped.iterations);
+    assert!(
+        stopped.iterations < 25,
+        "ran {} iterations",
+        stopped.iterations
+    );
     assert_eq!(stopped.history.len(), stopped.iterations);
     assert_eq!(stopped.history.last(), Some(&stopped.estimate));
-    assert!(stopped.residual < full.residual, "the stop kept a worse fit");
+    assert!(
+        stopped.residual < full.residual,
+        "the stop kept a worse fit"
+    );
     assert!(
         t_stopped + rot_stopped < t_full + rot_full,
         "stopping at the best fit should leave the estimate nearer the hole"
