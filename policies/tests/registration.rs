@@ -79,44 +79,38 @@ fn consistent_composition_recovers_the_hole_and_the_paper_form_does_not() {
     for hole_error in HOLE_ERRORS {
         let c = case(&manifold, hole_error);
         let initial = error(&c.initial, &c.truth);
-        let consistent = RegistrationParams {
-            composition: Composition::Consistent,
-            ..mean_solver()
+        // The registration with `composition`, stopped by the defaults or (0) run to the end;
+        // with the history's length checked, and its error from the truth.
+        let run = |composition, convergence_mm_deg| {
+            let params = RegistrationParams {
+                composition,
+                convergence_mm_deg,
+                ..mean_solver()
+            };
+            let r = register(&c.observations, &c.initial, &kd, &params).unwrap();
+            assert_eq!(r.history.len(), r.iterations);
+            (r.iterations, error(&r.estimate, &c.truth))
         };
-        let r = register(&c.observations, &c.initial, &kd, &consistent).unwrap();
-        let (t, rot) = error(&r.estimate, &c.truth);
+        let stop = mean_solver().convergence_mm_deg;
+        let (iterations, (t, rot)) = run(Composition::Consistent, stop);
         eprintln!(
-            "{hole_error:?}: initial {initial:?}, consistent -> {t:.4} mm {rot:.4} deg in {} iterations",
-            r.iterations
+            "{hole_error:?}: initial {initial:?}, consistent -> {t:.4} mm {rot:.4} deg in {iterations} iterations"
         );
         assert!(t < 0.05 && rot < 0.05, "consistent: {t} mm, {rot} deg");
-        assert_eq!(r.history.len(), r.iterations);
 
         // Run to the end, the paper's form as written moves away; with the residual stop
         // it ends at its best fit, which still is not the hole.
-        let paper = RegistrationParams {
-            composition: Composition::Paper,
-            convergence_mm_deg: 0.0,
-            ..mean_solver()
-        };
-        let r = register(&c.observations, &c.initial, &kd, &paper).unwrap();
-        let (t, rot) = error(&r.estimate, &c.truth);
+        let (_, (t, rot)) = run(Composition::Paper, 0.0);
         eprintln!("  paper's q^-1 m -> {t:.4} mm {rot:.4} deg");
         assert!(
             t > initial.0 || rot > initial.1,
             "the paper's form as written should move away"
         );
-        let stopped = RegistrationParams {
-            composition: Composition::Paper,
-            ..mean_solver()
-        };
-        let r = register(&c.observations, &c.initial, &kd, &stopped).unwrap();
-        let (t, rot) = error(&r.estimate, &c.truth);
+        let (_, (t, rot)) = run(Composition::Paper, stop);
         assert!(
             t > 0.05 || rot > 0.05,
             "the paper's form should not recover the hole: {t} mm, {rot} deg from {initial:?}"
         );
-        assert_eq!(r.history.len(), r.iterations);
     }
 }
 
