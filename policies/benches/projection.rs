@@ -45,7 +45,8 @@ fn projection(c: &mut Criterion) {
             width,
             ..MlpConfig::default()
         };
-        let mlp = MlpProjection::new(config, [0.0; 6], [1.0; 6]).expect("mlp");
+        let mlp =
+            MlpProjection::new(config, [0.0; 6], [1.0; 6], MetricScale::default()).expect("mlp");
         group.bench_function(format!("mlp_4x{width}"), |b| {
             b.iter(|| mlp.project(&queries).expect("mlp"))
         });
@@ -70,7 +71,13 @@ fn projection(c: &mut Criterion) {
     group.bench_function("kdtree_10k", |b| {
         b.iter(|| register(&observations, &initial, &kd, &params).expect("kd"))
     });
-    let mlp = MlpProjection::new(MlpConfig::default(), [0.0; 6], [1.0; 6]).expect("mlp");
+    let mlp = MlpProjection::new(
+        MlpConfig::default(),
+        [0.0; 6],
+        [1.0; 6],
+        MetricScale::default(),
+    )
+    .expect("mlp");
     group.bench_function(format!("mlp_4x{}", MlpConfig::default().width), |b| {
         b.iter(|| register(&observations, &initial, &mlp, &params).expect("mlp"))
     });

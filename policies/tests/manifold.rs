@@ -317,18 +317,17 @@ fn small_mlp_learns_the_projection_and_round_trips() {
         .iter()
         .map(|q| [q[0] + 0.5, q[1], q[2], q[3], q[4], q[5]])
         .collect();
-    let fresh = mlp.project_onto_surface(&moved).unwrap();
     let near = mlp.project_onto_surface_near(&moved, &surface).unwrap();
     let mut kept = 0;
-    for ((n, f), s) in near.iter().zip(&fresh).zip(&surface) {
+    for ((n, s), point) in near.iter().zip(&surface).zip(mlp.project(&moved).unwrap()) {
+        assert_eq!(n.point, point);
         let from_before: f64 = (0..6).map(|k| (n.point[k] - s.normal_at[k]).abs()).sum();
         if from_before > policies::projection::mlp::NORMAL_REUSE_MM_DEG {
-            // Differentiated in a smaller batch: the same up to float32 summation order.
-            let diff = (0..6)
-                .map(|k| (n.normal[k] - f.normal[k]).abs())
-                .fold(0.0, f64::max);
-            assert!(diff < 1e-3, "{:?} vs {:?}", n.normal, f.normal);
+            // Taken afresh here (by a power step or in full: the known-plane test below
+            // checks which and that either is the surface's normal).
             assert_eq!(n.normal_at, n.point);
+            let length: f64 = n.normal.iter().map(|x| x * x).sum();
+            assert!((length - 1.0).abs() < 1e-9, "normal of length^2 {length}");
         } else {
             assert_eq!(n.normal, s.normal);
             kept += 1;
@@ -342,6 +341,7 @@ fn small_mlp_learns_the_projection_and_round_trips() {
     mlp.save(&path, &Default::default()).unwrap();
     let (loaded, _) = MlpProjection::load(&path).unwrap();
     assert_eq!(loaded.config(), &config);
+    assert_eq!(loaded.scale(), scale);
     assert_eq!(
         loaded.project(&queries).unwrap(),
         learned,
@@ -359,6 +359,165 @@ fn small_mlp_learns_the_projection_and_round_trips() {
         .flat_map(|(a, b)| (0..6).map(move |k| (a[k] - b[k]).abs()))
         .fold(0.0, f64::max);
     assert!(diff < 1e-4, "retrained network differs by {diff}");
+}
+
+/// A one-hidden-layer ReLU network that is the exact nearest-point projection, in the
+/// metric `scale`, onto the hyperplane `n_s . S q = c` (`n_s` a unit vector of the scaled
+/// metric): `p = q - S^-1 n_s (n_s . S q - c)`, from two hidden units `relu(+-(a . q - c))`
+/// with `a = S n_s`. Written as the file format `MlpProjection::load` reads.
+fn plane_projection_file(
+    path: &std::path::Path,
+    n_s: [f64; 6],
+    c: f64,
+    scale: MetricScale,
+) -> MlpProjection {
+    use policies::store::{self as tensors, TensorData};
+    let s = scale.0;
+    let a: Vec<f32> = (0..6).map(|k| (s[k] * n_s[k]) as f32).collect();
+    let b: Vec<f32> = (0..6).map(|k| (n_s[k] / s[k]) as f32).collect();
+    let config = MlpConfig {
+        hidden_layers: 1,
+        width: 2,
+        ..MlpConfig::default()
+    };
+    let f32s = |shape: Vec<usize>, data: Vec<f32>| tensors::Tensor {
+        shape,
+        data: TensorData::F32(data),
+    };
+    let f64s = |data: [f64; 6]| tensors::Tensor {
+        shape: vec![6],
+        data: TensorData::F64(data.to_vec()),
+    };
+    let w1: Vec<f32> = a.iter().copied().chain(a.iter().map(|x| -x)).collect();
+    let w2: Vec<f32> = b.iter().flat_map(|&bk| [-bk, bk]).collect();
+    let mut all = std::collections::BTreeMap::new();
+    all.insert("layer0.weight".to_owned(), f32s(vec![2, 6], w1));
+    all.insert(
+        "layer0.bias".to_owned(),
+        f32s(vec![2], vec![-c as f32, c as f32]),
+    );
+    all.insert("layer1.weight".to_owned(), f32s(vec![6, 2], w2));
+    all.insert("layer1.bias".to_owned(), f32s(vec![6], vec![0.0; 6]));
+    all.insert("norm.mean".to_owned(), f64s([0.0; 6]));
+    all.insert("norm.std".to_owned(), f64s([1.0; 6]));
+    all.insert("metric.scale".to_owned(), f64s(s));
+    let metadata = std::collections::BTreeMap::from([(
+        "config".to_owned(),
+        serde_json::to_string(&config).unwrap(),
+    )]);
+    tensors::write(path, &all, &metadata).unwrap();
+    MlpProjection::load(path).unwrap().0
+}
+
+#[test]
+fn the_mlp_normal_is_the_planes_by_one_power_step_from_a_kept_normal_or_in_full() {
+    // A metric that weighs degrees twice: the normal in pose coordinates is S n_s, not n_s.
+    let scale = MetricScale([1.0, 1.0, 1.0, 2.0, 2.0, 2.0]);
+    let raw = [0.6, -0.2, 0.1, 0.5, 0.3, -0.4];
+    let norm = raw.iter().map(|x: &f64| x * x).sum::<f64>().sqrt();
+    let n_s: [f64; 6] = raw.map(|x| x / norm);
+    let dir = tempfile::tempdir().unwrap();
+    let mlp = plane_projection_file(&dir.path().join("plane.safetensors"), n_s, 0.3, scale);
+    let pose_normal = {
+        let v: Vec<f64> = (0..6).map(|k| scale.0[k] * n_s[k]).collect();
+        let length = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        std::array::from_fn::<f64, 6, _>(|k| v[k] / length)
+    };
+    let parallel = |n: &[f64; 6]| (0..6).map(|k| n[k] * pose_normal[k]).sum::<f64>().abs();
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let queries: Vec<Pose6> = (0..20)
+        .map(|_| std::array::from_fn(|_| rng.random_range(-2.0..2.0)))
+        .collect();
+
+    // In full: one pass for the points, six for the normals.
+    let before = mlp.rows_evaluated();
+    let full = mlp.project_onto_surface(&queries).unwrap();
+    assert_eq!(mlp.rows_evaluated() - before, 7 * queries.len());
+    for (q, s) in queries.iter().zip(&full) {
+        let on_plane: f64 = (0..6)
+            .map(|k| n_s[k] * scale.0[k] * s.point[k])
+            .sum::<f64>()
+            - 0.3;
+        assert!(
+            on_plane.abs() < 1e-5,
+            "{q:?} projected {on_plane} off the plane"
+        );
+        assert!(parallel(&s.normal) > 1.0 - 1e-6, "normal {:?}", s.normal);
+    }
+
+    // A previous evaluation elsewhere whose normal is the plane's turned by `turn` in the
+    // scaled metric (towards a tangent direction t).
+    let tangent = {
+        let e = [0.0, 0.0, 1.0, 0.0, 0.0, 0.0];
+        let along: f64 = (0..6).map(|k| e[k] * n_s[k]).sum();
+        let t: Vec<f64> = (0..6).map(|k| e[k] - along * n_s[k]).collect();
+        let length = t.iter().map(|x| x * x).sum::<f64>().sqrt();
+        std::array::from_fn::<f64, 6, _>(|k| t[k] / length)
+    };
+    let previous_turned = |turn_deg: f64| -> Vec<policies::projection::SurfacePoint> {
+        let (sin, cos) = turn_deg.to_radians().sin_cos();
+        let scaled: [f64; 6] = std::array::from_fn(|k| cos * n_s[k] + sin * tangent[k]);
+        let v: [f64; 6] = std::array::from_fn(|k| scale.0[k] * scaled[k]);
+        let length = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        full.iter()
+            .map(|s| policies::projection::SurfacePoint {
+                point: s.point,
+                normal: v.map(|x| x / length),
+                normal_at: [9.0; 6],
+            })
+            .collect()
+    };
+    // 40 deg off (cosine 0.77): one power step, one more pass per query, and the plane's
+    // normal again.
+    let before = mlp.rows_evaluated();
+    let stepped = mlp
+        .project_onto_surface_near(&queries, &previous_turned(40.0))
+        .unwrap();
+    assert_eq!(mlp.rows_evaluated() - before, 2 * queries.len());
+    for (s, f) in stepped.iter().zip(&full) {
+        assert!(
+            parallel(&s.normal) > 1.0 - 1e-6,
+            "stepped normal {:?}",
+            s.normal
+        );
+        assert_eq!(s.normal_at, s.point);
+        assert_eq!(s.point, f.point);
+    }
+    // 80 deg off (cosine 0.17, below POWER_STEP_MIN_COSINE): the step is no guide and
+    // the normal is differentiated in full.
+    assert!(80f64.to_radians().cos() < policies::projection::mlp::POWER_STEP_MIN_COSINE);
+    let before = mlp.rows_evaluated();
+    let redone = mlp
+        .project_onto_surface_near(&queries, &previous_turned(80.0))
+        .unwrap();
+    assert_eq!(mlp.rows_evaluated() - before, 8 * queries.len());
+    for s in &redone {
+        assert!(
+            parallel(&s.normal) > 1.0 - 1e-6,
+            "redone normal {:?}",
+            s.normal
+        );
+    }
+    // Where the projection has not moved from where the normal was taken: kept as it
+    // is (even a wrong one), one pass per query.
+    let mut here = previous_turned(80.0);
+    for s in &mut here {
+        s.normal_at = s.point;
+    }
+    let before = mlp.rows_evaluated();
+    let kept = mlp.project_onto_surface_near(&queries, &here).unwrap();
+    assert_eq!(mlp.rows_evaluated() - before, queries.len());
+    for (k, h) in kept.iter().zip(&here) {
+        assert_eq!(k.normal, h.normal);
+    }
+
+    // A file from before the metric was stored is refused, naming what is missing.
+    let (mut all, metadata) = policies::store::read(&dir.path().join("plane.safetensors")).unwrap();
+    all.remove("metric.scale");
+    let old = dir.path().join("old.safetensors");
+    policies::store::write(&old, &all, &metadata).unwrap();
+    let refused = MlpProjection::load(&old).unwrap_err().to_string();
+    assert!(refused.contains("metric.scale"), "{refused}");
 }
 
 #[test]

@@ -336,13 +336,21 @@ fn engine(
     ))
 }
 
-fn mean_ms(repeats: u32, mut f: impl FnMut() -> Result<(), Failure>) -> Result<f64, Failure> {
-    let started = Instant::now();
-    for _ in 0..repeats {
+/// The median time of `repeats` calls of `f`, ms: a shared machine's stalls hit single
+/// calls, and a median of a few is steadier than their mean.
+fn median_ms(repeats: u32, mut f: impl FnMut() -> Result<(), Failure>) -> Result<f64, Failure> {
+    let mut times = Vec::with_capacity(repeats as usize);
+    for _ in 0..repeats.max(1) {
+        let started = Instant::now();
         f()?;
+        times.push(started.elapsed().as_secs_f64() * 1e3);
     }
-    Ok(started.elapsed().as_secs_f64() * 1e3 / f64::from(repeats))
+    times.sort_by(f64::total_cmp);
+    Ok(times[times.len() / 2])
 }
+
+/// Registrations timed per row of the projection table (the median is reported).
+const REGISTER_REPEATS: u32 = 5;
 
 fn projections(ctx: &Ctx, scenario: &Scenario, part: &policies::part::Part) -> Result<(), Failure> {
     // The trained MLP (trained now if not cached): the time per pass does not depend on
@@ -424,7 +432,7 @@ fn projections(ctx: &Ctx, scenario: &Scenario, part: &policies::part::Part) -> R
             &point_to_plane,
         ),
     ] {
-        let project = mean_ms(20, || {
+        let project = median_ms(20, || {
             projection
                 .project(&queries)
                 .map(drop)
@@ -432,7 +440,7 @@ fn projections(ctx: &Ctx, scenario: &Scenario, part: &policies::part::Part) -> R
         })?;
         let register_ms = |params: &RegistrationParams| {
             let mut iterations = 0;
-            let ms = mean_ms(3, || {
+            let ms = median_ms(REGISTER_REPEATS, || {
                 register(&observations, &initial, projection, params)
                     .map(|r| iterations = r.iterations)
                     .map_err(|e| Failure::Runtime(e.into()))
@@ -440,10 +448,16 @@ fn projections(ctx: &Ctx, scenario: &Scenario, part: &policies::part::Part) -> R
             Ok::<_, Failure>((ms, iterations))
         };
         let (all, _) = register_ms(&every(params))?;
+        let rows_before = mlp.rows_evaluated();
         let (stopped, iterations) = register_ms(params)?;
+        // The MLP's cost in network rows per registration, which no machine's speed moves.
+        let rows = match mlp.rows_evaluated() - rows_before {
+            0 => String::new(),
+            rows => format!(", {} rows", rows / REGISTER_REPEATS as usize),
+        };
         outln!(
             "{name:<38} {project:>14.3} {all:>24.1} {:>30}",
-            format!("{stopped:.1} ({iterations} iters)")
+            format!("{stopped:.1} ({iterations} iters{rows})")
         );
         times.push((project, all));
     }

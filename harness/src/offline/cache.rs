@@ -159,8 +159,8 @@ fn contact_sample(
 }
 
 /// Bumped whenever training or the file layout changes, so old weights are not reused.
-/// 1: entries carry a content hash.
-const MLP_FORMAT_VERSION: u32 = 1;
+/// 1: entries carry a content hash. 2: the metric scale is stored with the weights.
+const MLP_FORMAT_VERSION: u32 = 2;
 
 pub fn mlp_cache_path(
     cache_dir: &Path,

@@ -20,7 +20,7 @@ use rand_chacha::ChaCha8Rng;
 pub use config::{Activation, MlpConfig, OptimizerKind};
 pub use train::TrainReport;
 
-use super::{Projection, ProjectionError, SurfacePoint};
+use super::{MetricScale, Projection, ProjectionError, SurfacePoint, largest_eigenvector};
 use crate::manifold::Pose6;
 
 /// How far (mm + deg, in the pose metric's units) a query's projection may move from the
@@ -29,6 +29,17 @@ use crate::manifold::Pose6;
 /// differences' own accuracy, and a registration's later iterations move far less, so
 /// they pay one forward pass per query instead of seven.
 pub const NORMAL_REUSE_MM_DEG: f64 = 0.05;
+
+/// Finite-difference step of the normals, in the scaled metric (mm = deg by default):
+/// above the network's float32 noise, below the manifold's curvature.
+const NORMAL_STEP: f64 = 0.05;
+
+/// The least `|(I - J) n|` for which one power step from a kept normal `n` is taken as
+/// the new normal. For a projection onto a flat facet `(I - J) n` is the new normal
+/// scaled by its cosine with `n`; below this the kept normal lies too near the new
+/// tangent space (the projection crossed onto another facet) and the normal is
+/// differentiated in full.
+pub const POWER_STEP_MIN_COSINE: f64 = 0.5;
 
 struct Layer {
     weight: Var,
@@ -41,7 +52,13 @@ pub struct MlpProjection {
     /// Per-dimension standardisation of inputs and of the predicted correction.
     mean: [f64; 6],
     std: [f64; 6],
+    /// The metric the targets are nearest in: the normals are taken in its coordinates,
+    /// where the nearest-point map's Jacobian is symmetric.
+    scale: MetricScale,
     device: Device,
+    /// Rows (poses) through the network since construction: a registration's cost
+    /// independent of the machine's speed.
+    rows_evaluated: std::sync::atomic::AtomicUsize,
 }
 
 impl std::fmt::Debug for MlpProjection {
@@ -54,7 +71,18 @@ impl std::fmt::Debug for MlpProjection {
 
 impl MlpProjection {
     /// A freshly initialised network (He-uniform weights from `config.seed`).
-    pub fn new(config: MlpConfig, mean: [f64; 6], std: [f64; 6]) -> Result<Self, ProjectionError> {
+    pub fn new(
+        config: MlpConfig,
+        mean: [f64; 6],
+        std: [f64; 6],
+        scale: MetricScale,
+    ) -> Result<Self, ProjectionError> {
+        if let Some(k) = (0..6).find(|&k| !(scale.0[k].is_finite() && scale.0[k] > 0.0)) {
+            return Err(ProjectionError::Config {
+                field: format!("projection.scale[{k}]"),
+                message: format!("must be finite and positive, got {}", scale.0[k]),
+            });
+        }
         config.validate()?;
         let device = Device::Cpu;
         let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
@@ -77,12 +105,107 @@ impl MlpProjection {
             layers,
             mean,
             std,
+            scale,
             device,
+            rows_evaluated: std::sync::atomic::AtomicUsize::new(0),
         })
     }
 
     pub fn config(&self) -> &MlpConfig {
         &self.config
+    }
+
+    pub fn scale(&self) -> MetricScale {
+        self.scale
+    }
+
+    /// Poses through the network since construction (every [`Projection::project`] row,
+    /// the normals' included).
+    pub fn rows_evaluated(&self) -> usize {
+        self.rows_evaluated
+            .load(std::sync::atomic::Ordering::Relaxed)
+    }
+
+    /// The unit normal at each projection `points[i]` of `queries[i]`, differentiated in
+    /// full: forward differences along the six scaled axes (six passes per query, the
+    /// projection itself given), the largest eigenvector of `I - sym(J)` in the scaled
+    /// metric, returned in pose coordinates.
+    fn normals_differentiated(
+        &self,
+        queries: &[Pose6],
+        points: &[Pose6],
+    ) -> Result<Vec<[f64; 6]>, ProjectionError> {
+        let s = self.scale.0;
+        let moved: Vec<Pose6> = queries
+            .iter()
+            .flat_map(|q| {
+                (0..6).map(move |k| {
+                    let mut m = *q;
+                    m[k] += NORMAL_STEP / s[k];
+                    m
+                })
+            })
+            .collect();
+        let projected = self.project(&moved)?;
+        Ok(projected
+            .chunks(6)
+            .zip(points)
+            .map(|(rows, p)| {
+                let jacobian = nalgebra::Matrix6::<f64>::from_fn(|i, k| {
+                    s[i] * (rows[k][i] - p[i]) / NORMAL_STEP
+                });
+                let off_surface =
+                    nalgebra::Matrix6::identity() - 0.5 * (jacobian + jacobian.transpose());
+                self.to_pose_normal(largest_eigenvector(off_surface))
+            })
+            .collect())
+    }
+
+    /// One power step of `I - J` from each kept normal (one pass per query): for a
+    /// nearest-point map `I - J` is the projector onto the normal, so one step turns a
+    /// normal taken nearby into the one here. `None` where the step is shorter than
+    /// [`POWER_STEP_MIN_COSINE`] (the kept normal is no guide; differentiate in full).
+    fn normals_stepped(
+        &self,
+        queries: &[Pose6],
+        points: &[Pose6],
+        kept: &[[f64; 6]],
+    ) -> Result<Vec<Option<[f64; 6]>>, ProjectionError> {
+        let s = self.scale.0;
+        let starts: Vec<nalgebra::Vector6<f64>> = kept
+            .iter()
+            .map(|n| {
+                // A pose-coordinate normal S n_s back to the scaled metric's n_s.
+                let w = nalgebra::Vector6::from_fn(|i, _| n[i] / s[i]);
+                w / w.norm().max(f64::MIN_POSITIVE)
+            })
+            .collect();
+        let moved: Vec<Pose6> = queries
+            .iter()
+            .zip(&starts)
+            .map(|(q, w)| std::array::from_fn(|k| q[k] + NORMAL_STEP * w[k] / s[k]))
+            .collect();
+        let projected = self.project(&moved)?;
+        Ok(projected
+            .iter()
+            .zip(points)
+            .zip(&starts)
+            .map(|((row, p), w)| {
+                let along = nalgebra::Vector6::from_fn(|i, _| s[i] * (row[i] - p[i]) / NORMAL_STEP);
+                let stepped = w - along;
+                let length = stepped.norm();
+                (length >= POWER_STEP_MIN_COSINE)
+                    .then(|| self.to_pose_normal((stepped / length).into()))
+            })
+            .collect())
+    }
+
+    /// A unit normal `n_s` of the scaled metric as the unit normal of the same plane in
+    /// pose coordinates: `n_s . S (x - p) = 0` has the normal `S n_s`.
+    fn to_pose_normal(&self, scaled: [f64; 6]) -> [f64; 6] {
+        let v = nalgebra::Vector6::from_fn(|i, _| scaled[i] * self.scale.0[i]);
+        let v = v / v.norm().max(f64::MIN_POSITIVE);
+        v.into()
     }
 
     fn forward(&self, x: &Tensor) -> Result<Tensor, ProjectionError> {
@@ -120,6 +243,8 @@ impl Projection for MlpProjection {
         if queries.is_empty() {
             return Ok(Vec::new());
         }
+        self.rows_evaluated
+            .fetch_add(queries.len(), std::sync::atomic::Ordering::Relaxed);
         let out = self
             .forward(&self.standardise(queries)?)?
             .to_vec2::<f32>()?;
@@ -130,9 +255,25 @@ impl Projection for MlpProjection {
             .collect())
     }
 
+    /// One forward pass for the projections, six more for their normals
+    /// ([`Self::normals_differentiated`]).
+    fn project_onto_surface(
+        &self,
+        queries: &[Pose6],
+    ) -> Result<Vec<SurfacePoint>, ProjectionError> {
+        let points = self.project(queries)?;
+        let normals = self.normals_differentiated(queries, &points)?;
+        Ok(points
+            .into_iter()
+            .zip(normals)
+            .map(|(point, normal)| SurfacePoint::new(point, normal))
+            .collect())
+    }
+
     /// The projection from one forward pass; the normal is the previous evaluation's
-    /// where the projection has moved less than [`NORMAL_REUSE_MM_DEG`], else
-    /// differentiated afresh ([`Projection::project_onto_surface`]).
+    /// where the projection has moved less than [`NORMAL_REUSE_MM_DEG`] from where that
+    /// normal was taken, else one power step from it (one more pass), else, where the step
+    /// says the previous normal is no guide, differentiated in full.
     fn project_onto_surface_near(
         &self,
         queries: &[Pose6],
@@ -148,11 +289,6 @@ impl Projection for MlpProjection {
                 .map(|k| (points[i][k] - previous[i].normal_at[k]).abs())
                 .sum::<f64>()
         };
-        let stale: Vec<usize> = (0..queries.len())
-            .filter(|&i| moved(i) > NORMAL_REUSE_MM_DEG)
-            .collect();
-        let stale_queries: Vec<Pose6> = stale.iter().map(|&i| queries[i]).collect();
-        let mut fresh = self.project_onto_surface(&stale_queries)?.into_iter();
         let mut surface: Vec<SurfacePoint> = points
             .iter()
             .zip(previous)
@@ -162,10 +298,26 @@ impl Projection for MlpProjection {
                 normal_at: before.normal_at,
             })
             .collect();
-        for &i in &stale {
-            if let Some(differentiated) = fresh.next() {
-                surface[i] = differentiated;
+        let stale: Vec<usize> = (0..queries.len())
+            .filter(|&i| moved(i) > NORMAL_REUSE_MM_DEG)
+            .collect();
+        let pick = |from: &[Pose6], which: &[usize]| -> Vec<Pose6> {
+            which.iter().map(|&i| from[i]).collect()
+        };
+        let kept: Vec<[f64; 6]> = stale.iter().map(|&i| previous[i].normal).collect();
+        let stepped =
+            self.normals_stepped(&pick(queries, &stale), &pick(&points, &stale), &kept)?;
+        let mut lost = Vec::new();
+        for (&i, normal) in stale.iter().zip(stepped) {
+            match normal {
+                Some(normal) => surface[i] = SurfacePoint::new(points[i], normal),
+                None => lost.push(i),
             }
+        }
+        let differentiated =
+            self.normals_differentiated(&pick(queries, &lost), &pick(&points, &lost))?;
+        for (&i, normal) in lost.iter().zip(differentiated) {
+            surface[i] = SurfacePoint::new(points[i], normal);
         }
         Ok(surface)
     }

@@ -6,7 +6,7 @@ use std::path::Path;
 use candle_core::Tensor;
 
 use super::{MlpConfig, MlpProjection};
-use crate::projection::ProjectionError;
+use crate::projection::{MetricScale, ProjectionError};
 use crate::store::{self, TensorData};
 
 impl MlpProjection {
@@ -28,7 +28,11 @@ impl MlpProjection {
                 );
             }
         }
-        for (name, values) in [("norm.mean", self.mean), ("norm.std", self.std)] {
+        for (name, values) in [
+            ("norm.mean", self.mean),
+            ("norm.std", self.std),
+            ("metric.scale", self.scale.0),
+        ] {
             tensors.insert(
                 name.into(),
                 store::Tensor {
@@ -65,7 +69,10 @@ impl MlpProjection {
                 _ => Err(bad(format!("missing {name}"))),
             }
         };
-        let model = Self::new(config, norm("norm.mean")?, norm("norm.std")?)?;
+        // The metric the targets were nearest in (written since the normals use it;
+        // an older file is refused, and the harness's cache retrains it).
+        let scale = MetricScale(norm("metric.scale")?);
+        let model = Self::new(config, norm("norm.mean")?, norm("norm.std")?, scale)?;
         for (i, layer) in model.layers.iter().enumerate() {
             for (name, var) in [("weight", &layer.weight), ("bias", &layer.bias)] {
                 let key = format!("layer{i}.{name}");

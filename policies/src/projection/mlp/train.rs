@@ -47,7 +47,7 @@ impl MlpProjection {
             let var = poses.iter().map(|p| (p[k] - mean[k]).powi(2)).sum::<f64>() / n;
             var.sqrt().max(1e-3)
         });
-        let model = Self::new(config.clone(), mean, std)?;
+        let model = Self::new(config.clone(), mean, std, *scale)?;
         let vars: Vec<Var> = model
             .layers
             .iter()
