@@ -14,7 +14,7 @@ use nalgebra::{Isometry3, Point3, Vector3};
 
 use crate::part::Part;
 use crate::part::collide::{convex_hull, projected_section};
-use crate::part::profile::{Point2, bounds, contains};
+use crate::part::profile::{Point2, bounds, dist};
 use crate::part::solid::Prism;
 
 /// The peg's part below the top face at one pose, projected onto the face (face frame).
@@ -72,14 +72,17 @@ pub struct MouthModel {
     peg: Vec<Prism>,
     /// The hole's cross-section, hole frame, counter-clockwise.
     outline: Vec<Point2>,
+    edges: EdgeGrid,
     depth_mm: f64,
 }
 
 impl MouthModel {
     pub fn new(part: &Part) -> Self {
+        let outline = part.hole_outline.vertices().to_vec();
         Self {
             peg: part.peg_prisms(),
-            outline: part.hole_outline.vertices().to_vec(),
+            edges: EdgeGrid::new(&outline),
+            outline,
             depth_mm: part.spec.depth_mm,
         }
     }
@@ -112,12 +115,17 @@ impl MouthModel {
 
     /// The hole outline placed at `hole` in the face frame (for [`clearance_to`] over
     /// many sections at one pose).
-    pub fn placed_outline(&self, hole: &FacePose) -> Vec<Point2> {
+    pub fn placed_outline(&self, hole: &FacePose) -> PlacedOutline<'_> {
         let (s, c) = hole[2].to_radians().sin_cos();
-        self.outline
-            .iter()
-            .map(|p| [hole[0] + c * p[0] - s * p[1], hole[1] + s * p[0] + c * p[1]])
-            .collect()
+        PlacedOutline {
+            vertices: self
+                .outline
+                .iter()
+                .map(|p| [hole[0] + c * p[0] - s * p[1], hole[1] + s * p[0] + c * p[1]])
+                .collect(),
+            hole: [hole[0], hole[1], s, c],
+            edges: &self.edges,
+        }
     }
 
     /// How far the section is from the walls with the hole at `hole` (face frame): the
@@ -126,6 +134,61 @@ impl MouthModel {
     /// vertex of one and an edge of the other). An empty section is free (infinity).
     pub fn clearance(&self, section: &Section, hole: &FacePose) -> f64 {
         clearance_to(&self.placed_outline(hole), section)
+    }
+
+    /// [`Self::cost`] of the touching observations alone, the same sum in the same order,
+    /// or infinity once the running sum exceeds `limit` (the terms are not negative).
+    fn touching_cost_below(
+        &self,
+        touching: &[&MouthObservation],
+        hole: &FacePose,
+        limit: f64,
+    ) -> f64 {
+        let outline = self.placed_outline(hole);
+        let mut sum = 0.0;
+        for o in touching {
+            let r = clearance_to(&outline, &o.section);
+            sum += if r.is_finite() { r * r } else { 0.0 };
+            if sum > limit {
+                return f64::INFINITY;
+            }
+        }
+        sum
+    }
+
+    /// The refinement's seeds on the grid `poses` ([`seeds_in_order`] of the touching
+    /// observations' costs). The seeds depend only on the grid's order up to the last
+    /// seed, so costs above the last seed's need not be known: the sums stop at the last
+    /// seed's cost on the `sample` of the grid. That is exact whenever the full grid then
+    /// finds its seeds below the bound (checked; otherwise every cost is summed in full).
+    fn grid_seeds(
+        &self,
+        touching: &[&MouthObservation],
+        poses: &[FacePose],
+        sample: &[usize],
+        step: FacePose,
+    ) -> Vec<(f64, usize)> {
+        let costs_below = |limit: f64, of: &mut dyn Iterator<Item = usize>| -> Vec<(f64, usize)> {
+            of.map(|k| (self.touching_cost_below(touching, &poses[k], limit), k))
+                .collect()
+        };
+        let bound = seeds_in_order(
+            costs_below(f64::INFINITY, &mut sample.iter().copied()),
+            poses,
+            step,
+        )
+        .filter(|found| found.len() == REFINED_SEEDS)
+        .and_then(|found| found.last().map(|&(cost, _)| cost))
+        .unwrap_or(f64::INFINITY);
+        seeds_in_order(costs_below(bound, &mut (0..poses.len())), poses, step)
+            .or_else(|| {
+                seeds_in_order(
+                    costs_below(f64::INFINITY, &mut (0..poses.len())),
+                    poses,
+                    step,
+                )
+            })
+            .unwrap_or_default()
     }
 
     /// Sum of squared residuals: a touching observation's clearance, a free one's
@@ -160,31 +223,25 @@ impl MouthModel {
                 0
             }
         });
-        let mut grid: Vec<(f64, FacePose)> = Vec::new();
         let axis = |k: usize, i: usize| start[k] + (i as f64 - counts[k] as f64) * step[k];
+        let mut poses: Vec<FacePose> = Vec::new();
+        // Every third grid point in each direction: a sample whose own seeds bound the
+        // cost the full grid's seeds need to be known to.
+        let mut sample: Vec<usize> = Vec::new();
         for i in 0..=2 * counts[0] {
             for j in 0..=2 * counts[1] {
                 for l in 0..=2 * counts[2] {
-                    let pose = [axis(0, i), axis(1, j), axis(2, l)];
-                    grid.push((self.cost(observations, &pose, false), pose));
+                    if i % 3 == 0 && j % 3 == 0 && l % 3 == 0 {
+                        sample.push(poses.len());
+                    }
+                    poses.push([axis(0, i), axis(1, j), axis(2, l)]);
                 }
             }
         }
-        let mut evaluations = grid.len();
-        grid.sort_by(|a, b| a.0.total_cmp(&b.0));
-        // Seeds from distinct basins: a grid point within two steps of a better seed is
-        // the same basin.
-        let mut seeds: Vec<FacePose> = Vec::new();
-        for (_, pose) in &grid {
-            if seeds.len() == REFINED_SEEDS {
-                break;
-            }
-            let near =
-                |s: &FacePose| (0..3).all(|k| (s[k] - pose[k]).abs() <= 2.0 * step[k] + 1e-9);
-            if !seeds.iter().any(near) {
-                seeds.push(*pose);
-            }
-        }
+        let touching: Vec<&MouthObservation> = observations.iter().filter(|o| o.touching).collect();
+        let seeds = self.grid_seeds(&touching, &poses, &sample, step);
+        let seeds: Vec<FacePose> = seeds.into_iter().map(|(_, k)| poses[k]).collect();
+        let mut evaluations = poses.len();
         let mut refined: Vec<(f64, FacePose)> = Vec::new();
         for seed in &seeds {
             let (cost, pose, used) = nelder_mead(
@@ -346,6 +403,35 @@ pub fn trace_directions(profile: &[Point2], cap_mm: f64) -> (Vec<f64>, Vec<f64>)
     (first, extra)
 }
 
+/// The refinement's seeds from grid costs `(cost, pose index)`: in order of cost (ties in
+/// grid order), each pose not within two steps of a better seed (the same basin), up to
+/// [`REFINED_SEEDS`]. `None` when an infinite cost (one summed only as far as a bound)
+/// would be reached before they are all found, since its place in the order is unknown.
+fn seeds_in_order(
+    mut costs: Vec<(f64, usize)>,
+    poses: &[FacePose],
+    step: FacePose,
+) -> Option<Vec<(f64, usize)>> {
+    costs.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut seeds: Vec<(f64, usize)> = Vec::new();
+    for &(cost, k) in &costs {
+        if seeds.len() == REFINED_SEEDS {
+            break;
+        }
+        if cost == f64::INFINITY {
+            return None;
+        }
+        let pose = poses[k];
+        let near = |&(_, s): &(f64, usize)| {
+            (0..3).all(|i| (poses[s][i] - pose[i]).abs() <= 2.0 * step[i] + 1e-9)
+        };
+        if !seeds.iter().any(near) {
+            seeds.push((cost, k));
+        }
+    }
+    Some(seeds)
+}
+
 /// Grid points refined: the cost has local minima a grid step apart where a contact can
 /// be explained by a neighbouring wall.
 const REFINED_SEEDS: usize = 6;
@@ -365,9 +451,185 @@ const REFINE_TOLERANCE: f64 = 1e-12;
 /// a candidate pose's cost to the few walls near each observation.
 const NEAR_MM: f64 = 2.0;
 
+/// The hole outline's edges bucketed on a square grid in the hole frame: a section's
+/// nearby walls come from the few cells under it instead of a test of every edge (the
+/// gear's outline has hundreds, and the fit's grid asks for them 10^5 times).
+#[derive(Debug, Clone)]
+struct EdgeGrid {
+    origin: Point2,
+    columns: usize,
+    rows: usize,
+    /// Per cell (row-major), the edges (index of their first vertex) whose bounding box
+    /// meets it, ascending.
+    cells: Vec<Vec<usize>>,
+    /// Per row, every edge whose bounding box meets it, ascending: the only ones a
+    /// horizontal ray through a point of that row can cross.
+    row_edges: Vec<Vec<usize>>,
+    /// The outline itself, hole frame.
+    outline: Vec<Point2>,
+    /// Half the longest edge: an edge whose box meets a region comes within this of it.
+    half_longest_mm: f64,
+}
+
+/// [`EdgeGrid`]'s cell side, mm.
+const EDGE_CELL_MM: f64 = 1.0;
+
+impl EdgeGrid {
+    fn new(outline: &[Point2]) -> Self {
+        let n = outline.len();
+        let (lo, hi) = bounds(outline);
+        let span = |k: usize| ((hi[k] - lo[k]) / EDGE_CELL_MM).floor() as usize + 1;
+        let (columns, rows) = if n == 0 { (0, 0) } else { (span(0), span(1)) };
+        let mut grid = Self {
+            origin: lo,
+            columns,
+            rows,
+            cells: vec![Vec::new(); columns * rows],
+            row_edges: vec![Vec::new(); rows],
+            outline: outline.to_vec(),
+            half_longest_mm: 0.0,
+        };
+        for i in 0..n {
+            let (a, b) = (outline[i], outline[(i + 1) % n]);
+            grid.half_longest_mm = grid.half_longest_mm.max(0.5 * dist(a, b));
+            let (c0, c1, r0, r1) = grid.cell_range(
+                [a[0].min(b[0]), a[1].min(b[1])],
+                [a[0].max(b[0]), a[1].max(b[1])],
+            );
+            for r in r0..=r1 {
+                grid.row_edges[r].push(i);
+                for c in c0..=c1 {
+                    grid.cells[r * columns + c].push(i);
+                }
+            }
+        }
+        grid
+    }
+
+    /// Whether `p` (hole frame) is inside the outline, by the even-odd rule over the
+    /// edges of its row only ([`crate::part::profile::contains`]'s test on the edges a horizontal ray through
+    /// `p` can cross). For a point clear of every edge this is the answer of the full
+    /// test in any frame.
+    fn contains(&self, p: Point2) -> bool {
+        if self.rows == 0 || p[1] < self.origin[1] {
+            return false;
+        }
+        let row = ((p[1] - self.origin[1]) / EDGE_CELL_MM).floor() as usize;
+        let Some(edges) = self.row_edges.get(row) else {
+            return false;
+        };
+        let n = self.outline.len();
+        let mut inside = false;
+        for &i in edges {
+            let (a, b) = (self.outline[i], self.outline[(i + 1) % n]);
+            if (a[1] > p[1]) != (b[1] > p[1]) {
+                let x = a[0] + (p[1] - a[1]) / (b[1] - a[1]) * (b[0] - a[0]);
+                if p[0] < x {
+                    inside = !inside;
+                }
+            }
+        }
+        inside
+    }
+
+    /// The cells (columns `c0..=c1`, rows `r0..=r1`) that the box `lo..hi` (hole frame)
+    /// meets, clamped to the grid.
+    fn cell_range(&self, lo: Point2, hi: Point2) -> (usize, usize, usize, usize) {
+        let index = |v: f64, k: usize, count: usize| {
+            (((v - self.origin[k]) / EDGE_CELL_MM).floor().max(0.0) as usize).min(count - 1)
+        };
+        (
+            index(lo[0], 0, self.columns),
+            index(hi[0], 0, self.columns),
+            index(lo[1], 1, self.rows),
+            index(hi[1], 1, self.rows),
+        )
+    }
+}
+
+/// The hole outline placed at a hole pose in the face frame ([`MouthModel::placed_outline`]).
+#[derive(Debug, Clone)]
+pub struct PlacedOutline<'a> {
+    vertices: Vec<Point2>,
+    /// The placement: x, y (mm), sin and cos of the yaw.
+    hole: [f64; 4],
+    edges: &'a EdgeGrid,
+}
+
+impl PlacedOutline<'_> {
+    /// The vertices, face frame, counter-clockwise.
+    pub fn vertices(&self) -> &[Point2] {
+        &self.vertices
+    }
+
+    /// Whether `p` (face frame), at least [`NEAR_MM`] from every edge, is inside the
+    /// outline: tested in the hole frame against the edges of its row, which for a point
+    /// that clear of the boundary is the full test's answer (the even-odd count does
+    /// not depend on the ray, and no rounding brings an edge within reach of the point).
+    fn contains_clear(&self, p: Point2) -> bool {
+        let [x, y, s, c] = self.hole;
+        let (dx, dy) = (p[0] - x, p[1] - y);
+        self.edges.contains([c * dx + s * dy, -s * dx + c * dy])
+    }
+
+    /// Into `near`, ascending: every edge whose face-frame bounding box meets the box
+    /// `lo..hi` (face frame), as a test of every edge would find them. The box taken to the
+    /// hole frame, grown by half the longest edge (and rounding), covers every such edge's
+    /// segment; the exact test then keeps the same edges in the same order.
+    fn edges_meeting(&self, lo: Point2, hi: Point2, near: &mut Vec<usize>) {
+        near.clear();
+        let grid = self.edges;
+        if grid.cells.is_empty() {
+            return;
+        }
+        let [x, y, s, c] = self.hole;
+        let (mut hole_lo, mut hole_hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for corner in [
+            [lo[0], lo[1]],
+            [hi[0], lo[1]],
+            [lo[0], hi[1]],
+            [hi[0], hi[1]],
+        ] {
+            let (dx, dy) = (corner[0] - x, corner[1] - y);
+            let in_hole = [c * dx + s * dy, -s * dx + c * dy];
+            for k in 0..2 {
+                hole_lo[k] = hole_lo[k].min(in_hole[k]);
+                hole_hi[k] = hole_hi[k].max(in_hole[k]);
+            }
+        }
+        let grow = grid.half_longest_mm + 1e-6;
+        if hole_hi[0] + grow < grid.origin[0]
+            || hole_hi[1] + grow < grid.origin[1]
+            || hole_lo[0] - grow > grid.origin[0] + grid.columns as f64 * EDGE_CELL_MM
+            || hole_lo[1] - grow > grid.origin[1] + grid.rows as f64 * EDGE_CELL_MM
+        {
+            return;
+        }
+        let (c0, c1, r0, r1) = grid.cell_range(
+            [hole_lo[0] - grow, hole_lo[1] - grow],
+            [hole_hi[0] + grow, hole_hi[1] + grow],
+        );
+        for r in r0..=r1 {
+            for cell in &grid.cells[r * grid.columns + c0..=r * grid.columns + c1] {
+                near.extend_from_slice(cell);
+            }
+        }
+        near.sort_unstable();
+        near.dedup();
+        let (outline, n) = (&self.vertices, self.vertices.len());
+        near.retain(|&i| {
+            let (a, b) = (outline[i], outline[(i + 1) % n]);
+            a[0].max(b[0]) >= lo[0]
+                && a[0].min(b[0]) <= hi[0]
+                && a[1].max(b[1]) >= lo[1]
+                && a[1].min(b[1]) <= hi[1]
+        });
+    }
+}
+
 /// [`MouthModel::clearance`] against an outline already placed.
-pub fn clearance_to(outline: &[Point2], section: &Section) -> f64 {
-    let n = outline.len();
+pub fn clearance_to(placed: &PlacedOutline<'_>, section: &Section) -> f64 {
+    let outline = placed.vertices();
     let mut least = f64::INFINITY;
     let mut near: Vec<usize> = Vec::with_capacity(32);
     for hull in &section.hulls {
@@ -376,16 +638,9 @@ pub fn clearance_to(outline: &[Point2], section: &Section) -> f64 {
             lo[k] -= NEAR_MM;
             hi[k] += NEAR_MM;
         }
-        near.clear();
-        near.extend((0..n).filter(|&i| {
-            let (a, b) = (outline[i], outline[(i + 1) % n]);
-            a[0].max(b[0]) >= lo[0]
-                && a[0].min(b[0]) <= hi[0]
-                && a[1].max(b[1]) >= lo[1]
-                && a[1].min(b[1]) <= hi[1]
-        }));
+        placed.edges_meeting(lo, hi, &mut near);
         for v in hull {
-            least = least.min(signed_gap(outline, &near, *v));
+            least = least.min(signed_gap(placed, &near, *v));
         }
         // A corner of the walls poking into the hull (the section can straddle it with
         // every vertex inside the outline).
@@ -426,19 +681,29 @@ fn crosses(hull: &[Point2], outline: &[Point2], near: &[usize]) -> bool {
 /// `NEAR_MM` with the sign of a full inside test. Near the boundary the sign is the
 /// nearest edge's side; at a vertex, outside means outside either edge of a convex
 /// vertex, or both edges of a reflex one (the outline is counter-clockwise).
-fn signed_gap(outline: &[Point2], near: &[usize], p: Point2) -> f64 {
+fn signed_gap(placed: &PlacedOutline<'_>, near: &[usize], p: Point2) -> f64 {
+    let outline = placed.vertices();
     let n = outline.len();
     let mut best = (f64::INFINITY, 0usize, 0.0);
+    let mut best_squared = f64::INFINITY;
     for &i in near {
         let (a, b) = (outline[i], outline[(i + 1) % n]);
-        let (d, s) = segment_distance_at(a, b, p);
+        let (offset, s) = segment_offset_at(a, b, p);
+        let squared = offset[0] * offset[0] + offset[1] * offset[1];
+        if squared > best_squared * SQUARED_SCREEN {
+            continue; // farther than the best for sure: its hypot cannot be less
+        }
+        let d = offset[0].hypot(offset[1]);
         if d < best.0 {
             best = (d, i, s);
+            best_squared = squared;
         }
     }
     let (d, i, s) = best;
     if d >= NEAR_MM {
-        return if contains(outline, p) {
+        // Every edge is at least this far: those not `near` lie beyond the box around
+        // the hull that `near` covers.
+        return if placed.contains_clear(p) {
             NEAR_MM
         } else {
             -NEAR_MM
@@ -467,18 +732,35 @@ fn signed_gap(outline: &[Point2], near: &[usize], p: Point2) -> f64 {
 
 fn distance_to_boundary(polygon: &[Point2], p: Point2) -> f64 {
     let n = polygon.len();
-    (0..n)
-        .map(|i| segment_distance(polygon[i], polygon[(i + 1) % n], p))
-        .fold(f64::INFINITY, f64::min)
+    let (mut least, mut least_squared) = (f64::INFINITY, f64::INFINITY);
+    for i in 0..n {
+        let (offset, _) = segment_offset_at(polygon[i], polygon[(i + 1) % n], p);
+        let squared = offset[0] * offset[0] + offset[1] * offset[1];
+        if squared > least_squared * SQUARED_SCREEN {
+            continue;
+        }
+        let d = offset[0].hypot(offset[1]);
+        if d < least {
+            (least, least_squared) = (d, squared);
+        }
+    }
+    least
 }
+
+/// A segment whose squared distance exceeds the best one's by this factor is farther for
+/// sure: `hypot` and the square root of the rounded sum of squares agree to a few ulps,
+/// so screening on squares skips most `hypot` calls (the mouth fit's largest cost) and
+/// leaves every result as the `hypot` comparisons alone give it.
+const SQUARED_SCREEN: f64 = 1.0 + 1e-9;
 
 /// Distance from `p` to the segment `a b`, mm.
 pub(crate) fn segment_distance(a: Point2, b: Point2, p: Point2) -> f64 {
-    segment_distance_at(a, b, p).0
+    let (offset, _) = segment_offset_at(a, b, p);
+    offset[0].hypot(offset[1])
 }
 
-/// Distance from `p` to the segment `a b`, and the parameter of its nearest point.
-fn segment_distance_at(a: Point2, b: Point2, p: Point2) -> (f64, f64) {
+/// From the nearest point of the segment `a b` to `p`, and that point's parameter.
+fn segment_offset_at(a: Point2, b: Point2, p: Point2) -> ([f64; 2], f64) {
     let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
     let len2 = dx * dx + dy * dy;
     let s = if len2 > 0.0 {
@@ -486,7 +768,7 @@ fn segment_distance_at(a: Point2, b: Point2, p: Point2) -> (f64, f64) {
     } else {
         0.0
     };
-    ((p[0] - a[0] - s * dx).hypot(p[1] - a[1] - s * dy), s)
+    ([p[0] - a[0] - s * dx, p[1] - a[1] - s * dy], s)
 }
 
 /// Inside (or on) a counter-clockwise convex polygon.
@@ -638,8 +920,127 @@ mod tests {
         }
     }
 
+    /// [`clearance_to`] as it was before the edge grid: every edge's box tested, the
+    /// nearest edge by `hypot` alone, the full even-odd test for a point clear of the
+    /// walls. The fast paths must give the same number to the bit.
+    fn clearance_by_every_edge(outline: &[Point2], section: &Section) -> f64 {
+        let n = outline.len();
+        let mut least = f64::INFINITY;
+        for hull in &section.hulls {
+            let (mut lo, mut hi) = bounds(hull);
+            for k in 0..2 {
+                lo[k] -= NEAR_MM;
+                hi[k] += NEAR_MM;
+            }
+            let near: Vec<usize> = (0..n)
+                .filter(|&i| {
+                    let (a, b) = (outline[i], outline[(i + 1) % n]);
+                    a[0].max(b[0]) >= lo[0]
+                        && a[0].min(b[0]) <= hi[0]
+                        && a[1].max(b[1]) >= lo[1]
+                        && a[1].min(b[1]) <= hi[1]
+                })
+                .collect();
+            for &p in hull {
+                let mut best = (f64::INFINITY, 0usize, 0.0);
+                for &i in &near {
+                    let (o, s) = segment_offset_at(outline[i], outline[(i + 1) % n], p);
+                    let d = o[0].hypot(o[1]);
+                    if d < best.0 {
+                        best = (d, i, s);
+                    }
+                }
+                let (d, i, s) = best;
+                let gap = if d >= NEAR_MM {
+                    if crate::part::profile::contains(outline, p) {
+                        NEAR_MM
+                    } else {
+                        -NEAR_MM
+                    }
+                } else {
+                    let right_of = |j: usize| {
+                        let (a, b) = (outline[j % n], outline[(j + 1) % n]);
+                        (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]) < 0.0
+                    };
+                    let outside = if s > 0.0 && s < 1.0 {
+                        right_of(i)
+                    } else {
+                        let v = if s <= 0.0 { i } else { (i + 1) % n };
+                        let before = (v + n - 1) % n;
+                        let (a, o, b) = (outline[before], outline[v], outline[(v + 1) % n]);
+                        if (o[0] - a[0]) * (b[1] - o[1]) - (o[1] - a[1]) * (b[0] - o[0]) > 0.0 {
+                            right_of(before) || right_of(v)
+                        } else {
+                            right_of(before) && right_of(v)
+                        }
+                    };
+                    if outside { -d } else { d }
+                };
+                least = least.min(gap);
+            }
+            for &i in &near {
+                let u = outline[i];
+                if u[0] < lo[0] || u[0] > hi[0] || u[1] < lo[1] || u[1] > hi[1] {
+                    continue;
+                }
+                let d = (0..hull.len())
+                    .map(|k| segment_distance(hull[k], hull[(k + 1) % hull.len()], u))
+                    .fold(f64::INFINITY, f64::min)
+                    .min(NEAR_MM);
+                least = least.min(if inside_convex(hull, u) { -d } else { d });
+            }
+            if least > 0.0 && crosses(hull, outline, &near) {
+                least = -NEAR_MM;
+            }
+        }
+        least
+    }
+
+    /// The edge grid, the squared-distance screen and the row-only inside test change
+    /// the cost of a clearance, not its value: the same bits as testing every edge, for
+    /// random peg sections and hole poses over the fit's range, on every built-in part.
+    #[test]
+    fn the_clearance_is_the_every_edge_clearance_to_the_bit() {
+        let mut rng = ChaCha8Rng::seed_from_u64(21);
+        for (kind, clearance) in [
+            (PartKind::Cross, 0.1),
+            (PartKind::Gear, 0.3),
+            (PartKind::Extrusion, 1.0),
+        ] {
+            let part = part(kind, clearance);
+            let model = MouthModel::new(&part);
+            let (mut walls, mut clear) = (0, 0);
+            for _ in 0..2000 {
+                let section = model.section(&peg_near_the_mouth(&mut rng));
+                if section.is_empty() {
+                    continue;
+                }
+                let hole: FacePose = std::array::from_fn(|_| rng.random_range(-7.0..7.0));
+                let placed = model.placed_outline(&hole);
+                let fast = clearance_to(&placed, &section);
+                let every = clearance_by_every_edge(placed.vertices(), &section);
+                assert_eq!(
+                    fast.to_bits(),
+                    every.to_bits(),
+                    "{kind:?} at {hole:?}: {fast} vs {every}"
+                );
+                if fast.abs() < NEAR_MM {
+                    walls += 1
+                } else {
+                    clear += 1
+                }
+            }
+            // Both the near-wall path and the clear one (the row test) were compared.
+            assert!(
+                walls > 100 && clear > 100,
+                "{kind:?}: {walls} near walls, {clear} clear"
+            );
+        }
+    }
+
     /// Poses found touching the exact walls (bisection with the collider along random
-    /// moves) give back the hole pose they were made with.
+    /// moves) give back the hole pose they were made with; the grid's bounded sums pick
+    /// the seeds the full sums pick.
     #[test]
     fn the_fit_recovers_the_hole_from_exact_contacts() {
         let mut rng = ChaCha8Rng::seed_from_u64(9);
@@ -691,8 +1092,59 @@ mod tests {
                     touching: true,
                 });
             }
-            let fit = model.fit(&observations, [0.0; 3], [7.0, 7.0, 7.0], [0.5, 0.5, 1.0]);
+            let step = [0.5, 0.5, 1.0];
+            let fit = model.fit(&observations, [0.0; 3], [7.0, 7.0, 7.0], step);
             let [x, y, yaw] = fit.hole_in_face;
+            // The seeds: as the full sums over the whole grid order them.
+            let mut poses = Vec::new();
+            let mut sample = Vec::new();
+            for i in 0..=28 {
+                for j in 0..=28 {
+                    for l in 0..=14 {
+                        if i % 3 == 0 && j % 3 == 0 && l % 3 == 0 {
+                            sample.push(poses.len());
+                        }
+                        poses.push([
+                            (f64::from(i) - 14.0) * 0.5,
+                            (f64::from(j) - 14.0) * 0.5,
+                            f64::from(l) - 7.0,
+                        ]);
+                    }
+                }
+            }
+            let touching: Vec<&MouthObservation> = observations.iter().collect();
+            let full: Vec<(f64, usize)> = (0..poses.len())
+                .map(|k| (model.cost(&observations, &poses[k], false), k))
+                .collect();
+            let expected = seeds_in_order(full, &poses, step).unwrap();
+            assert_eq!(expected.len(), REFINED_SEEDS);
+            assert_eq!(
+                model.grid_seeds(&touching, &poses, &sample, step),
+                expected,
+                "{kind:?}"
+            );
+            // ... while most sums stopped early at the sample's bound.
+            let bound = seeds_in_order(
+                sample
+                    .iter()
+                    .map(|&k| (model.cost(&observations, &poses[k], false), k))
+                    .collect(),
+                &poses,
+                step,
+            )
+            .unwrap()
+            .last()
+            .unwrap()
+            .0;
+            let stopped = poses
+                .iter()
+                .filter(|p| model.touching_cost_below(&touching, p, bound).is_infinite())
+                .count();
+            assert!(
+                stopped > poses.len() / 2,
+                "{kind:?}: {stopped} of {} sums stopped",
+                poses.len()
+            );
             assert!(
                 (x - truth[0]).abs() < 0.01 && (y - truth[1]).abs() < 0.01,
                 "{kind:?}: {fit:?} vs {truth:?}"
