@@ -136,18 +136,20 @@ impl MouthModel {
         clearance_to(&self.placed_outline(hole), section)
     }
 
-    /// [`Self::cost`] of the touching observations alone, the same sum in the same order,
-    /// or infinity once the running sum exceeds `limit` (the terms are not negative).
-    fn touching_cost_below(
+    /// [`Self::cost`] over `observations` (a touching one's clearance, a free one's
+    /// overlap), the same sum in the same order, or infinity once the running sum
+    /// exceeds `limit` (the terms are not negative, so the rest cannot bring it back).
+    fn cost_below<'o>(
         &self,
-        touching: &[&MouthObservation],
+        observations: impl IntoIterator<Item = &'o MouthObservation>,
         hole: &FacePose,
         limit: f64,
     ) -> f64 {
         let outline = self.placed_outline(hole);
         let mut sum = 0.0;
-        for o in touching {
-            let r = clearance_to(&outline, &o.section);
+        for o in observations {
+            let c = clearance_to(&outline, &o.section);
+            let r = if o.touching { c } else { c.min(0.0) };
             sum += if r.is_finite() { r * r } else { 0.0 };
             if sum > limit {
                 return f64::INFINITY;
@@ -169,8 +171,13 @@ impl MouthModel {
         step: FacePose,
     ) -> Vec<(f64, usize)> {
         let costs_below = |limit: f64, of: &mut dyn Iterator<Item = usize>| -> Vec<(f64, usize)> {
-            of.map(|k| (self.touching_cost_below(touching, &poses[k], limit), k))
-                .collect()
+            of.map(|k| {
+                (
+                    self.cost_below(touching.iter().copied(), &poses[k], limit),
+                    k,
+                )
+            })
+            .collect()
         };
         let bound = seeds_in_order(
             costs_below(f64::INFINITY, &mut sample.iter().copied()),
@@ -194,16 +201,8 @@ impl MouthModel {
     /// Sum of squared residuals: a touching observation's clearance, a free one's
     /// overlap (free ones only when `with_free`).
     fn cost(&self, observations: &[MouthObservation], hole: &FacePose, with_free: bool) -> f64 {
-        let outline = self.placed_outline(hole);
-        observations
-            .iter()
-            .filter(|o| with_free || o.touching)
-            .map(|o| {
-                let c = clearance_to(&outline, &o.section);
-                let r = if o.touching { c } else { c.min(0.0) };
-                if r.is_finite() { r * r } else { 0.0 }
-            })
-            .sum()
+        let counted = observations.iter().filter(|o| with_free || o.touching);
+        self.cost_below(counted, hole, f64::INFINITY)
     }
 
     /// The hole pose in the face that explains `observations` best, searched over
@@ -245,7 +244,7 @@ impl MouthModel {
         let mut refined: Vec<(f64, FacePose)> = Vec::new();
         for seed in &seeds {
             let (cost, pose, used) = nelder_mead(
-                |p| self.cost(observations, p, true),
+                |p, limit| self.cost_below(observations, p, limit),
                 *seed,
                 step,
                 REFINE_TOLERANCE,
@@ -291,7 +290,7 @@ impl MouthModel {
             kept.remove(worst);
             dropped += 1;
             let (cost, pose, used) = nelder_mead(
-                |p| self.cost(&kept, p, true),
+                |p, limit| self.cost_below(&kept, p, limit),
                 best.1,
                 step,
                 REFINE_TOLERANCE,
@@ -782,9 +781,12 @@ fn inside_convex(hull: &[Point2], p: Point2) -> bool {
 }
 
 /// Minimises `f` from `start` with an initial simplex of `scale` per coordinate; returns
-/// the cost, the point and the evaluations used.
+/// the cost, the point and the evaluations used. `f(p, limit)` is the cost at `p`, or
+/// any value above `limit` when the cost is: each trial point is only compared with one
+/// simplex cost unless it is below it, so its sum can stop there, and the steps are the
+/// ones exact costs give.
 fn nelder_mead(
-    f: impl Fn(&FacePose) -> f64,
+    f: impl Fn(&FacePose, f64) -> f64,
     start: FacePose,
     scale: FacePose,
     tolerance: f64,
@@ -796,7 +798,7 @@ fn nelder_mead(
             if k > 0 {
                 p[k - 1] += scale[k - 1] * 0.5;
             }
-            (f(&p), p)
+            (f(&p, f64::INFINITY), p)
         })
         .collect();
     let mut used = 4;
@@ -812,11 +814,11 @@ fn nelder_mead(
             std::array::from_fn(|i| (simplex[0].1[i] + simplex[1].1[i] + simplex[2].1[i]) / 3.0);
         let worst = simplex[3];
         let reflected = towards(&centroid, &worst.1, -1.0);
-        let fr = f(&reflected);
+        let fr = f(&reflected, simplex[2].0);
         used += 1;
         if fr < simplex[0].0 {
             let expanded = towards(&centroid, &worst.1, -2.0);
-            let fe = f(&expanded);
+            let fe = f(&expanded, fr);
             used += 1;
             simplex[3] = if fe < fr {
                 (fe, expanded)
@@ -827,7 +829,7 @@ fn nelder_mead(
             simplex[3] = (fr, reflected);
         } else {
             let contracted = towards(&centroid, &worst.1, 0.5);
-            let fc = f(&contracted);
+            let fc = f(&contracted, worst.0);
             used += 1;
             if fc < worst.0 {
                 simplex[3] = (fc, contracted);
@@ -835,7 +837,7 @@ fn nelder_mead(
                 let best = simplex[0].1;
                 for vertex in simplex.iter_mut().skip(1) {
                     let p = towards(&best, &vertex.1, 0.5);
-                    *vertex = (f(&p), p);
+                    *vertex = (f(&p, f64::INFINITY), p);
                     used += 1;
                 }
             }
@@ -1138,7 +1140,11 @@ mod tests {
             .0;
             let stopped = poses
                 .iter()
-                .filter(|p| model.touching_cost_below(&touching, p, bound).is_infinite())
+                .filter(|p| {
+                    model
+                        .cost_below(touching.iter().copied(), p, bound)
+                        .is_infinite()
+                })
                 .count();
             assert!(
                 stopped > poses.len() / 2,
