@@ -1240,11 +1240,29 @@ fn bench_prints_every_figure_as_a_ratio() {
         "mlp 4 x 256, point-to-plane",
         "exact, point-to-plane",
     ] {
-        let [project, every_iteration, stopped, iterations] = numbers(row)[..] else {
-            panic!(
-                "{row}: projection, registration (all iterations, stopped) and the stopped one's iterations wanted:\n{out}"
-            );
+        let figures = numbers(row);
+        // The MLP's rows also give the network rows its stopped registration took.
+        let (figures, rows) = match figures[..] {
+            [a, b, c, d, rows] if row.starts_with("mlp") => ([a, b, c, d], Some(rows)),
+            [a, b, c, d] if !row.starts_with("mlp") => ([a, b, c, d], None),
+            _ => panic!(
+                "{row}: projection, registration (all iterations, stopped), the stopped one's iterations (and the MLP's rows) wanted:\n{out}"
+            ),
         };
+        let [project, every_iteration, stopped, iterations] = figures;
+        if let Some(rows) = rows {
+            // 100 observations: the mean projects them once per iteration; point-to-plane
+            // differentiates every normal in full first (seven rows each) and projects
+            // them at least once per iteration.
+            if row.ends_with("mean") {
+                assert_eq!(rows, 100.0 * iterations, "{row}:\n{out}");
+            } else {
+                assert!(
+                    rows >= 700.0 + 100.0 * iterations,
+                    "{row}: {rows} rows:\n{out}"
+                );
+            }
+        }
         within(project, 0.0, 1000.0, "projection ms");
         within(every_iteration, 0.0, 60_000.0, "registration ms");
         within(stopped, 0.0, 60_000.0, "registration with the stop, ms");
