@@ -1250,18 +1250,20 @@ fn bench_prints_every_figure_as_a_ratio() {
             ),
         };
         let [project, every_iteration, stopped, iterations] = figures;
-        if let Some(rows) = rows {
-            // 100 observations: the mean projects them once per iteration; point-to-plane
-            // differentiates every normal in full first (seven rows each) and projects
-            // them at least once per iteration.
-            if row.ends_with("mean") {
+        // 100 observations: the mean projects them once per iteration; point-to-plane
+        // differentiates every normal in full first (seven rows each) and projects them at
+        // least once per iteration.
+        match rows {
+            Some(rows) if row.ends_with("mean") => {
                 assert_eq!(rows, 100.0 * iterations, "{row}:\n{out}");
-            } else {
+            }
+            Some(rows) => {
                 assert!(
                     rows >= 700.0 + 100.0 * iterations,
                     "{row}: {rows} rows:\n{out}"
                 );
             }
+            None => assert!(!row.starts_with("mlp"), "{row}: no rows:\n{out}"),
         }
         within(project, 0.0, 1000.0, "projection ms");
         within(every_iteration, 0.0, 60_000.0, "registration ms");
