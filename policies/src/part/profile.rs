@@ -130,9 +130,19 @@ pub fn bounds(vertices: &[Point2]) -> (Point2, Point2) {
 }
 
 pub fn contains(vertices: &[Point2], p: Point2) -> bool {
+    contains_over(vertices, 0..vertices.len(), p)
+}
+
+/// [`contains`]'s even-odd count over the edges `edges` only (edge i runs from vertex i
+/// to i + 1): the full test when they hold every edge a horizontal ray from `p` crosses.
+pub fn contains_over(
+    vertices: &[Point2],
+    edges: impl IntoIterator<Item = usize>,
+    p: Point2,
+) -> bool {
     let n = vertices.len();
     let mut inside = false;
-    for i in 0..n {
+    for i in edges {
         let a = vertices[i];
         let b = vertices[(i + 1) % n];
         if (a[1] > p[1]) != (b[1] > p[1]) {

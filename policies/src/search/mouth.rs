@@ -14,7 +14,7 @@ use nalgebra::{Isometry3, Point3, Vector3};
 
 use crate::part::Part;
 use crate::part::collide::{convex_hull, projected_section};
-use crate::part::profile::{Point2, bounds, dist};
+use crate::part::profile::{Point2, bounds, contains_over, dist};
 use crate::part::solid::Prism;
 
 /// The peg's part below the top face at one pose, projected onto the face (face frame).
@@ -70,19 +70,16 @@ impl MouthFit {
 #[derive(Debug, Clone)]
 pub struct MouthModel {
     peg: Vec<Prism>,
-    /// The hole's cross-section, hole frame, counter-clockwise.
-    outline: Vec<Point2>,
+    /// The hole's cross-section (hole frame, counter-clockwise) with its edges bucketed.
     edges: EdgeGrid,
     depth_mm: f64,
 }
 
 impl MouthModel {
     pub fn new(part: &Part) -> Self {
-        let outline = part.hole_outline.vertices().to_vec();
         Self {
             peg: part.peg_prisms(),
-            edges: EdgeGrid::new(&outline),
-            outline,
+            edges: EdgeGrid::new(part.hole_outline.vertices()),
             depth_mm: part.spec.depth_mm,
         }
     }
@@ -119,6 +116,7 @@ impl MouthModel {
         let (s, c) = hole[2].to_radians().sin_cos();
         PlacedOutline {
             vertices: self
+                .edges
                 .outline
                 .iter()
                 .map(|p| [hole[0] + c * p[0] - s * p[1], hole[1] + s * p[0] + c * p[1]])
@@ -215,28 +213,7 @@ impl MouthModel {
         half_range: FacePose,
         step: FacePose,
     ) -> MouthFit {
-        let counts: [usize; 3] = std::array::from_fn(|k| {
-            if step[k] > 0.0 {
-                (half_range[k] / step[k]).floor() as usize
-            } else {
-                0
-            }
-        });
-        let axis = |k: usize, i: usize| start[k] + (i as f64 - counts[k] as f64) * step[k];
-        let mut poses: Vec<FacePose> = Vec::new();
-        // Every third grid point in each direction: a sample whose own seeds bound the
-        // cost the full grid's seeds need to be known to.
-        let mut sample: Vec<usize> = Vec::new();
-        for i in 0..=2 * counts[0] {
-            for j in 0..=2 * counts[1] {
-                for l in 0..=2 * counts[2] {
-                    if i % 3 == 0 && j % 3 == 0 && l % 3 == 0 {
-                        sample.push(poses.len());
-                    }
-                    poses.push([axis(0, i), axis(1, j), axis(2, l)]);
-                }
-            }
-        }
+        let (poses, sample) = grid_poses(start, half_range, step);
         let touching: Vec<&MouthObservation> = observations.iter().filter(|o| o.touching).collect();
         let seeds = self.grid_seeds(&touching, &poses, &sample, step);
         let seeds: Vec<FacePose> = seeds.into_iter().map(|(_, k)| poses[k]).collect();
@@ -402,6 +379,36 @@ pub fn trace_directions(profile: &[Point2], cap_mm: f64) -> (Vec<f64>, Vec<f64>)
     (first, extra)
 }
 
+/// The fit's grid, `start ± half_range` at `step` (a coordinate whose step is not
+/// positive stays at its start), with every third point in each direction (indices into
+/// it): a sample whose own seeds bound the cost the full grid's seeds need to be known to.
+fn grid_poses(
+    start: FacePose,
+    half_range: FacePose,
+    step: FacePose,
+) -> (Vec<FacePose>, Vec<usize>) {
+    let counts: [usize; 3] = std::array::from_fn(|k| {
+        if step[k] > 0.0 {
+            (half_range[k] / step[k]).floor() as usize
+        } else {
+            0
+        }
+    });
+    let axis = |k: usize, i: usize| start[k] + (i as f64 - counts[k] as f64) * step[k];
+    let (mut poses, mut sample) = (Vec::new(), Vec::new());
+    for i in 0..=2 * counts[0] {
+        for j in 0..=2 * counts[1] {
+            for l in 0..=2 * counts[2] {
+                if i % 3 == 0 && j % 3 == 0 && l % 3 == 0 {
+                    sample.push(poses.len());
+                }
+                poses.push([axis(0, i), axis(1, j), axis(2, l)]);
+            }
+        }
+    }
+    (poses, sample)
+}
+
 /// The refinement's seeds from grid costs `(cost, pose index)`: in order of cost (ties in
 /// grid order), each pose not within two steps of a better seed (the same basin), up to
 /// [`REFINED_SEEDS`]. `None` when an infinite cost (one summed only as far as a bound)
@@ -517,18 +524,7 @@ impl EdgeGrid {
         let Some(edges) = self.row_edges.get(row) else {
             return false;
         };
-        let n = self.outline.len();
-        let mut inside = false;
-        for &i in edges {
-            let (a, b) = (self.outline[i], self.outline[(i + 1) % n]);
-            if (a[1] > p[1]) != (b[1] > p[1]) {
-                let x = a[0] + (p[1] - a[1]) / (b[1] - a[1]) * (b[0] - a[0]);
-                if p[0] < x {
-                    inside = !inside;
-                }
-            }
-        }
-        inside
+        contains_over(&self.outline, edges.iter().copied(), p)
     }
 
     /// The cells (columns `c0..=c1`, rows `r0..=r1`) that the box `lo..hi` (hole frame)
@@ -566,9 +562,14 @@ impl PlacedOutline<'_> {
     /// that clear of the boundary is the full test's answer (the even-odd count does
     /// not depend on the ray, and no rounding brings an edge within reach of the point).
     fn contains_clear(&self, p: Point2) -> bool {
+        self.edges.contains(self.to_hole(p))
+    }
+
+    /// A face-frame point in the hole frame (the placement's inverse).
+    fn to_hole(&self, p: Point2) -> Point2 {
         let [x, y, s, c] = self.hole;
         let (dx, dy) = (p[0] - x, p[1] - y);
-        self.edges.contains([c * dx + s * dy, -s * dx + c * dy])
+        [c * dx + s * dy, -s * dx + c * dy]
     }
 
     /// Into `near`, ascending: every edge whose face-frame bounding box meets the box
@@ -581,7 +582,6 @@ impl PlacedOutline<'_> {
         if grid.cells.is_empty() {
             return;
         }
-        let [x, y, s, c] = self.hole;
         let (mut hole_lo, mut hole_hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
         for corner in [
             [lo[0], lo[1]],
@@ -589,8 +589,7 @@ impl PlacedOutline<'_> {
             [lo[0], hi[1]],
             [hi[0], hi[1]],
         ] {
-            let (dx, dy) = (corner[0] - x, corner[1] - y);
-            let in_hole = [c * dx + s * dy, -s * dx + c * dy];
+            let in_hole = self.to_hole(corner);
             for k in 0..2 {
                 hole_lo[k] = hole_lo[k].min(in_hole[k]);
                 hole_hi[k] = hole_hi[k].max(in_hole[k]);
@@ -859,6 +858,13 @@ mod tests {
     use crate::part::collide::PrismCollider;
     use crate::part::{PartKind, PartSpec};
 
+    /// The built-in parts at their default clearances (mm).
+    const BUILTIN_PARTS: [(PartKind, f64); 3] = [
+        (PartKind::Cross, 0.1),
+        (PartKind::Gear, 0.3),
+        (PartKind::Extrusion, 1.0),
+    ];
+
     fn part(kind: PartKind, clearance_mm: f64) -> Part {
         Part::build(&PartSpec::builtin(kind, clearance_mm)).unwrap()
     }
@@ -881,11 +887,7 @@ mod tests {
     #[test]
     fn the_clearance_says_what_the_collider_says() {
         let mut rng = ChaCha8Rng::seed_from_u64(5);
-        for (kind, clearance) in [
-            (PartKind::Cross, 0.1),
-            (PartKind::Gear, 0.3),
-            (PartKind::Extrusion, 1.0),
-        ] {
+        for (kind, clearance) in BUILTIN_PARTS {
             let part = part(kind, clearance);
             let model = MouthModel::new(&part);
             let collider = PrismCollider::for_part(&part);
@@ -1004,11 +1006,7 @@ mod tests {
     #[test]
     fn the_clearance_is_the_every_edge_clearance_to_the_bit() {
         let mut rng = ChaCha8Rng::seed_from_u64(21);
-        for (kind, clearance) in [
-            (PartKind::Cross, 0.1),
-            (PartKind::Gear, 0.3),
-            (PartKind::Extrusion, 1.0),
-        ] {
+        for (kind, clearance) in BUILTIN_PARTS {
             let part = part(kind, clearance);
             let model = MouthModel::new(&part);
             let (mut walls, mut clear) = (0, 0);
@@ -1046,11 +1044,7 @@ mod tests {
     #[test]
     fn the_fit_recovers_the_hole_from_exact_contacts() {
         let mut rng = ChaCha8Rng::seed_from_u64(9);
-        for (kind, clearance) in [
-            (PartKind::Cross, 0.1),
-            (PartKind::Gear, 0.3),
-            (PartKind::Extrusion, 1.0),
-        ] {
+        for (kind, clearance) in BUILTIN_PARTS {
             let part = part(kind, clearance);
             let model = MouthModel::new(&part);
             let collider = PrismCollider::for_part(&part);
@@ -1098,22 +1092,8 @@ mod tests {
             let fit = model.fit(&observations, [0.0; 3], [7.0, 7.0, 7.0], step);
             let [x, y, yaw] = fit.hole_in_face;
             // The seeds: as the full sums over the whole grid order them.
-            let mut poses = Vec::new();
-            let mut sample = Vec::new();
-            for i in 0..=28 {
-                for j in 0..=28 {
-                    for l in 0..=14 {
-                        if i % 3 == 0 && j % 3 == 0 && l % 3 == 0 {
-                            sample.push(poses.len());
-                        }
-                        poses.push([
-                            (f64::from(i) - 14.0) * 0.5,
-                            (f64::from(j) - 14.0) * 0.5,
-                            f64::from(l) - 7.0,
-                        ]);
-                    }
-                }
-            }
+            let (poses, sample) = grid_poses([0.0; 3], [7.0, 7.0, 7.0], step);
+            assert_eq!(poses.len(), 29 * 29 * 15);
             let touching: Vec<&MouthObservation> = observations.iter().collect();
             let full: Vec<(f64, usize)> = (0..poses.len())
                 .map(|k| (model.cost(&observations, &poses[k], false), k))
