@@ -95,12 +95,9 @@ impl KdProjection {
         let LocalPlane { centre, normal } = *self.plane_at(self.nearest_index(query));
         let q = Vector6::from(scaled);
         let on_plane = q - normal * normal.dot(&(q - centre));
-        // The plane n . (S x - mean) = 0 has the normal S n in pose coordinates.
-        let unscaled = Vector6::from_fn(|i, _| normal[i] * self.scale.0[i]);
-        let unscaled = unscaled / unscaled.norm().max(f64::MIN_POSITIVE);
         SurfacePoint::new(
             std::array::from_fn(|i| on_plane[i] / self.scale.0[i]),
-            std::array::from_fn(|i| unscaled[i]),
+            self.scale.pose_normal(normal.into()),
         )
     }
 

@@ -52,6 +52,14 @@ impl MetricScale {
         std::array::from_fn(|k| p[k] * self.0[k])
     }
 
+    /// A unit normal `n_s` of the scaled metric as the unit normal of the same plane in
+    /// pose coordinates: `n_s . S (x - p) = 0` has the normal `S n_s`.
+    pub fn pose_normal(&self, scaled: [f64; 6]) -> [f64; 6] {
+        let v = nalgebra::Vector6::from_fn(|i, _| scaled[i] * self.0[i]);
+        let v = v / v.norm().max(f64::MIN_POSITIVE);
+        v.into()
+    }
+
     pub fn distance(&self, a: &Pose6, b: &Pose6) -> f64 {
         (0..6)
             .map(|k| (self.0[k] * (a[k] - b[k])).powi(2))
@@ -92,32 +100,17 @@ pub trait Projection {
         &self,
         queries: &[Pose6],
     ) -> Result<Vec<SurfacePoint>, ProjectionError> {
-        // Forward differences of 0.05 mm / deg: above the MLP's float32 noise, below the
-        // manifold's curvature.
-        const STEP: f64 = 0.05;
-        let mut batch = Vec::with_capacity(queries.len() * 7);
-        for q in queries {
-            batch.push(*q);
-            for k in 0..6 {
-                let mut moved = *q;
-                moved[k] += STEP;
-                batch.push(moved);
-            }
-        }
-        let projected = self.project(&batch)?;
-        Ok(projected
-            .chunks(7)
-            .map(|rows| {
-                let mut jacobian = nalgebra::Matrix6::<f64>::zeros();
-                for k in 0..6 {
-                    for i in 0..6 {
-                        jacobian[(i, k)] = (rows[k + 1][i] - rows[0][i]) / STEP;
-                    }
-                }
-                let off_surface =
-                    nalgebra::Matrix6::identity() - 0.5 * (jacobian + jacobian.transpose());
-                SurfacePoint::new(rows[0], largest_eigenvector(off_surface))
-            })
+        let points = self.project(queries)?;
+        let normals = normals_by_differences(
+            |batch| self.project(batch),
+            queries,
+            &points,
+            &MetricScale::default(),
+        )?;
+        Ok(points
+            .into_iter()
+            .zip(normals)
+            .map(|(point, normal)| SurfacePoint::new(point, normal))
             .collect())
     }
     /// [`Self::project_onto_surface`], given each query's surface point from the call
@@ -134,6 +127,47 @@ pub trait Projection {
         self.project_onto_surface(queries)
     }
     fn name(&self) -> &'static str;
+}
+
+/// Forward-difference step of a projection's Jacobian, in the scaled metric (mm = deg by
+/// default): above the MLP's float32 noise, below the manifold's curvature.
+pub const DIFFERENCE_STEP: f64 = 0.05;
+
+/// The unit normal at each projection `points[i]` of `queries[i]` by forward differences
+/// of `project` along the six scaled axes (six rows per query): for a nearest-point map in
+/// the metric `scale` the Jacobian is the projector onto the tangent space, so the normal
+/// is the eigenvector of `I - sym(J)` with the largest eigenvalue; returned in pose
+/// coordinates.
+pub fn normals_by_differences(
+    project: impl Fn(&[Pose6]) -> Result<Vec<Pose6>, ProjectionError>,
+    queries: &[Pose6],
+    points: &[Pose6],
+    scale: &MetricScale,
+) -> Result<Vec<[f64; 6]>, ProjectionError> {
+    let s = scale.0;
+    let moved: Vec<Pose6> = queries
+        .iter()
+        .flat_map(|q| {
+            (0..6).map(move |k| {
+                let mut m = *q;
+                m[k] += DIFFERENCE_STEP / s[k];
+                m
+            })
+        })
+        .collect();
+    let projected = project(&moved)?;
+    Ok(projected
+        .chunks(6)
+        .zip(points)
+        .map(|(rows, p)| {
+            let jacobian = nalgebra::Matrix6::<f64>::from_fn(|i, k| {
+                s[i] * (rows[k][i] - p[i]) / DIFFERENCE_STEP
+            });
+            let off_surface =
+                nalgebra::Matrix6::identity() - 0.5 * (jacobian + jacobian.transpose());
+            scale.pose_normal(largest_eigenvector(off_surface))
+        })
+        .collect())
 }
 
 /// `f` of every item, split over the cores when there are at least `per_thread_min`

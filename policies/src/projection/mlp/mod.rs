@@ -20,7 +20,9 @@ use rand_chacha::ChaCha8Rng;
 pub use config::{Activation, MlpConfig, OptimizerKind};
 pub use train::TrainReport;
 
-use super::{MetricScale, Projection, ProjectionError, SurfacePoint, largest_eigenvector};
+use super::{
+    DIFFERENCE_STEP, MetricScale, Projection, ProjectionError, SurfacePoint, normals_by_differences,
+};
 use crate::manifold::Pose6;
 
 /// How far (mm + deg, in the pose metric's units) a query's projection may move from the
@@ -29,10 +31,6 @@ use crate::manifold::Pose6;
 /// differences' own accuracy, and a registration's later iterations move far less, so
 /// they pay one forward pass per query instead of seven.
 pub const NORMAL_REUSE_MM_DEG: f64 = 0.05;
-
-/// Finite-difference step of the normals, in the scaled metric (mm = deg by default):
-/// above the network's float32 noise, below the manifold's curvature.
-const NORMAL_STEP: f64 = 0.05;
 
 /// The least `|(I - J) n|` for which one power step from a kept normal `n` is taken as
 /// the new normal. For a projection onto a flat facet `(I - J) n` is the new normal
@@ -126,41 +124,6 @@ impl MlpProjection {
             .load(std::sync::atomic::Ordering::Relaxed)
     }
 
-    /// The unit normal at each projection `points[i]` of `queries[i]`, differentiated in
-    /// full: forward differences along the six scaled axes (six passes per query, the
-    /// projection itself given), the largest eigenvector of `I - sym(J)` in the scaled
-    /// metric, returned in pose coordinates.
-    fn normals_differentiated(
-        &self,
-        queries: &[Pose6],
-        points: &[Pose6],
-    ) -> Result<Vec<[f64; 6]>, ProjectionError> {
-        let s = self.scale.0;
-        let moved: Vec<Pose6> = queries
-            .iter()
-            .flat_map(|q| {
-                (0..6).map(move |k| {
-                    let mut m = *q;
-                    m[k] += NORMAL_STEP / s[k];
-                    m
-                })
-            })
-            .collect();
-        let projected = self.project(&moved)?;
-        Ok(projected
-            .chunks(6)
-            .zip(points)
-            .map(|(rows, p)| {
-                let jacobian = nalgebra::Matrix6::<f64>::from_fn(|i, k| {
-                    s[i] * (rows[k][i] - p[i]) / NORMAL_STEP
-                });
-                let off_surface =
-                    nalgebra::Matrix6::identity() - 0.5 * (jacobian + jacobian.transpose());
-                self.to_pose_normal(largest_eigenvector(off_surface))
-            })
-            .collect())
-    }
-
     /// One power step of `I - J` from each kept normal (one pass per query): for a
     /// nearest-point map `I - J` is the projector onto the normal, so one step turns a
     /// normal taken nearby into the one here. `None` where the step is shorter than
@@ -183,7 +146,7 @@ impl MlpProjection {
         let moved: Vec<Pose6> = queries
             .iter()
             .zip(&starts)
-            .map(|(q, w)| std::array::from_fn(|k| q[k] + NORMAL_STEP * w[k] / s[k]))
+            .map(|(q, w)| std::array::from_fn(|k| q[k] + DIFFERENCE_STEP * w[k] / s[k]))
             .collect();
         let projected = self.project(&moved)?;
         Ok(projected
@@ -191,21 +154,14 @@ impl MlpProjection {
             .zip(points)
             .zip(&starts)
             .map(|((row, p), w)| {
-                let along = nalgebra::Vector6::from_fn(|i, _| s[i] * (row[i] - p[i]) / NORMAL_STEP);
+                let along =
+                    nalgebra::Vector6::from_fn(|i, _| s[i] * (row[i] - p[i]) / DIFFERENCE_STEP);
                 let stepped = w - along;
                 let length = stepped.norm();
                 (length >= POWER_STEP_MIN_COSINE)
-                    .then(|| self.to_pose_normal((stepped / length).into()))
+                    .then(|| self.scale.pose_normal((stepped / length).into()))
             })
             .collect())
-    }
-
-    /// A unit normal `n_s` of the scaled metric as the unit normal of the same plane in
-    /// pose coordinates: `n_s . S (x - p) = 0` has the normal `S n_s`.
-    fn to_pose_normal(&self, scaled: [f64; 6]) -> [f64; 6] {
-        let v = nalgebra::Vector6::from_fn(|i, _| scaled[i] * self.scale.0[i]);
-        let v = v / v.norm().max(f64::MIN_POSITIVE);
-        v.into()
     }
 
     fn forward(&self, x: &Tensor) -> Result<Tensor, ProjectionError> {
@@ -256,13 +212,14 @@ impl Projection for MlpProjection {
     }
 
     /// One forward pass for the projections, six more for their normals
-    /// ([`Self::normals_differentiated`]).
+    /// ([`normals_by_differences`]).
     fn project_onto_surface(
         &self,
         queries: &[Pose6],
     ) -> Result<Vec<SurfacePoint>, ProjectionError> {
         let points = self.project(queries)?;
-        let normals = self.normals_differentiated(queries, &points)?;
+        let normals =
+            normals_by_differences(|batch| self.project(batch), queries, &points, &self.scale)?;
         Ok(points
             .into_iter()
             .zip(normals)
@@ -314,8 +271,12 @@ impl Projection for MlpProjection {
                 None => lost.push(i),
             }
         }
-        let differentiated =
-            self.normals_differentiated(&pick(queries, &lost), &pick(&points, &lost))?;
+        let differentiated = normals_by_differences(
+            |batch| self.project(batch),
+            &pick(queries, &lost),
+            &pick(&points, &lost),
+            &self.scale,
+        )?;
         for (&i, normal) in lost.iter().zip(differentiated) {
             surface[i] = SurfacePoint::new(points[i], normal);
         }
