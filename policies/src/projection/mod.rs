@@ -105,7 +105,7 @@ pub trait Projection {
             |batch| self.project(batch),
             queries,
             &points,
-            &MetricScale::default(),
+            &self.metric(),
         )?;
         Ok(points
             .into_iter()
@@ -127,6 +127,11 @@ pub trait Projection {
         self.project_onto_surface(queries)
     }
     fn name(&self) -> &'static str;
+    /// The metric the projection is nearest in, whose coordinates its differentiated
+    /// normals are taken in (the default 1 mm = 1 deg unless the projection knows its own).
+    fn metric(&self) -> MetricScale {
+        MetricScale::default()
+    }
 }
 
 /// Forward-difference step of a projection's Jacobian, in the scaled metric (mm = deg by

@@ -211,22 +211,6 @@ impl Projection for MlpProjection {
             .collect())
     }
 
-    /// One forward pass for the projections, six more for their normals
-    /// ([`normals_by_differences`]).
-    fn project_onto_surface(
-        &self,
-        queries: &[Pose6],
-    ) -> Result<Vec<SurfacePoint>, ProjectionError> {
-        let points = self.project(queries)?;
-        let normals =
-            normals_by_differences(|batch| self.project(batch), queries, &points, &self.scale)?;
-        Ok(points
-            .into_iter()
-            .zip(normals)
-            .map(|(point, normal)| SurfacePoint::new(point, normal))
-            .collect())
-    }
-
     /// The projection from one forward pass; the normal is the previous evaluation's
     /// where the projection has moved less than [`NORMAL_REUSE_MM_DEG`] from where that
     /// normal was taken, else one power step from it (one more pass), else, where the step
@@ -285,5 +269,10 @@ impl Projection for MlpProjection {
 
     fn name(&self) -> &'static str {
         "mlp"
+    }
+
+    /// The training metric, stored with the weights.
+    fn metric(&self) -> MetricScale {
+        self.scale
     }
 }
