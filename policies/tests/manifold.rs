@@ -464,6 +464,7 @@ fn the_mlp_normal_is_the_planes_by_one_power_step_from_a_kept_normal_or_in_full(
                 point: s.point,
                 normal: v.map(|x| x / length),
                 normal_at: [9.0; 6],
+                search: None,
             })
             .collect()
     };
@@ -749,6 +750,62 @@ fn the_kd_tree_fits_each_samples_plane_once_and_answers_the_same_in_any_order() 
             .sum::<f64>()
             .sqrt();
         assert!(moved < 1.0, "{moved}");
+    }
+}
+
+#[test]
+fn the_kd_tree_finds_a_nearby_querys_surface_among_the_kept_samples_exactly() {
+    // A registration's next evaluation looks for each nearest sample among the eight kept
+    // from the last search: the surface must be the tree's to the bit at every distance,
+    // the kept samples must serve a query that moved little, and a query that moved far
+    // must be searched afresh.
+    let poses = sample_with_rays(PartKind::Cross, 0.1, 6000, 3, RayDirections::Region);
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    let queries: Vec<Pose6> = poses
+        .iter()
+        .step_by(40)
+        .map(|p| offset_pose(&mut rng, p, 0.05, 0.05))
+        .collect();
+    let kd = KdProjection::new(poses, MetricScale([1.0, 1.0, 1.0, 0.5, 0.5, 2.0])).unwrap();
+    // The first evaluation has nothing before it; the second keeps what it searched.
+    let first = kd.project_onto_surface_near(&queries, &[]).unwrap();
+    assert!(first.iter().all(|s| s.search.is_none()));
+    let searched = kd.project_onto_surface_near(&queries, &first).unwrap();
+    assert_eq!(searched, {
+        let mut plain = kd.project_onto_surface(&queries).unwrap();
+        for (p, s) in plain.iter_mut().zip(&searched) {
+            p.search = s.search;
+        }
+        plain
+    });
+    let scaled = |q: &Pose6| -> Pose6 { kd.scale().apply(q) };
+    for (s, q) in searched.iter().zip(&queries) {
+        let kept = s.search.expect("a search near the last keeps its samples");
+        assert_eq!(kept.from, scaled(q));
+        assert!(kd.poses().contains(&kd.nearest(q)));
+    }
+    for (step, least_kept, most_kept) in [(1e-4, 0.9, 1.0), (0.02, 0.2, 1.0), (3.0, 0.0, 0.0)] {
+        let moved: Vec<Pose6> = queries
+            .iter()
+            .map(|q| std::array::from_fn(|k| q[k] + step * rng.random_range(-1.0..1.0)))
+            .collect();
+        let near = kd.project_onto_surface_near(&moved, &searched).unwrap();
+        let plain = kd.project_onto_surface(&moved).unwrap();
+        let mut kept = 0;
+        for (((n, p), before), q) in near.iter().zip(&plain).zip(&searched).zip(&moved) {
+            assert_eq!((n.point, n.normal), (p.point, p.normal), "moved {step}");
+            let search = n.search.expect("kept or searched afresh");
+            if search == before.search.expect("searched") {
+                kept += 1;
+            } else {
+                assert_eq!(search.from, scaled(q), "a fresh search is from the query");
+            }
+        }
+        let share = f64::from(kept) / moved.len() as f64;
+        assert!(
+            (least_kept..=most_kept).contains(&share),
+            "moved {step}: {share} of the searches kept"
+        );
     }
 }
 

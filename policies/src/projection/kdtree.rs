@@ -7,7 +7,8 @@ use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use nalgebra::Vector6;
 
 use super::{
-    MetricScale, Projection, ProjectionError, SurfacePoint, extreme_eigenvector, map_on_cores,
+    MetricScale, Projection, ProjectionError, SEARCH_CANDIDATES, SampleSearch, SurfacePoint,
+    extreme_eigenvector, map_on_cores,
 };
 use crate::manifold::Pose6;
 
@@ -17,6 +18,8 @@ pub const SURFACE_NEIGHBOURS: usize = 24;
 pub struct KdProjection {
     tree: ImmutableKdTree<f64, 6>,
     poses: Vec<Pose6>,
+    /// `poses` in the scaled metric, where distances are taken.
+    scaled: Vec<Vector6<f64>>,
     scale: MetricScale,
     /// Each sample's local plane, fitted the first time a query lands nearest to it: a
     /// registration asks for the same few hundred samples' planes in every iteration,
@@ -48,12 +51,14 @@ impl KdProjection {
         let scaled: Vec<Pose6> = poses.iter().map(|p| scale.apply(p)).collect();
         let tree = ImmutableKdTree::new_from_slice(&scaled)
             .map_err(|e| ProjectionError::KdTree(format!("{e:?}")))?;
+        let scaled = scaled.into_iter().map(Vector6::from).collect();
         let planes = std::iter::repeat_with(OnceLock::new)
             .take(poses.len())
             .collect();
         Ok(Self {
             tree,
             poses,
+            scaled,
             scale,
             planes,
         })
@@ -65,7 +70,7 @@ impl KdProjection {
         self.planes[index].get_or_init(|| {
             let found = self
                 .tree
-                .query(&self.scale.apply(&self.poses[index]))
+                .query(&self.scaled[index].into())
                 .nearest_n::<SquaredEuclidean<f64>>(
                     std::num::NonZeroUsize::new(SURFACE_NEIGHBOURS)
                         .unwrap_or(std::num::NonZeroUsize::MIN),
@@ -73,7 +78,7 @@ impl KdProjection {
                 .execute();
             let points: Vec<Vector6<f64>> = found
                 .iter()
-                .map(|hit| Vector6::from(self.scale.apply(&self.poses[hit.item as usize])))
+                .map(|hit| self.scaled[hit.item as usize])
                 .collect();
             let n = points.len().max(1) as f64;
             let centre = points.iter().fold(Vector6::zeros(), |a, p| a + p) / n;
@@ -89,26 +94,80 @@ impl KdProjection {
     }
 
     /// The projection of `query` onto the local plane of its nearest sample, with the
-    /// plane's unit normal in pose coordinates.
-    fn on_local_plane(&self, query: &Pose6) -> SurfacePoint {
-        let scaled = self.scale.apply(query);
-        let LocalPlane { centre, normal } = *self.plane_at(self.nearest_index(query));
-        let q = Vector6::from(scaled);
+    /// plane's unit normal in pose coordinates. `near`: the call expects queries near
+    /// this one next (a registration's evaluation), so the nearest sample is looked for
+    /// among `previous`'s candidates first, and the samples found are kept.
+    fn on_local_plane(
+        &self,
+        query: &Pose6,
+        near: bool,
+        previous: Option<&SampleSearch>,
+    ) -> SurfacePoint {
+        let q = Vector6::from(self.scale.apply(query));
+        let (nearest, search) =
+            match previous.and_then(|p| Some((self.nearest_candidate(&q, p)?, p))) {
+                Some((nearest, kept)) => (nearest, Some(*kept)),
+                None if near => self.search(&q),
+                None => (self.nearest_scaled(&q), None),
+            };
+        let LocalPlane { centre, normal } = *self.plane_at(nearest);
         let on_plane = q - normal * normal.dot(&(q - centre));
-        SurfacePoint::new(
-            std::array::from_fn(|i| on_plane[i] / self.scale.0[i]),
-            self.scale.pose_normal(normal.into()),
-        )
+        SurfacePoint {
+            search,
+            ..SurfacePoint::new(
+                std::array::from_fn(|i| on_plane[i] / self.scale.0[i]),
+                self.scale.pose_normal(normal.into()),
+            )
+        }
+    }
+
+    /// The nearest of `search`'s candidates to the scaled `query`, if it is sure to be the
+    /// nearest sample of all (see [`SampleSearch`]).
+    fn nearest_candidate(&self, query: &Vector6<f64>, search: &SampleSearch) -> Option<usize> {
+        let moved = (query - Vector6::from(search.from)).norm();
+        let (nearest, distance) = search
+            .candidates
+            .iter()
+            .map(|&c| (c as usize, (self.scaled[c as usize] - query).norm()))
+            .min_by(|a, b| a.1.total_cmp(&b.1))?;
+        // The margin covers the distances' rounding.
+        (distance < (search.radius - moved) * (1.0 - 1e-9)).then_some(nearest)
+    }
+
+    /// The nearest sample to the scaled `query`, with the [`SEARCH_CANDIDATES`] nearest
+    /// kept for the next search near it (none on a manifold smaller than that).
+    fn search(&self, query: &Vector6<f64>) -> (usize, Option<SampleSearch>) {
+        let found = self
+            .tree
+            .query(&(*query).into())
+            .nearest_n::<SquaredEuclidean<f64>>(
+                std::num::NonZeroUsize::new(SEARCH_CANDIDATES)
+                    .unwrap_or(std::num::NonZeroUsize::MIN),
+            )
+            .execute();
+        let Some(first) = found.first() else {
+            return (self.nearest_scaled(query), None);
+        };
+        let search = (found.len() == SEARCH_CANDIDATES).then(|| SampleSearch {
+            from: (*query).into(),
+            candidates: std::array::from_fn(|i| found[i].item),
+            radius: found
+                .iter()
+                .map(|hit| (self.scaled[hit.item as usize] - query).norm())
+                .fold(0.0, f64::max),
+        });
+        (first.item as usize, search)
     }
 
     pub fn nearest(&self, query: &Pose6) -> Pose6 {
-        self.poses[self.nearest_index(query)]
+        self.poses[self.nearest_scaled(&Vector6::from(self.scale.apply(query)))]
     }
 
-    fn nearest_index(&self, query: &Pose6) -> usize {
+    /// The sample nearest to the scaled `query`.
+    fn nearest_scaled(&self, query: &Vector6<f64>) -> usize {
         let hit = self
             .tree
-            .query(&self.scale.apply(query))
+            .query(&(*query).into())
             .nearest_one::<SquaredEuclidean<f64>>()
             .execute();
         hit.item as usize
@@ -187,7 +246,26 @@ impl Projection for KdProjection {
         &self,
         queries: &[Pose6],
     ) -> Result<Vec<SurfacePoint>, ProjectionError> {
-        Ok(queries.iter().map(|q| self.on_local_plane(q)).collect())
+        Ok(queries
+            .iter()
+            .map(|q| self.on_local_plane(q, false, None))
+            .collect())
+    }
+
+    /// Each nearest sample looked for among the previous evaluation's candidates first.
+    fn project_onto_surface_near(
+        &self,
+        queries: &[Pose6],
+        previous: &[SurfacePoint],
+    ) -> Result<Vec<SurfacePoint>, ProjectionError> {
+        if previous.len() != queries.len() {
+            return self.project_onto_surface(queries);
+        }
+        Ok(queries
+            .iter()
+            .zip(previous)
+            .map(|(q, before)| self.on_local_plane(q, true, before.search.as_ref()))
+            .collect())
     }
 
     fn name(&self) -> &'static str {

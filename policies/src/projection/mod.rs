@@ -216,6 +216,27 @@ pub struct SurfacePoint {
     /// evaluation's normal for a point that moved little
     /// ([`Projection::project_onto_surface_near`]).
     pub normal_at: Pose6,
+    /// The samples a sampled projection found nearest to the query, kept for the next
+    /// search near it ([`Projection::project_onto_surface_near`]).
+    pub search: Option<SampleSearch>,
+}
+
+/// Samples kept with a surface point from its search ([`SampleSearch`]): enough that a
+/// query a registration step away still finds its nearest among them.
+pub const SEARCH_CANDIDATES: usize = 8;
+
+/// The samples nearest to a query, kept so that the nearest sample of a query near it can
+/// be found among them, exactly: a sample not kept is at least `radius` from `from`, so
+/// at least `radius - |q - from|` from `q`, and a kept one nearer than that is the
+/// nearest of all.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SampleSearch {
+    /// The query the candidates were found for, in the metric's coordinates.
+    pub from: Pose6,
+    /// Indices of the [`SEARCH_CANDIDATES`] samples nearest to `from`.
+    pub candidates: [u32; SEARCH_CANDIDATES],
+    /// The farthest candidate's distance from `from`.
+    pub radius: f64,
 }
 
 impl SurfacePoint {
@@ -225,6 +246,7 @@ impl SurfacePoint {
             point,
             normal,
             normal_at: point,
+            search: None,
         }
     }
 }

@@ -237,6 +237,7 @@ impl Projection for MlpProjection {
                 point: *point,
                 normal: before.normal,
                 normal_at: before.normal_at,
+                search: None,
             })
             .collect();
         let stale: Vec<usize> = (0..queries.len())
