@@ -19,7 +19,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::manifold::Pose6;
 use crate::pose::PoseVec;
-use crate::projection::{Projection, ProjectionError, SurfacePoint};
+use crate::projection::{Projected, Projection, ProjectionError, SurfacePoint};
 use crate::se3;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -120,7 +120,7 @@ pub fn register(
     let mut history = Vec::with_capacity(params.iterations);
     let mut residual = f64::NAN;
     let mut iterations = 0;
-    let mut projected: Vec<Pose6> = Vec::new();
+    let mut projected: Vec<Projected> = Vec::new();
     // The lowest mean residual so far and its estimate, and the iterations since it.
     let mut best_fit = (f64::INFINITY, estimate);
     let mut since_best = 0;
@@ -142,12 +142,17 @@ pub fn register(
         projected = projection.project_near(&vecs, &projected)?;
         let m: Vec<Isometry3<f64>> = projected
             .iter()
-            .map(|p| PoseVec(*p).to_isometry())
+            .map(|p| PoseVec(p.point).to_isometry())
             .collect();
         residual = vecs
             .iter()
             .zip(&projected)
-            .map(|(a, b)| (0..6).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>().sqrt())
+            .map(|(a, b)| {
+                (0..6)
+                    .map(|k| (a[k] - b.point[k]).powi(2))
+                    .sum::<f64>()
+                    .sqrt()
+            })
             .sum::<f64>()
             / vecs.len().max(1) as f64;
         // `residual` is the current estimate's: stop at the best one once the fit has not

@@ -756,7 +756,8 @@ fn the_kd_tree_fits_each_samples_plane_once_and_answers_the_same_in_any_order() 
 #[test]
 fn the_kd_tree_finds_a_nearby_querys_surface_among_the_kept_samples_exactly() {
     // A registration's next evaluation looks for each nearest sample among the eight kept
-    // from the last search: the surface must be the tree's to the bit at every distance,
+    // from the last search (point-to-plane's surface points and the mean's nearest
+    // samples): the answer must be the tree's to the bit at every distance,
     // the kept samples must serve a query that moved little, and a query that moved far
     // must be searched afresh.
     let poses = sample_with_rays(PartKind::Cross, 0.1, 6000, 3, RayDirections::Region);
@@ -778,7 +779,14 @@ fn the_kd_tree_finds_a_nearby_querys_surface_among_the_kept_samples_exactly() {
         }
         plain
     });
+    let first_nearest = kd.project_near(&queries, &[]).unwrap();
+    assert!(first_nearest.iter().all(|n| n.search.is_none()));
+    let previous_nearest = kd.project_near(&queries, &first_nearest).unwrap();
     let scaled = |q: &Pose6| -> Pose6 { kd.scale().apply(q) };
+    for (n, q) in previous_nearest.iter().zip(&queries) {
+        assert_eq!(n.point, kd.nearest(q));
+        assert_eq!(n.search.expect("kept").from, scaled(q));
+    }
     for (s, q) in searched.iter().zip(&queries) {
         let kept = s.search.expect("a search near the last keeps its samples");
         assert_eq!(kept.from, scaled(q));
@@ -805,6 +813,20 @@ fn the_kd_tree_finds_a_nearby_querys_surface_among_the_kept_samples_exactly() {
         assert!(
             (least_kept..=most_kept).contains(&share),
             "moved {step}: {share} of the searches kept"
+        );
+        // The mean's projections keep theirs the same way.
+        let nearest = kd.project_near(&moved, &previous_nearest).unwrap();
+        let mut kept = 0;
+        for ((n, before), q) in nearest.iter().zip(&previous_nearest).zip(&moved) {
+            assert_eq!(n.point, kd.nearest(q), "moved {step}");
+            if n.search == before.search {
+                kept += 1;
+            }
+        }
+        let share = f64::from(kept) / moved.len() as f64;
+        assert!(
+            (least_kept..=most_kept).contains(&share),
+            "moved {step}: {share} of the mean's searches kept"
         );
     }
 }

@@ -7,8 +7,8 @@ use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use nalgebra::Vector6;
 
 use super::{
-    MetricScale, Projection, ProjectionError, SEARCH_CANDIDATES, SampleSearch, SurfacePoint,
-    extreme_eigenvector, map_on_cores,
+    MetricScale, Projected, Projection, ProjectionError, SEARCH_CANDIDATES, SampleSearch,
+    SurfacePoint, extreme_eigenvector, map_on_cores,
 };
 use crate::manifold::Pose6;
 
@@ -93,10 +93,25 @@ impl KdProjection {
         })
     }
 
-    /// The projection of `query` onto the local plane of its nearest sample, with the
-    /// plane's unit normal in pose coordinates. `near`: the call expects queries near
-    /// this one next (a registration's evaluation), so the nearest sample is looked for
-    /// among `previous`'s candidates first, and the samples found are kept.
+    /// The sample nearest to the scaled `query`, with the samples kept for the next
+    /// search. `near`: the call expects queries near this one next (a registration's
+    /// evaluation), so the nearest is looked for among `previous`'s candidates first, and
+    /// the samples a search finds are kept.
+    fn nearest_kept(
+        &self,
+        query: &Vector6<f64>,
+        near: bool,
+        previous: Option<&SampleSearch>,
+    ) -> (usize, Option<SampleSearch>) {
+        match previous.and_then(|p| Some((self.nearest_candidate(query, p)?, p))) {
+            Some((nearest, kept)) => (nearest, Some(*kept)),
+            None if near => self.search(query),
+            None => (self.nearest_scaled(query), None),
+        }
+    }
+
+    /// The projection of `query` onto the local plane of its nearest sample
+    /// ([`Self::nearest_kept`]), with the plane's unit normal in pose coordinates.
     fn on_local_plane(
         &self,
         query: &Pose6,
@@ -104,12 +119,7 @@ impl KdProjection {
         previous: Option<&SampleSearch>,
     ) -> SurfacePoint {
         let q = Vector6::from(self.scale.apply(query));
-        let (nearest, search) =
-            match previous.and_then(|p| Some((self.nearest_candidate(&q, p)?, p))) {
-                Some((nearest, kept)) => (nearest, Some(*kept)),
-                None if near => self.search(&q),
-                None => (self.nearest_scaled(&q), None),
-            };
+        let (nearest, search) = self.nearest_kept(&q, near, previous);
         let LocalPlane { centre, normal } = *self.plane_at(nearest);
         let on_plane = q - normal * normal.dot(&(q - centre));
         SurfacePoint {
@@ -224,18 +234,34 @@ impl Projection for KdProjection {
         Ok(queries.iter().map(|q| self.nearest(q)).collect())
     }
 
+    /// Each nearest sample looked for among the previous iteration's candidates first.
     fn project_near(
         &self,
         queries: &[Pose6],
-        previous: &[Pose6],
-    ) -> Result<Vec<Pose6>, ProjectionError> {
+        previous: &[Projected],
+    ) -> Result<Vec<Projected>, ProjectionError> {
+        let nearest = |q: &Pose6, before: Option<&SampleSearch>| {
+            let (index, search) =
+                self.nearest_kept(&Vector6::from(self.scale.apply(q)), true, before);
+            Projected {
+                point: self.poses[index],
+                search,
+            }
+        };
         if previous.len() != queries.len() {
-            return self.project(queries);
+            // The first call: nothing kept yet, and the next call moves far.
+            return Ok(queries
+                .iter()
+                .map(|q| Projected {
+                    point: self.nearest(q),
+                    search: None,
+                })
+                .collect());
         }
         Ok(queries
             .iter()
             .zip(previous)
-            .map(|(q, known)| self.nearest_near(q, known))
+            .map(|(q, before)| nearest(q, before.search.as_ref()))
             .collect())
     }
 

@@ -80,14 +80,22 @@ pub trait Projection {
     fn project(&self, queries: &[Pose6]) -> Result<Vec<Pose6>, ProjectionError>;
     /// [`Self::project`], given each query's projection from the call before (the
     /// registration's previous iteration; the queries move little between them). The
-    /// result is the same; an exact search may use `previous` to bound itself.
+    /// points are the same; a sampled projection may look among what its last search
+    /// found first, and keeps what this one finds.
     fn project_near(
         &self,
         queries: &[Pose6],
-        previous: &[Pose6],
-    ) -> Result<Vec<Pose6>, ProjectionError> {
+        previous: &[Projected],
+    ) -> Result<Vec<Projected>, ProjectionError> {
         let _ = previous;
-        self.project(queries)
+        Ok(self
+            .project(queries)?
+            .into_iter()
+            .map(|point| Projected {
+                point,
+                search: None,
+            })
+            .collect())
     }
     /// Each query's projection and the manifold's unit normal there (in pose
     /// coordinates, mm and deg), for registration by least squares on the distance along the
@@ -218,6 +226,14 @@ pub struct SurfacePoint {
     pub normal_at: Pose6,
     /// The samples a sampled projection found nearest to the query, kept for the next
     /// search near it ([`Projection::project_onto_surface_near`]).
+    pub search: Option<SampleSearch>,
+}
+
+/// A query's projection, with the samples a sampled projection's search found for the
+/// next search near it ([`Projection::project_near`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Projected {
+    pub point: Pose6,
     pub search: Option<SampleSearch>,
 }
 
