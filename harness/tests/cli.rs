@@ -1241,12 +1241,13 @@ fn bench_prints_every_figure_as_a_ratio() {
         "exact, point-to-plane",
     ] {
         let figures = numbers(row);
-        // The MLP's rows also give the network rows its stopped registration took.
-        let (figures, rows) = match figures[..] {
-            [a, b, c, d, rows] if row.starts_with("mlp") => ([a, b, c, d], Some(rows)),
-            [a, b, c, d] if !row.starts_with("mlp") => ([a, b, c, d], None),
+        // The MLP's rows also give the network rows its stopped registration took; the
+        // last figure is the stopped registration in yardsticks timed beside it.
+        let (figures, rows, in_yardsticks) = match figures[..] {
+            [a, b, c, d, rows, y] if row.starts_with("mlp") => ([a, b, c, d], Some(rows), y),
+            [a, b, c, d, y] if !row.starts_with("mlp") => ([a, b, c, d], None, y),
             _ => panic!(
-                "{row}: projection, registration (all iterations, stopped), the stopped one's iterations (and the MLP's rows) wanted:\n{out}"
+                "{row}: projection, registration (all iterations, stopped), the stopped one's iterations (and the MLP's rows), the stopped one in yardsticks wanted:\n{out}"
             ),
         };
         let [project, every_iteration, stopped, iterations] = figures;
@@ -1268,11 +1269,35 @@ fn bench_prints_every_figure_as_a_ratio() {
         within(project, 0.0, 1000.0, "projection ms");
         within(every_iteration, 0.0, 60_000.0, "registration ms");
         within(stopped, 0.0, 60_000.0, "registration with the stop, ms");
+        // A yardstick (5,000 queries on 100,000 points) takes milliseconds, not seconds:
+        // the ratio is the stopped time over it, not the time itself.
+        within(
+            in_yardsticks,
+            stopped / 5_000.0,
+            stopped / 0.5,
+            "registration in yardsticks",
+        );
         assert!(
             iterations.fract() == 0.0 && (1.0..=50.0).contains(&iterations),
             "{row}: {iterations} iterations:\n{out}"
         );
     }
+    let [queries, points, yardstick, filed, kd_target, mlp_target] = numbers("yardstick:")[..]
+    else {
+        panic!(
+            "the yardstick: queries, points, ms, the filed ms and the two targets wanted:\n{out}"
+        );
+    };
+    assert_eq!(
+        (queries, points, filed),
+        (5_000.0, 100_000.0, 22.0),
+        "{out}"
+    );
+    within(yardstick, 0.5, 5_000.0, "yardstick ms");
+    assert!(
+        (kd_target - 10.0 / 22.0).abs() < 0.01 && (mlp_target - 30.0 / 22.0).abs() < 0.01,
+        "{out}"
+    );
     let [first_registration] = numbers("kd-tree (2000 poses), p-t-p, planes unfitted")[..] else {
         panic!("the kd-tree's first registration, one figure wanted:\n{out}");
     };

@@ -291,6 +291,15 @@ fn register_point_to_plane(
 ) -> Result<Registration, ProjectionError> {
     let free: Vec<usize> = (0..6).filter(|&k| !(params.known_z && k == 2)).collect();
     let dim = free.len();
+    // The Jacobian's differences: each free coordinate's step, inverted, once.
+    let steps_back: Vec<Isometry3<f64>> = free
+        .iter()
+        .map(|&k| {
+            let mut step = [0.0; 6];
+            step[k] = JACOBIAN_STEP;
+            PoseVec(step).to_isometry().inverse()
+        })
+        .collect();
     let (start, lowest, highest, shrink, grow) = DAMPING;
     let mut damping = start;
     let mut estimate = *initial_estimate;
@@ -304,12 +313,10 @@ fn register_point_to_plane(
         let mut rhs = nalgebra::DVector::<f64>::zeros(dim);
         for ((qi, vi), s) in q.iter().zip(&vecs).zip(&surface) {
             let r = along_normal(vi, s);
-            let row: Vec<f64> = free
+            let row: Vec<f64> = steps_back
                 .iter()
-                .map(|&k| {
-                    let mut step = [0.0; 6];
-                    step[k] = JACOBIAN_STEP;
-                    let moved = to_pose6(&(PoseVec(step).to_isometry().inverse() * qi));
+                .map(|back| {
+                    let moved = to_pose6(&(back * qi));
                     (along_normal(&moved, s) - r) / JACOBIAN_STEP
                 })
                 .collect();

@@ -39,7 +39,7 @@ use policies::projection::Projection;
 use policies::projection::exact::ExactProjection;
 use policies::projection::kdtree::KdProjection;
 use policies::registration::{RegistrationParams, Solver, register};
-use rand::SeedableRng;
+use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 struct EngineFigures {
@@ -352,6 +352,44 @@ fn median_ms(repeats: u32, mut f: impl FnMut() -> Result<(), Failure>) -> Result
 /// Registrations timed per row of the projection table (the median is reported).
 const REGISTER_REPEATS: u32 = 5;
 
+/// Issue 14's yardstick for registration times: this many nearest-neighbour queries on
+/// [`YARDSTICK_POINTS`] points, both uniform in the unit 6-cube, took
+/// [`YARDSTICK_FILED_MS`] on this machine when the issue set its targets. Timed beside
+/// each registration, the ratio to it is what the machine's drifting speed does not move.
+const YARDSTICK_QUERIES: usize = 5_000;
+const YARDSTICK_POINTS: usize = 100_000;
+const YARDSTICK_FILED_MS: f64 = 22.0;
+
+struct Yardstick {
+    kd: KdProjection,
+    queries: Vec<Pose6>,
+}
+
+impl Yardstick {
+    fn new() -> Result<Self, Failure> {
+        let mut rng = ChaCha8Rng::seed_from_u64(14);
+        let mut uniform = |n: usize| -> Vec<Pose6> {
+            (0..n)
+                .map(|_| std::array::from_fn(|_| rng.random::<f64>()))
+                .collect()
+        };
+        let points = uniform(YARDSTICK_POINTS);
+        let queries = uniform(YARDSTICK_QUERIES);
+        let kd = KdProjection::new(points, policies::projection::MetricScale::default())
+            .map_err(|e| Failure::Runtime(e.into()))?;
+        Ok(Self { kd, queries })
+    }
+
+    fn ms(&self) -> Result<f64, Failure> {
+        median_ms(REGISTER_REPEATS, || {
+            for q in &self.queries {
+                std::hint::black_box(self.kd.nearest(q));
+            }
+            Ok(())
+        })
+    }
+}
+
 fn projections(ctx: &Ctx, scenario: &Scenario, part: &policies::part::Part) -> Result<(), Failure> {
     // The trained MLP (trained now if not cached): the time per pass does not depend on
     // the weights, but the number of iterations to convergence does.
@@ -398,12 +436,14 @@ fn projections(ctx: &Ctx, scenario: &Scenario, part: &policies::part::Part) -> R
         ..params.clone()
     };
     let exact = ExactProjection::new(part);
+    let yardstick = Yardstick::new()?;
     outln!(
-        "{:<38} {:>14} {:>24} {:>30}",
+        "{:<38} {:>14} {:>24} {:>30} {:>16}",
         "projection, solver",
         "100 poses, ms",
         format!("register x {} iters, ms", mean.iterations),
-        "register, convergence stop, ms"
+        "register, convergence stop, ms",
+        "stop / yardstick"
     );
     // Each sampled projection with the paper's solver and with the default one (the
     // policy's, point-to-plane), so the table shows what a trial pays.
@@ -413,6 +453,7 @@ fn projections(ctx: &Ctx, scenario: &Scenario, part: &policies::part::Part) -> R
         scenario.projection.mlp.hidden_layers, scenario.projection.mlp.width
     );
     let mut times = Vec::new();
+    let mut yardsticks = Vec::new();
     for (name, projection, params) in [
         (format!("{kd_name}, mean"), &kd as &dyn Projection, &mean),
         (format!("{mlp_name}, mean"), &mlp as &dyn Projection, &mean),
@@ -450,14 +491,17 @@ fn projections(ctx: &Ctx, scenario: &Scenario, part: &policies::part::Part) -> R
         let (all, _) = register_ms(&every(params))?;
         let rows_before = mlp.rows_evaluated();
         let (stopped, iterations) = register_ms(params)?;
+        let beside = yardstick.ms()?;
+        yardsticks.push(beside);
         // The MLP's cost in network rows per registration, which no machine's speed moves.
         let rows = match mlp.rows_evaluated() - rows_before {
             0 => String::new(),
             rows => format!(", {} rows", rows / REGISTER_REPEATS as usize),
         };
         outln!(
-            "{name:<38} {project:>14.3} {all:>24.1} {:>30}",
-            format!("{stopped:.1} ({iterations} iters{rows})")
+            "{name:<38} {project:>14.3} {all:>24.1} {:>30} {:>16.3}",
+            format!("{stopped:.1} ({iterations} iters{rows})"),
+            stopped / beside
         );
         times.push((project, all));
     }
@@ -474,6 +518,18 @@ fn projections(ctx: &Ctx, scenario: &Scenario, part: &policies::part::Part) -> R
         "",
         "",
         started.elapsed().as_secs_f64() * 1e3
+    );
+    let median_yardstick = {
+        let mut sorted = yardsticks.clone();
+        sorted.sort_by(f64::total_cmp);
+        sorted.get(sorted.len() / 2).copied().unwrap_or(f64::NAN)
+    };
+    outln!(
+        "yardstick: {YARDSTICK_QUERIES} kd-tree queries on {YARDSTICK_POINTS} uniform points: \
+         {median_yardstick:.1} ms (the median beside the rows); when the targets were set \
+         (issue fourteen): {YARDSTICK_FILED_MS} ms; the targets in yardsticks: kd-tree {:.2}, MLP {:.2}",
+        10.0 / YARDSTICK_FILED_MS,
+        30.0 / YARDSTICK_FILED_MS
     );
     outln!(
         "ratio mlp / kd-tree: projection {:.2}, registration {:.2} with the mean, {:.2} \
