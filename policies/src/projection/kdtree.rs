@@ -184,7 +184,7 @@ impl KdProjection {
     }
 
     /// [`Self::nearest`] when a manifold pose `known` is already near `query` (the pose a
-    /// training input was offset from; the previous iteration's neighbour): the search
+    /// training input was offset from, for the MLP's targets): the search
     /// only visits the ball through `known`, which prunes most of the tree.
     pub fn nearest_near(&self, query: &Pose6, known: &Pose6) -> Pose6 {
         let scaled = self.scale.apply(query);
