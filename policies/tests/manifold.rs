@@ -757,9 +757,9 @@ fn the_kd_tree_fits_each_samples_plane_once_and_answers_the_same_in_any_order() 
 fn the_kd_tree_finds_a_nearby_querys_surface_among_the_kept_samples_exactly() {
     // A registration's next evaluation looks for each nearest sample among the eight kept
     // from the last search (point-to-plane's surface points and the mean's nearest
-    // samples): the answer must be the tree's to the bit at every distance,
-    // the kept samples must serve a query that moved little, and a query that moved far
-    // must be searched afresh.
+    // samples): the answer must be the tree's to the bit at every distance, the kept
+    // samples must serve a query that moved little (95 % of them after 0.02 here), and a
+    // query that moved far must be searched afresh.
     let poses = sample_with_rays(PartKind::Cross, 0.1, 6000, 3, RayDirections::Region);
     let mut rng = ChaCha8Rng::seed_from_u64(8);
     let queries: Vec<Pose6> = poses
@@ -792,7 +792,7 @@ fn the_kd_tree_finds_a_nearby_querys_surface_among_the_kept_samples_exactly() {
         assert_eq!(kept.from, scaled(q));
         assert!(kd.poses().contains(&kd.nearest(q)));
     }
-    for (step, least_kept, most_kept) in [(1e-4, 0.9, 1.0), (0.02, 0.2, 1.0), (3.0, 0.0, 0.0)] {
+    for (step, least_kept, most_kept) in [(1e-4, 0.99, 1.0), (0.02, 0.5, 1.0), (3.0, 0.0, 0.0)] {
         let moved: Vec<Pose6> = queries
             .iter()
             .map(|q| std::array::from_fn(|k| q[k] + step * rng.random_range(-1.0..1.0)))
