@@ -345,8 +345,13 @@ fn median_ms(repeats: u32, mut f: impl FnMut() -> Result<(), Failure>) -> Result
         f()?;
         times.push(started.elapsed().as_secs_f64() * 1e3);
     }
-    times.sort_by(f64::total_cmp);
-    Ok(times[times.len() / 2])
+    Ok(median(times))
+}
+
+/// The middle value (the upper one of an even count); NaN for none.
+fn median(mut values: Vec<f64>) -> f64 {
+    values.sort_by(f64::total_cmp);
+    values.get(values.len() / 2).copied().unwrap_or(f64::NAN)
 }
 
 /// Registrations timed per row of the projection table (the median is reported).
@@ -519,11 +524,7 @@ fn projections(ctx: &Ctx, scenario: &Scenario, part: &policies::part::Part) -> R
         "",
         started.elapsed().as_secs_f64() * 1e3
     );
-    let median_yardstick = {
-        let mut sorted = yardsticks.clone();
-        sorted.sort_by(f64::total_cmp);
-        sorted.get(sorted.len() / 2).copied().unwrap_or(f64::NAN)
-    };
+    let median_yardstick = median(yardsticks);
     outln!(
         "yardstick: {YARDSTICK_QUERIES} kd-tree queries on {YARDSTICK_POINTS} uniform points: \
          {median_yardstick:.1} ms (the median beside the rows); when the targets were set \

@@ -240,28 +240,15 @@ impl Projection for KdProjection {
         queries: &[Pose6],
         previous: &[Projected],
     ) -> Result<Vec<Projected>, ProjectionError> {
-        let nearest = |q: &Pose6, before: Option<&SampleSearch>| {
-            let (index, search) =
-                self.nearest_kept(&Vector6::from(self.scale.apply(q)), true, before);
-            Projected {
-                point: self.poses[index],
-                search,
-            }
-        };
-        if previous.len() != queries.len() {
-            // The first call: nothing kept yet, and the next call moves far.
-            return Ok(queries
-                .iter()
-                .map(|q| Projected {
-                    point: self.nearest(q),
-                    search: None,
-                })
-                .collect());
-        }
-        Ok(queries
-            .iter()
-            .zip(previous)
-            .map(|(q, before)| nearest(q, before.search.as_ref()))
+        Ok(kept_before(queries, previous, |p| p.search.as_ref())
+            .map(|(q, near, before)| {
+                let (index, search) =
+                    self.nearest_kept(&Vector6::from(self.scale.apply(q)), near, before);
+                Projected {
+                    point: self.poses[index],
+                    search,
+                }
+            })
             .collect())
     }
 
@@ -284,17 +271,26 @@ impl Projection for KdProjection {
         queries: &[Pose6],
         previous: &[SurfacePoint],
     ) -> Result<Vec<SurfacePoint>, ProjectionError> {
-        if previous.len() != queries.len() {
-            return self.project_onto_surface(queries);
-        }
-        Ok(queries
-            .iter()
-            .zip(previous)
-            .map(|(q, before)| self.on_local_plane(q, true, before.search.as_ref()))
+        Ok(kept_before(queries, previous, |p| p.search.as_ref())
+            .map(|(q, near, before)| self.on_local_plane(q, near, before))
             .collect())
     }
 
     fn name(&self) -> &'static str {
         "kdtree"
     }
+}
+
+/// Each query with whether it has a previous evaluation (the first has none: it keeps
+/// nothing, since the next moves far) and the samples that evaluation kept for it.
+fn kept_before<'a, T>(
+    queries: &'a [Pose6],
+    previous: &'a [T],
+    search: impl Fn(&T) -> Option<&SampleSearch> + 'a,
+) -> impl Iterator<Item = (&'a Pose6, bool, Option<&'a SampleSearch>)> + 'a {
+    let near = previous.len() == queries.len();
+    queries.iter().enumerate().map(move |(i, q)| {
+        let before = previous.get(i).filter(|_| near).and_then(&search);
+        (q, near, before)
+    })
 }

@@ -707,25 +707,35 @@ fn signed_gap(placed: &PlacedOutline<'_>, near: &[usize], p: Point2) -> f64 {
             -NEAR_MM
         };
     }
+    if outside_at_nearest(outline, p, i, s) {
+        -d
+    } else {
+        d
+    }
+}
+
+/// Whether `p` is outside the counter-clockwise `outline`, given its nearest edge `i` and
+/// the parameter `s` of the nearest point on it: the edge's side, or at a vertex, outside
+/// either edge of a convex vertex or both edges of a reflex one.
+fn outside_at_nearest(outline: &[Point2], p: Point2, i: usize, s: f64) -> bool {
+    let n = outline.len();
     let right_of = |j: usize| {
         let (a, b) = (outline[j % n], outline[(j + 1) % n]);
         (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]) < 0.0
     };
-    let outside = if s > 0.0 && s < 1.0 {
-        right_of(i)
+    if s > 0.0 && s < 1.0 {
+        return right_of(i);
+    }
+    // The nearest point is vertex `v`, between edges `v - 1` and `v`.
+    let v = if s <= 0.0 { i } else { (i + 1) % n };
+    let before = (v + n - 1) % n;
+    let (a, o, b) = (outline[before], outline[v], outline[(v + 1) % n]);
+    let convex = (o[0] - a[0]) * (b[1] - o[1]) - (o[1] - a[1]) * (b[0] - o[0]) > 0.0;
+    if convex {
+        right_of(before) || right_of(v)
     } else {
-        // The nearest point is vertex `v`, between edges `v - 1` and `v`.
-        let v = if s <= 0.0 { i } else { (i + 1) % n };
-        let (before, after) = ((v + n - 1) % n, v);
-        let (a, o, b) = (outline[before], outline[v], outline[(v + 1) % n]);
-        let convex = (o[0] - a[0]) * (b[1] - o[1]) - (o[1] - a[1]) * (b[0] - o[0]) > 0.0;
-        if convex {
-            right_of(before) || right_of(after)
-        } else {
-            right_of(before) && right_of(after)
-        }
-    };
-    if outside { -d } else { d }
+        right_of(before) && right_of(v)
+    }
 }
 
 fn distance_to_boundary(polygon: &[Point2], p: Point2) -> f64 {
@@ -961,24 +971,10 @@ mod tests {
                     } else {
                         -NEAR_MM
                     }
+                } else if outside_at_nearest(outline, p, i, s) {
+                    -d
                 } else {
-                    let right_of = |j: usize| {
-                        let (a, b) = (outline[j % n], outline[(j + 1) % n]);
-                        (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]) < 0.0
-                    };
-                    let outside = if s > 0.0 && s < 1.0 {
-                        right_of(i)
-                    } else {
-                        let v = if s <= 0.0 { i } else { (i + 1) % n };
-                        let before = (v + n - 1) % n;
-                        let (a, o, b) = (outline[before], outline[v], outline[(v + 1) % n]);
-                        if (o[0] - a[0]) * (b[1] - o[1]) - (o[1] - a[1]) * (b[0] - o[0]) > 0.0 {
-                            right_of(before) || right_of(v)
-                        } else {
-                            right_of(before) && right_of(v)
-                        }
-                    };
-                    if outside { -d } else { d }
+                    d
                 };
                 least = least.min(gap);
             }
