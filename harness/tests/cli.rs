@@ -1241,15 +1241,18 @@ fn bench_prints_every_figure_as_a_ratio() {
         "exact, point-to-plane",
     ] {
         let figures = numbers(row);
-        // The MLP's rows also give the network rows its stopped registration took; the
-        // last figure is the stopped registration in yardsticks timed beside it.
-        let (figures, rows, in_yardsticks) = match figures[..] {
-            [a, b, c, d, rows, y] if row.starts_with("mlp") => ([a, b, c, d], Some(rows), y),
-            [a, b, c, d, y] if !row.starts_with("mlp") => ([a, b, c, d], None, y),
+        // The MLP's rows also give the network rows its stopped registration took, the
+        // kd-tree's its tree searches; the last figure is the stopped registration in
+        // yardsticks timed beside it.
+        let sampled = !row.starts_with("exact");
+        let (figures, count, in_yardsticks) = match figures[..] {
+            [a, b, c, d, count, y] if sampled => ([a, b, c, d], Some(count), y),
+            [a, b, c, d, y] if !sampled => ([a, b, c, d], None, y),
             _ => panic!(
-                "{row}: projection, registration (all iterations, stopped), the stopped one's iterations (and the MLP's rows), the stopped one in yardsticks wanted:\n{out}"
+                "{row}: projection, registration (all iterations, stopped), the stopped one's iterations (and the sampled projections' rows or searches), the stopped one in yardsticks wanted:\n{out}"
             ),
         };
+        let rows = count.filter(|_| row.starts_with("mlp"));
         let [project, every_iteration, stopped, iterations] = figures;
         // 100 observations: the mean projects them once per iteration; point-to-plane
         // differentiates every normal in full first (seven rows each) and projects them at
@@ -1265,6 +1268,20 @@ fn bench_prints_every_figure_as_a_ratio() {
                 );
             }
             None => assert!(!row.starts_with("mlp"), "{row}: no rows:\n{out}"),
+        }
+        // The kd-tree searches every observation's nearest sample in the first
+        // evaluation, and at most once per observation in each evaluation after it.
+        if row.starts_with("kd-tree") {
+            let searches = count.expect("a sampled projection's count");
+            assert!(
+                (100.0..=100.0 * (iterations + 1.0)).contains(&searches),
+                "{row}: {searches} searches in {iterations} iterations:\n{out}"
+            );
+            assert!(
+                out.lines()
+                    .any(|line| line.starts_with(row) && line.contains(" searches)")),
+                "{row}: the searches named:\n{out}"
+            );
         }
         within(project, 0.0, 1000.0, "projection ms");
         within(every_iteration, 0.0, 60_000.0, "registration ms");

@@ -9,7 +9,7 @@ use policies::manifold::{ManifoldSpec, Pose6, Sampler};
 use policies::part::{Part, PartKind, PartSpec};
 use policies::pose::PoseVec;
 use policies::projection::kdtree::KdProjection;
-use policies::projection::{MetricScale, Projection, ProjectionError};
+use policies::projection::{MetricScale, Projection, ProjectionError, SurfacePoint};
 use policies::registration::{Composition, RegistrationParams, Solver, register};
 
 /// The defaults with the paper's solver (the SE(3) mean of the misalignments), which
@@ -439,4 +439,114 @@ fn the_exact_surface_and_point_to_plane_recover_the_hole_from_contact_poses() {
             "one logged estimate per iteration"
         );
     }
+}
+
+/// The kd-tree with nothing kept between evaluations: every nearest sample from the tree.
+struct Forgetful<'a>(&'a KdProjection);
+
+impl Projection for Forgetful<'_> {
+    fn project(&self, queries: &[Pose6]) -> Result<Vec<Pose6>, ProjectionError> {
+        self.0.project(queries)
+    }
+    fn project_onto_surface(
+        &self,
+        queries: &[Pose6],
+    ) -> Result<Vec<SurfacePoint>, ProjectionError> {
+        self.0.project_onto_surface(queries)
+    }
+    fn name(&self) -> &'static str {
+        "forgetful kd-tree"
+    }
+    fn metric(&self) -> MetricScale {
+        self.0.scale()
+    }
+}
+
+/// What an evaluation was given (the previous surface points) and what it returned.
+type Evaluation = (Vec<SurfacePoint>, Vec<SurfacePoint>);
+
+/// The kd-tree, recording every evaluation.
+struct Recording<'a> {
+    kd: &'a KdProjection,
+    calls: std::cell::RefCell<Vec<Evaluation>>,
+}
+
+impl Projection for Recording<'_> {
+    fn project(&self, queries: &[Pose6]) -> Result<Vec<Pose6>, ProjectionError> {
+        self.kd.project(queries)
+    }
+    fn project_onto_surface_near(
+        &self,
+        queries: &[Pose6],
+        previous: &[SurfacePoint],
+    ) -> Result<Vec<SurfacePoint>, ProjectionError> {
+        let found = self.kd.project_onto_surface_near(queries, previous)?;
+        self.calls
+            .borrow_mut()
+            .push((previous.to_vec(), found.clone()));
+        Ok(found)
+    }
+    fn name(&self) -> &'static str {
+        "recording kd-tree"
+    }
+    fn metric(&self) -> MetricScale {
+        self.kd.scale()
+    }
+}
+
+#[test]
+fn point_to_plane_on_the_kd_tree_gives_the_trees_answer_with_samples_kept_across_rejected_steps() {
+    // Each evaluation looks for its nearest samples among those the last accepted one
+    // found and, after a rejected step, those the rejected evaluation found: the
+    // registration must be the one a tree asked afresh every time gives, to the bit, and
+    // a rejected step's searches must reach the retry.
+    let kd = KdProjection::new(
+        gear_manifold(20_000),
+        MetricScale([1.0, 1.0, 1.0, 0.5, 0.5, 2.0]),
+    )
+    .unwrap();
+    let params = RegistrationParams {
+        solver: Solver::PointToPlane,
+        ..Default::default()
+    };
+    let observations = contact_poses_off_the_samples(&tilted_truth(), 7);
+    let mut handed_on = 0;
+    for hole_error in HOLE_ERRORS {
+        let initial = tilted_truth() * hole_error.to_isometry();
+        let recording = Recording {
+            kd: &kd,
+            calls: Default::default(),
+        };
+        let kept = register(&observations, &initial, &recording, &params).unwrap();
+        let afresh = register(&observations, &initial, &Forgetful(&kd), &params).unwrap();
+        assert_eq!(kept, afresh, "from {hole_error:?}");
+        // A retry after a rejected step is given the accepted evaluation's points with,
+        // for some observations, the search of the evaluation just before it (the
+        // rejected one) in place of the accepted one's own.
+        let calls = recording.calls.borrow();
+        for k in 1..calls.len() {
+            let given = &calls[k].0;
+            let Some(accepted) = calls[..k]
+                .iter()
+                .rev()
+                .map(|(_, found)| found)
+                .find(|found| {
+                    found
+                        .iter()
+                        .map(|s| s.point)
+                        .eq(given.iter().map(|s| s.point))
+                })
+            else {
+                continue; // the first evaluation, given nothing
+            };
+            for ((g, a), rejected) in given.iter().zip(accepted).zip(&calls[k - 1].1) {
+                if g.search != a.search {
+                    assert_eq!(g.search, rejected.search, "a search from elsewhere");
+                    handed_on += 1;
+                }
+            }
+        }
+    }
+    eprintln!("{handed_on} searches handed from rejected steps to retries");
+    assert!(handed_on > 0, "no rejected step's searches reached a retry");
 }

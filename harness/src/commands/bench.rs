@@ -494,14 +494,20 @@ fn projections(ctx: &Ctx, scenario: &Scenario, part: &policies::part::Part) -> R
             Ok::<_, Failure>((ms, iterations))
         };
         let (all, _) = register_ms(&every(params))?;
-        let rows_before = mlp.rows_evaluated();
+        let (rows_before, searches_before) = (mlp.rows_evaluated(), kd.searches());
         let (stopped, iterations) = register_ms(params)?;
         let beside = yardstick.ms()?;
         yardsticks.push(beside);
-        // The MLP's cost in network rows per registration, which no machine's speed moves.
-        let rows = match mlp.rows_evaluated() - rows_before {
-            0 => String::new(),
-            rows => format!(", {} rows", rows / REGISTER_REPEATS as usize),
+        // The sampled projections' costs per registration, which no machine's speed
+        // moves: the MLP's network rows, the kd-tree's searches.
+        let per = |count: usize| count / REGISTER_REPEATS as usize;
+        let rows = match (
+            mlp.rows_evaluated() - rows_before,
+            kd.searches() - searches_before,
+        ) {
+            (0, 0) => String::new(),
+            (0, searches) => format!(", {} searches", per(searches)),
+            (rows, _) => format!(", {} rows", per(rows)),
         };
         outln!(
             "{name:<38} {project:>14.3} {all:>24.1} {:>30} {:>16.3}",

@@ -26,6 +26,9 @@ pub struct KdProjection {
     /// and a fit (24 neighbours, a 6x6 eigen-decomposition) costs ten nearest-neighbour
     /// queries.
     planes: Vec<OnceLock<LocalPlane>>,
+    /// Nearest-sample searches of the tree since construction (the planes' fits not
+    /// counted): a registration's cost independent of the machine's speed.
+    searches: std::sync::atomic::AtomicUsize,
 }
 
 /// A plane in the scaled metric: `normal . (S x - centre) = 0`.
@@ -61,6 +64,7 @@ impl KdProjection {
             scaled,
             scale,
             planes,
+            searches: std::sync::atomic::AtomicUsize::new(0),
         })
     }
 
@@ -134,19 +138,19 @@ impl KdProjection {
     /// The nearest of `search`'s candidates to the scaled `query`, if it is sure to be the
     /// nearest sample of all (see [`SampleSearch`]).
     fn nearest_candidate(&self, query: &Vector6<f64>, search: &SampleSearch) -> Option<usize> {
-        let moved = (query - Vector6::from(search.from)).norm();
         let (nearest, distance) = search
             .candidates
             .iter()
             .map(|&c| (c as usize, (self.scaled[c as usize] - query).norm()))
             .min_by(|a, b| a.1.total_cmp(&b.1))?;
-        // The margin covers the distances' rounding.
-        (distance < (search.radius - moved) * (1.0 - 1e-9)).then_some(nearest)
+        // The factor covers the distances' rounding.
+        (distance < search.margin(&(*query).into()) * (1.0 - 1e-9)).then_some(nearest)
     }
 
     /// The nearest sample to the scaled `query`, with the [`SEARCH_CANDIDATES`] nearest
     /// kept for the next search near it (none on a manifold smaller than that).
     fn search(&self, query: &Vector6<f64>) -> (usize, Option<SampleSearch>) {
+        self.count_search();
         let found = self
             .tree
             .query(&(*query).into())
@@ -175,6 +179,7 @@ impl KdProjection {
 
     /// The sample nearest to the scaled `query`.
     fn nearest_scaled(&self, query: &Vector6<f64>) -> usize {
+        self.count_search();
         let hit = self
             .tree
             .query(&(*query).into())
@@ -206,6 +211,17 @@ impl KdProjection {
     /// for large batches (the MLP's training targets); in the queries' order.
     pub fn nearest_all(&self, queries: &[(Pose6, Pose6)]) -> Vec<Pose6> {
         map_on_cores(queries, 4096, |(q, k)| self.nearest_near(q, k))
+    }
+
+    /// Nearest-sample searches of the tree since construction (every query not answered
+    /// from kept samples; the planes' fits not counted).
+    pub fn searches(&self) -> usize {
+        self.searches.load(std::sync::atomic::Ordering::Relaxed)
+    }
+
+    fn count_search(&self) {
+        self.searches
+            .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     }
 
     pub fn len(&self) -> usize {
@@ -278,6 +294,10 @@ impl Projection for KdProjection {
 
     fn name(&self) -> &'static str {
         "kdtree"
+    }
+
+    fn metric(&self) -> MetricScale {
+        self.scale
     }
 }
 

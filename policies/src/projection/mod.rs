@@ -255,6 +255,35 @@ pub struct SampleSearch {
     pub radius: f64,
 }
 
+impl SampleSearch {
+    /// How much nearer than every sample not kept a kept sample is to `query` (the
+    /// metric's coordinates) when it is at most this far: `radius - |query - from|`.
+    pub fn margin(&self, query: &Pose6) -> f64 {
+        self.radius
+            - (0..6)
+                .map(|k| (query[k] - self.from[k]).powi(2))
+                .sum::<f64>()
+                .sqrt()
+    }
+
+    /// Of two searches kept for one observation (an accepted evaluation's and a rejected
+    /// step's), the one with the wider margin at `query`.
+    pub fn wider_at(
+        a: Option<SampleSearch>,
+        b: Option<SampleSearch>,
+        query: &Pose6,
+    ) -> Option<SampleSearch> {
+        match (a, b) {
+            (Some(a), Some(b)) => Some(if b.margin(query) > a.margin(query) {
+                b
+            } else {
+                a
+            }),
+            (a, b) => a.or(b),
+        }
+    }
+}
+
 impl SurfacePoint {
     /// A point with the normal taken there.
     pub fn new(point: Pose6, normal: [f64; 6]) -> Self {
