@@ -19,7 +19,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::manifold::Pose6;
 use crate::pose::PoseVec;
-use crate::projection::{Projected, Projection, ProjectionError, SampleSearch, SurfacePoint};
+use crate::projection::{Projected, Projection, ProjectionError, SurfacePoint};
 use crate::se3;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -252,38 +252,19 @@ const REJECTED_DAMPING_FLOOR: f64 = 1.0;
 const MAX_STEP: f64 = 1.0;
 
 /// Observations in the frame `estimate`, as pose vectors, with their surface points
-/// (searched near `previous`, the last accepted evaluation's, and `rejected`, the
-/// evaluations of the steps rejected since, empty if none).
+/// (searched near `previous`, the last evaluation's).
 fn on_surface(
     observations: &[Isometry3<f64>],
     estimate: &Isometry3<f64>,
     projection: &dyn Projection,
     previous: &[SurfacePoint],
-    rejected: &[SurfacePoint],
 ) -> Result<(Vec<Isometry3<f64>>, Vec<Pose6>, Vec<SurfacePoint>, f64), ProjectionError> {
     let q: Vec<Isometry3<f64>> = observations
         .iter()
         .map(|a| estimate.inverse() * a)
         .collect();
     let vecs: Vec<Pose6> = q.iter().map(to_pose6).collect();
-    let surface = if rejected.len() == previous.len() && !rejected.is_empty() {
-        // A retry lies between the estimate and the rejected step, so the samples the
-        // rejected evaluation's searches found often serve it better than the accepted
-        // one's: each observation keeps whichever search covers its new pose more widely.
-        let metric = projection.metric();
-        let merged: Vec<SurfacePoint> = previous
-            .iter()
-            .zip(rejected)
-            .zip(&vecs)
-            .map(|((accepted, retried), v)| SurfacePoint {
-                search: SampleSearch::wider_at(accepted.search, retried.search, &metric.apply(v)),
-                ..*accepted
-            })
-            .collect();
-        projection.project_onto_surface_near(&vecs, &merged)?
-    } else {
-        projection.project_onto_surface_near(&vecs, previous)?
-    };
+    let surface = projection.project_onto_surface_near(&vecs, previous)?;
     let cost = vecs
         .iter()
         .zip(&surface)
@@ -323,9 +304,7 @@ fn register_point_to_plane(
     let mut damping = start;
     let mut estimate = *initial_estimate;
     let (mut q, mut vecs, mut surface, mut cost) =
-        on_surface(observations, &estimate, projection, &[], &[])?;
-    // The surface points of the last rejected step, whose searches a retry may use.
-    let mut rejected: Vec<SurfacePoint> = Vec::new();
+        on_surface(observations, &estimate, projection, &[])?;
     let mut history = Vec::with_capacity(params.iterations);
     let mut iterations = 0;
     while iterations < params.iterations {
@@ -367,11 +346,10 @@ fn register_point_to_plane(
         if params.known_z {
             candidate.translation.vector.z = initial_estimate.translation.vector.z;
         }
-        let next = on_surface(observations, &candidate, projection, &surface, &rejected)?;
+        let next = on_surface(observations, &candidate, projection, &surface)?;
         if next.3 <= cost {
             estimate = candidate;
             (q, vecs, surface, cost) = next;
-            rejected.clear();
             damping = (damping / shrink).max(lowest);
             history.push(estimate);
             if size < params.convergence_mm_deg {
@@ -381,7 +359,6 @@ fn register_point_to_plane(
             // Rejected: the estimate stays, and the history says so (one entry per
             // iteration, as the logs count them).
             history.push(estimate);
-            rejected = next.2;
             damping = (damping * grow).max(REJECTED_DAMPING_FLOOR);
             if damping > highest {
                 break;

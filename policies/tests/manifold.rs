@@ -12,7 +12,9 @@ use policies::part::{Part, PartKind, PartSpec, Prism};
 use policies::pose::{PoseVec, offset_pose};
 use policies::projection::kdtree::KdProjection;
 use policies::projection::mlp::{MlpConfig, MlpProjection};
-use policies::projection::{MetricScale, Projection};
+use policies::projection::{
+    MetricScale, Projected, Projection, SEARCH_CANDIDATES, SampleSearch, SurfacePoint,
+};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -755,11 +757,11 @@ fn the_kd_tree_fits_each_samples_plane_once_and_answers_the_same_in_any_order() 
 
 #[test]
 fn the_kd_tree_finds_a_nearby_querys_surface_among_the_kept_samples_exactly() {
-    // A registration's next evaluation looks for each nearest sample among the eight kept
-    // from the last search (point-to-plane's surface points and the mean's nearest
-    // samples): the answer must be the tree's to the bit at every distance, the kept
-    // samples must serve a query that moved little (95 % of them after 0.02 here), and a
-    // query that moved far must be searched afresh.
+    // A registration's next evaluation looks for each nearest sample among the samples
+    // kept from the last search (point-to-plane's surface points and the mean's nearest
+    // samples), then within the distance of the nearest of them: the answer must be the
+    // tree's to the bit at every distance, the kept samples must serve most queries that
+    // moved little, and a query that moved far must be searched afresh.
     let poses = sample_with_rays(PartKind::Cross, 0.1, 6000, 3, RayDirections::Region);
     let mut rng = ChaCha8Rng::seed_from_u64(8);
     let queries: Vec<Pose6> = poses
@@ -768,9 +770,26 @@ fn the_kd_tree_finds_a_nearby_querys_surface_among_the_kept_samples_exactly() {
         .map(|p| offset_pose(&mut rng, p, 0.05, 0.05))
         .collect();
     let kd = KdProjection::new(poses, MetricScale([1.0, 1.0, 1.0, 0.5, 0.5, 2.0])).unwrap();
-    // The first evaluation has nothing before it; the second keeps what it searched.
+    let scaled = |q: &Pose6| -> Pose6 { kd.scale().apply(q) };
+    // The first evaluation has nothing before it and keeps its nearest sample alone (every
+    // other sample is at least as far); the second keeps what it searched.
     let first = kd.project_onto_surface_near(&queries, &[]).unwrap();
-    assert!(first.iter().all(|s| s.search.is_none()));
+    let first_nearest = kd.project_near(&queries, &[]).unwrap();
+    for ((s, n), q) in first.iter().zip(&first_nearest).zip(&queries) {
+        let nearest = kd.nearest(q);
+        assert_eq!(n.point, nearest);
+        for alone in [s.search, n.search].map(|search| search.expect("the nearest kept")) {
+            assert_eq!(alone.from, scaled(q));
+            assert!(
+                alone
+                    .candidates
+                    .iter()
+                    .all(|&c| kd.poses()[c as usize] == nearest)
+            );
+            let distance = kd.scale().distance(q, &nearest);
+            assert!((alone.radius - distance).abs() < 1e-12 * (1.0 + distance));
+        }
+    }
     let searched = kd.project_onto_surface_near(&queries, &first).unwrap();
     assert_eq!(searched, {
         let mut plain = kd.project_onto_surface(&queries).unwrap();
@@ -779,10 +798,7 @@ fn the_kd_tree_finds_a_nearby_querys_surface_among_the_kept_samples_exactly() {
         }
         plain
     });
-    let first_nearest = kd.project_near(&queries, &[]).unwrap();
-    assert!(first_nearest.iter().all(|n| n.search.is_none()));
     let previous_nearest = kd.project_near(&queries, &first_nearest).unwrap();
-    let scaled = |q: &Pose6| -> Pose6 { kd.scale().apply(q) };
     for (n, q) in previous_nearest.iter().zip(&queries) {
         assert_eq!(n.point, kd.nearest(q));
         assert_eq!(n.search.expect("kept").from, scaled(q));
@@ -792,42 +808,93 @@ fn the_kd_tree_finds_a_nearby_querys_surface_among_the_kept_samples_exactly() {
         assert_eq!(kept.from, scaled(q));
         assert!(kd.poses().contains(&kd.nearest(q)));
     }
-    for (step, least_kept, most_kept) in [(1e-4, 0.99, 1.0), (0.02, 0.5, 1.0), (3.0, 0.0, 0.0)] {
+    // The eight samples nearest to each query by brute force, kept as a search would:
+    // the shortcut's own case, a query that moved less than the kept radius allows.
+    let wide: Vec<SampleSearch> = queries
+        .iter()
+        .map(|q| {
+            let mut by_distance: Vec<(u32, f64)> = (0..kd.len() as u32)
+                .map(|i| (i, kd.scale().distance(q, &kd.poses()[i as usize])))
+                .collect();
+            by_distance.sort_by(|a, b| a.1.total_cmp(&b.1));
+            SampleSearch {
+                from: scaled(q),
+                candidates: std::array::from_fn(|i| by_distance[i].0),
+                radius: by_distance[SEARCH_CANDIDATES - 1].1,
+            }
+        })
+        .collect();
+    let with_wide = |previous: &[SurfacePoint]| -> Vec<SurfacePoint> {
+        previous
+            .iter()
+            .zip(&wide)
+            .map(|(s, w)| SurfacePoint {
+                search: Some(*w),
+                ..*s
+            })
+            .collect()
+    };
+    let wide_surface = with_wide(&searched);
+    let wide_nearest: Vec<Projected> = previous_nearest
+        .iter()
+        .zip(&wide)
+        .map(|(n, w)| Projected {
+            search: Some(*w),
+            ..*n
+        })
+        .collect();
+    for (step, least_kept, most_kept) in [(1e-4, 0.99, 1.0), (0.05, 0.0, 1.0), (3.0, 0.0, 0.0)] {
         let moved: Vec<Pose6> = queries
             .iter()
             .map(|q| std::array::from_fn(|k| q[k] + step * rng.random_range(-1.0..1.0)))
             .collect();
-        let near = kd.project_onto_surface_near(&moved, &searched).unwrap();
         let plain = kd.project_onto_surface(&moved).unwrap();
-        let mut kept = 0;
-        for (((n, p), before), q) in near.iter().zip(&plain).zip(&searched).zip(&moved) {
-            assert_eq!((n.point, n.normal), (p.point, p.normal), "moved {step}");
-            let search = n.search.expect("kept or searched afresh");
-            if search == before.search.expect("searched") {
-                kept += 1;
+        // From the projection's own searches and from the wide ones: the tree's answer
+        // either way; what is not kept is searched afresh from the query.
+        for (previous, wide) in [(&searched, false), (&wide_surface, true)] {
+            let near = kd.project_onto_surface_near(&moved, previous).unwrap();
+            let mut kept = 0;
+            for (((n, p), before), q) in near.iter().zip(&plain).zip(previous).zip(&moved) {
+                assert_eq!((n.point, n.normal), (p.point, p.normal), "moved {step}");
+                let search = n.search.expect("kept or searched afresh");
+                if search == before.search.expect("searched") {
+                    kept += 1;
+                } else {
+                    assert_eq!(search.from, scaled(q), "a fresh search is from the query");
+                }
+            }
+            let share = f64::from(kept) / moved.len() as f64;
+            let expected = if wide {
+                least_kept..=most_kept
             } else {
-                assert_eq!(search.from, scaled(q), "a fresh search is from the query");
-            }
+                0.0..=most_kept
+            };
+            assert!(
+                expected.contains(&share),
+                "moved {step}: {share} of the searches kept (wide: {wide})"
+            );
         }
-        let share = f64::from(kept) / moved.len() as f64;
-        assert!(
-            (least_kept..=most_kept).contains(&share),
-            "moved {step}: {share} of the searches kept"
-        );
         // The mean's projections keep theirs the same way.
-        let nearest = kd.project_near(&moved, &previous_nearest).unwrap();
-        let mut kept = 0;
-        for ((n, before), q) in nearest.iter().zip(&previous_nearest).zip(&moved) {
-            assert_eq!(n.point, kd.nearest(q), "moved {step}");
-            if n.search == before.search {
-                kept += 1;
+        for (previous, wide) in [(&previous_nearest, false), (&wide_nearest, true)] {
+            let nearest = kd.project_near(&moved, previous).unwrap();
+            let mut kept = 0;
+            for ((n, before), q) in nearest.iter().zip(previous).zip(&moved) {
+                assert_eq!(n.point, kd.nearest(q), "moved {step}");
+                if n.search == before.search {
+                    kept += 1;
+                }
             }
+            let share = f64::from(kept) / moved.len() as f64;
+            let expected = if wide {
+                least_kept..=most_kept
+            } else {
+                0.0..=most_kept
+            };
+            assert!(
+                expected.contains(&share),
+                "moved {step}: {share} of the mean's searches kept (wide: {wide})"
+            );
         }
-        let share = f64::from(kept) / moved.len() as f64;
-        assert!(
-            (least_kept..=most_kept).contains(&share),
-            "moved {step}: {share} of the mean's searches kept"
-        );
     }
 }
 

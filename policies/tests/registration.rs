@@ -462,91 +462,43 @@ impl Projection for Forgetful<'_> {
     }
 }
 
-/// What an evaluation was given (the previous surface points) and what it returned.
-type Evaluation = (Vec<SurfacePoint>, Vec<SurfacePoint>);
-
-/// The kd-tree, recording every evaluation.
-struct Recording<'a> {
-    kd: &'a KdProjection,
-    calls: std::cell::RefCell<Vec<Evaluation>>,
-}
-
-impl Projection for Recording<'_> {
-    fn project(&self, queries: &[Pose6]) -> Result<Vec<Pose6>, ProjectionError> {
-        self.kd.project(queries)
-    }
-    fn project_onto_surface_near(
-        &self,
-        queries: &[Pose6],
-        previous: &[SurfacePoint],
-    ) -> Result<Vec<SurfacePoint>, ProjectionError> {
-        let found = self.kd.project_onto_surface_near(queries, previous)?;
-        self.calls
-            .borrow_mut()
-            .push((previous.to_vec(), found.clone()));
-        Ok(found)
-    }
-    fn name(&self) -> &'static str {
-        "recording kd-tree"
-    }
-    fn metric(&self) -> MetricScale {
-        self.kd.scale()
-    }
-}
-
 #[test]
-fn point_to_plane_on_the_kd_tree_gives_the_trees_answer_with_samples_kept_across_rejected_steps() {
-    // Each evaluation looks for its nearest samples among those the last accepted one
-    // found and, after a rejected step, those the rejected evaluation found: the
-    // registration must be the one a tree asked afresh every time gives, to the bit, and
-    // a rejected step's searches must reach the retry.
+fn registration_on_the_kd_tree_gives_the_trees_answer_from_its_kept_samples_and_grid() {
+    // Each evaluation looks for its nearest samples among those the last one kept, then
+    // in the grid's box within the distance of the nearest of them, or in the grid's
+    // shells: both solvers' registrations must be the ones a tree asked afresh every
+    // time gives, to the bit.
     let kd = KdProjection::new(
         gear_manifold(20_000),
         MetricScale([1.0, 1.0, 1.0, 0.5, 0.5, 2.0]),
     )
     .unwrap();
-    let params = RegistrationParams {
-        solver: Solver::PointToPlane,
-        ..Default::default()
-    };
     let observations = contact_poses_off_the_samples(&tilted_truth(), 7);
-    let mut handed_on = 0;
-    for hole_error in HOLE_ERRORS {
-        let initial = tilted_truth() * hole_error.to_isometry();
-        let recording = Recording {
-            kd: &kd,
-            calls: Default::default(),
+    for solver in [Solver::PointToPlane, Solver::Mean] {
+        let params = RegistrationParams {
+            solver,
+            ..Default::default()
         };
-        let kept = register(&observations, &initial, &recording, &params).unwrap();
-        let afresh = register(&observations, &initial, &Forgetful(&kd), &params).unwrap();
-        assert_eq!(kept, afresh, "from {hole_error:?}");
-        // A retry after a rejected step is given the accepted evaluation's points with,
-        // for some observations, the search of the evaluation just before it (the
-        // rejected one) in place of the accepted one's own.
-        let calls = recording.calls.borrow();
-        for k in 1..calls.len() {
-            let given = &calls[k].0;
-            let Some(accepted) = calls[..k]
-                .iter()
-                .rev()
-                .map(|(_, found)| found)
-                .find(|found| {
-                    found
-                        .iter()
-                        .map(|s| s.point)
-                        .eq(given.iter().map(|s| s.point))
-                })
-            else {
-                continue; // the first evaluation, given nothing
-            };
-            for ((g, a), rejected) in given.iter().zip(accepted).zip(&calls[k - 1].1) {
-                if g.search != a.search {
-                    assert_eq!(g.search, rejected.search, "a search from elsewhere");
-                    handed_on += 1;
-                }
-            }
+        for hole_error in HOLE_ERRORS {
+            let initial = tilted_truth() * hole_error.to_isometry();
+            let before = kd.searches();
+            let kept = register(&observations, &initial, &kd, &params).unwrap();
+            let searches = kd.searches() - before;
+            let afresh = register(&observations, &initial, &Forgetful(&kd), &params).unwrap();
+            assert_eq!(kept, afresh, "{solver:?} from {hole_error:?}");
+            // Every observation is searched in the first evaluation; the kept samples
+            // answer some of the later ones.
+            let evaluations = kept.iterations + usize::from(solver == Solver::PointToPlane);
+            eprintln!("{solver:?}: {searches} searches in {evaluations} evaluations");
+            assert!(
+                kept.iterations > 3,
+                "{solver:?}: {} iterations",
+                kept.iterations
+            );
+            assert!(
+                (100..100 * evaluations).contains(&searches),
+                "{solver:?}: {searches} searches in {evaluations} evaluations"
+            );
         }
     }
-    eprintln!("{handed_on} searches handed from rejected steps to retries");
-    assert!(handed_on > 0, "no rejected step's searches reached a retry");
 }

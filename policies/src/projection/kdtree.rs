@@ -1,4 +1,6 @@
-//! Exact projection: nearest neighbour in M with a kiddo `ImmutableKdTree`.
+//! Exact projection: nearest neighbour in M with a kiddo `ImmutableKdTree`, and, where a
+//! search knows a bound (a registration's later evaluations) or its first shells of
+//! cells settle it, with a grid over the samples' widest coordinates (`super::grid`).
 
 use std::sync::OnceLock;
 
@@ -6,6 +8,7 @@ use kiddo::{ImmutableKdTree, SquaredEuclidean};
 
 use nalgebra::Vector6;
 
+use super::grid::SampleGrid;
 use super::{
     MetricScale, Projected, Projection, ProjectionError, SEARCH_CANDIDATES, SampleSearch,
     SurfacePoint, extreme_eigenvector, map_on_cores,
@@ -14,6 +17,15 @@ use crate::manifold::Pose6;
 
 /// Samples a local plane is fitted to when the projection is asked for the surface.
 pub const SURFACE_NEIGHBOURS: usize = 24;
+
+/// A search with a bound scans the grid's box when it holds at most this many samples,
+/// and asks the tree otherwise: a scan costs about 2 ns a sample here, the tree's
+/// nearest 8-17 us.
+const GRID_SCAN_MAX: usize = 3_000;
+/// A search without a bound (a registration's first) scans the grid's shells around the
+/// query until the nearest is sure, and gives up for the tree after this many samples
+/// (tuned on synthetic registrations of the three parts: 5,000 and 1,000 were slower).
+const GRID_NEAREST_MAX: usize = 10_000;
 
 pub struct KdProjection {
     tree: ImmutableKdTree<f64, 6>,
@@ -26,6 +38,8 @@ pub struct KdProjection {
     /// and a fit (24 neighbours, a 6x6 eigen-decomposition) costs ten nearest-neighbour
     /// queries.
     planes: Vec<OnceLock<LocalPlane>>,
+    /// The samples bucketed by their three widest coordinates, for searches with a bound.
+    grid: Option<SampleGrid>,
     /// Nearest-sample searches of the tree since construction (the planes' fits not
     /// counted): a registration's cost independent of the machine's speed.
     searches: std::sync::atomic::AtomicUsize,
@@ -54,7 +68,8 @@ impl KdProjection {
         let scaled: Vec<Pose6> = poses.iter().map(|p| scale.apply(p)).collect();
         let tree = ImmutableKdTree::new_from_slice(&scaled)
             .map_err(|e| ProjectionError::KdTree(format!("{e:?}")))?;
-        let scaled = scaled.into_iter().map(Vector6::from).collect();
+        let scaled: Vec<Vector6<f64>> = scaled.into_iter().map(Vector6::from).collect();
+        let grid = SampleGrid::new(&scaled);
         let planes = std::iter::repeat_with(OnceLock::new)
             .take(poses.len())
             .collect();
@@ -64,6 +79,7 @@ impl KdProjection {
             scaled,
             scale,
             planes,
+            grid,
             searches: std::sync::atomic::AtomicUsize::new(0),
         })
     }
@@ -98,36 +114,36 @@ impl KdProjection {
     }
 
     /// The sample nearest to the scaled `query`, with the samples kept for the next
-    /// search. `near`: the call expects queries near this one next (a registration's
-    /// evaluation), so the nearest is looked for among `previous`'s candidates first, and
-    /// the samples a search finds are kept.
+    /// search near it (a registration's next evaluation): looked for among `previous`'s
+    /// candidates first, then within the distance of the nearest of them; with nothing
+    /// before it (a registration's first evaluation), on its own.
     fn nearest_kept(
         &self,
         query: &Vector6<f64>,
-        near: bool,
         previous: Option<&SampleSearch>,
-    ) -> (usize, Option<SampleSearch>) {
-        match previous.and_then(|p| Some((self.nearest_candidate(query, p)?, p))) {
-            Some((nearest, kept)) => (nearest, Some(*kept)),
-            None if near => self.search(query),
-            None => (self.nearest_scaled(query), None),
+    ) -> (usize, SampleSearch) {
+        let Some(previous) = previous else {
+            return self.nearest_alone(query);
+        };
+        let (nearest, distance) = self.nearest_candidate(query, previous);
+        // The factor covers the distances' rounding.
+        if distance < previous.margin(&(*query).into()) * (1.0 - 1e-9) {
+            return (nearest, *previous);
         }
+        // The nearest sample is at most `distance` away; kept samples as far as the last
+        // search's keep the next search's bound as wide.
+        self.search_within(query, distance.max(previous.radius))
     }
 
     /// The projection of `query` onto the local plane of its nearest sample
     /// ([`Self::nearest_kept`]), with the plane's unit normal in pose coordinates.
-    fn on_local_plane(
-        &self,
-        query: &Pose6,
-        near: bool,
-        previous: Option<&SampleSearch>,
-    ) -> SurfacePoint {
+    fn on_local_plane(&self, query: &Pose6, previous: Option<&SampleSearch>) -> SurfacePoint {
         let q = Vector6::from(self.scale.apply(query));
-        let (nearest, search) = self.nearest_kept(&q, near, previous);
+        let (nearest, search) = self.nearest_kept(&q, previous);
         let LocalPlane { centre, normal } = *self.plane_at(nearest);
         let on_plane = q - normal * normal.dot(&(q - centre));
         SurfacePoint {
-            search,
+            search: Some(search),
             ..SurfacePoint::new(
                 std::array::from_fn(|i| on_plane[i] / self.scale.0[i]),
                 self.scale.pose_normal(normal.into()),
@@ -135,42 +151,79 @@ impl KdProjection {
         }
     }
 
-    /// The nearest of `search`'s candidates to the scaled `query`, if it is sure to be the
-    /// nearest sample of all (see [`SampleSearch`]).
-    fn nearest_candidate(&self, query: &Vector6<f64>, search: &SampleSearch) -> Option<usize> {
-        let (nearest, distance) = search
+    /// The nearest of `search`'s candidates to the scaled `query`, and its distance (the
+    /// nearest of all if nearer than the search's margin there, see [`SampleSearch`]).
+    fn nearest_candidate(&self, query: &Vector6<f64>, search: &SampleSearch) -> (usize, f64) {
+        search
             .candidates
             .iter()
             .map(|&c| (c as usize, (self.scaled[c as usize] - query).norm()))
-            .min_by(|a, b| a.1.total_cmp(&b.1))?;
-        // The factor covers the distances' rounding.
-        (distance < search.margin(&(*query).into()) * (1.0 - 1e-9)).then_some(nearest)
+            .fold(
+                (0, f64::INFINITY),
+                |best, c| if c.1 < best.1 { c } else { best },
+            )
     }
 
-    /// The nearest sample to the scaled `query`, with the [`SEARCH_CANDIDATES`] nearest
-    /// kept for the next search near it (none on a manifold smaller than that).
-    fn search(&self, query: &Vector6<f64>) -> (usize, Option<SampleSearch>) {
-        self.count_search();
-        let found = self
-            .tree
-            .query(&(*query).into())
-            .nearest_n::<SquaredEuclidean<f64>>(
-                std::num::NonZeroUsize::new(SEARCH_CANDIDATES)
-                    .unwrap_or(std::num::NonZeroUsize::MIN),
-            )
-            .execute();
-        let Some(first) = found.first() else {
-            return (self.nearest_scaled(query), None);
+    /// The nearest sample to the scaled `query`, known to be within `bound`, with the
+    /// [`SEARCH_CANDIDATES`] nearest within `bound` kept: from the grid's box when it is
+    /// small, else from the tree.
+    fn search_within(&self, query: &Vector6<f64>, bound: f64) -> (usize, SampleSearch) {
+        // The scan is a little wider than the bound, so rounding cannot drop a sample
+        // `bound` away.
+        let scan = bound * (1.0 + 1e-9);
+        let Some(grid) = self
+            .grid
+            .as_ref()
+            .filter(|grid| grid.scan_size(query, scan) <= GRID_SCAN_MAX)
+        else {
+            return self.nearest_alone(query);
         };
-        let search = (found.len() == SEARCH_CANDIDATES).then(|| SampleSearch {
+        self.count_search();
+        let mut found = Vec::new();
+        grid.within(query, scan, &mut found);
+        let kept = found.len().min(SEARCH_CANDIDATES);
+        if kept == 0 {
+            return self.nearest_alone(query); // only if rounding lost the bound's sample
+        }
+        found.select_nth_unstable_by(kept - 1, |a, b| a.1.total_cmp(&b.1));
+        found.truncate(kept);
+        found.sort_by(|a, b| a.1.total_cmp(&b.1));
+        let nearest = found[0].0;
+        // Every sample not kept is past the farthest kept one, or past `bound` where
+        // fewer than the candidates were that near.
+        let radius = if kept == SEARCH_CANDIDATES {
+            found[kept - 1].1
+        } else {
+            bound
+        };
+        let search = SampleSearch {
             from: (*query).into(),
-            candidates: std::array::from_fn(|i| found[i].item),
-            radius: found
-                .iter()
-                .map(|hit| (self.scaled[hit.item as usize] - query).norm())
-                .fold(0.0, f64::max),
-        });
-        (first.item as usize, search)
+            candidates: std::array::from_fn(|i| found.get(i).map_or(nearest, |hit| hit.0)),
+            radius,
+        };
+        (nearest as usize, search)
+    }
+
+    /// The nearest sample to the scaled `query`, kept alone: every other sample is at
+    /// least as far.
+    fn nearest_alone(&self, query: &Vector6<f64>) -> (usize, SampleSearch) {
+        let from_grid = self
+            .grid
+            .as_ref()
+            .and_then(|grid| grid.nearest(query, GRID_NEAREST_MAX));
+        let nearest = match from_grid {
+            Some((nearest, _)) => {
+                self.count_search();
+                nearest as usize
+            }
+            None => self.nearest_scaled(query),
+        };
+        let search = SampleSearch {
+            from: (*query).into(),
+            candidates: [nearest as u32; SEARCH_CANDIDATES],
+            radius: (self.scaled[nearest] - query).norm(),
+        };
+        (nearest, search)
     }
 
     pub fn nearest(&self, query: &Pose6) -> Pose6 {
@@ -257,12 +310,12 @@ impl Projection for KdProjection {
         previous: &[Projected],
     ) -> Result<Vec<Projected>, ProjectionError> {
         Ok(kept_before(queries, previous, |p| p.search.as_ref())
-            .map(|(q, near, before)| {
+            .map(|(q, before)| {
                 let (index, search) =
-                    self.nearest_kept(&Vector6::from(self.scale.apply(q)), near, before);
+                    self.nearest_kept(&Vector6::from(self.scale.apply(q)), before);
                 Projected {
                     point: self.poses[index],
-                    search,
+                    search: Some(search),
                 }
             })
             .collect())
@@ -277,7 +330,7 @@ impl Projection for KdProjection {
     ) -> Result<Vec<SurfacePoint>, ProjectionError> {
         Ok(queries
             .iter()
-            .map(|q| self.on_local_plane(q, false, None))
+            .map(|q| self.on_local_plane(q, None))
             .collect())
     }
 
@@ -288,7 +341,7 @@ impl Projection for KdProjection {
         previous: &[SurfacePoint],
     ) -> Result<Vec<SurfacePoint>, ProjectionError> {
         Ok(kept_before(queries, previous, |p| p.search.as_ref())
-            .map(|(q, near, before)| self.on_local_plane(q, near, before))
+            .map(|(q, before)| self.on_local_plane(q, before))
             .collect())
     }
 
@@ -301,16 +354,16 @@ impl Projection for KdProjection {
     }
 }
 
-/// Each query with whether it has a previous evaluation (the first has none: it keeps
-/// nothing, since the next moves far) and the samples that evaluation kept for it.
+/// Each query with the samples the previous evaluation kept for it (none for a first
+/// evaluation, which has no previous one).
 fn kept_before<'a, T>(
     queries: &'a [Pose6],
     previous: &'a [T],
     search: impl Fn(&T) -> Option<&SampleSearch> + 'a,
-) -> impl Iterator<Item = (&'a Pose6, bool, Option<&'a SampleSearch>)> + 'a {
+) -> impl Iterator<Item = (&'a Pose6, Option<&'a SampleSearch>)> + 'a {
     let near = previous.len() == queries.len();
     queries.iter().enumerate().map(move |(i, q)| {
         let before = previous.get(i).filter(|_| near).and_then(&search);
-        (q, near, before)
+        (q, before)
     })
 }

@@ -14,6 +14,7 @@
 //! online phase sees.
 
 pub mod exact;
+mod grid;
 pub mod kdtree;
 pub mod mlp;
 
@@ -244,14 +245,15 @@ pub const SEARCH_CANDIDATES: usize = 8;
 /// The samples nearest to a query, kept so that the nearest sample of a query near it can
 /// be found among them, exactly: a sample not kept is at least `radius` from `from`, so
 /// at least `radius - |q - from|` from `q`, and a kept one nearer than that is the
-/// nearest of all.
+/// nearest of all. Otherwise the nearest kept one's distance bounds the search for it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SampleSearch {
     /// The query the candidates were found for, in the metric's coordinates.
     pub from: Pose6,
-    /// Indices of the [`SEARCH_CANDIDATES`] samples nearest to `from`.
+    /// Indices of the samples nearest to `from`, up to [`SEARCH_CANDIDATES`] (the nearest
+    /// repeated where fewer were kept).
     pub candidates: [u32; SEARCH_CANDIDATES],
-    /// The farthest candidate's distance from `from`.
+    /// How far from `from` every sample not kept is at least.
     pub radius: f64,
 }
 
@@ -264,23 +266,6 @@ impl SampleSearch {
                 .map(|k| (query[k] - self.from[k]).powi(2))
                 .sum::<f64>()
                 .sqrt()
-    }
-
-    /// Of two searches kept for one observation (an accepted evaluation's and a rejected
-    /// step's), the one with the wider margin at `query`.
-    pub fn wider_at(
-        a: Option<SampleSearch>,
-        b: Option<SampleSearch>,
-        query: &Pose6,
-    ) -> Option<SampleSearch> {
-        match (a, b) {
-            (Some(a), Some(b)) => Some(if b.margin(query) > a.margin(query) {
-                b
-            } else {
-                a
-            }),
-            (a, b) => a.or(b),
-        }
     }
 }
 

@@ -1,0 +1,290 @@
+//! A bucket grid over the manifold samples' three widest coordinates, for the kd-tree
+//! projection's searches with a known bound ([`super::kdtree::KdProjection`]).
+//!
+//! Why: a contact manifold is thin in some coordinates (the cross's samples span 0.27 mm
+//! in x against 15.7 deg in tilt), so a 6-D kd-tree cannot prune them and a search reads
+//! about a twentieth of the samples. Once a search knows a distance the nearest sample is
+//! within (a kept sample's, during a registration), every sample that close lies in the
+//! cells of a box of that half-width in the three wide coordinates; those cells'
+//! samples, stored contiguously, are scanned in full. Measured on the three parts'
+//! 80,000 samples with a bound 1.3x the nearest distance: 6-9x faster than the tree's
+//! eight nearest (docs/throughput.md).
+
+use nalgebra::Vector6;
+
+/// The grid targets about this many cells per sample (empty cells cost one offset).
+const CELLS_PER_SAMPLE: f64 = 4.0;
+
+pub(crate) struct SampleGrid {
+    /// The three coordinates the cells split, widest first.
+    axes: [usize; 3],
+    low: [f64; 3],
+    cell: f64,
+    dims: [usize; 3],
+    /// Cell `c`'s samples are `points[starts[c]..starts[c + 1]]`.
+    starts: Vec<u32>,
+    points: Vec<Vector6<f64>>,
+    /// Each of `points`' index among the manifold's samples.
+    index: Vec<u32>,
+}
+
+impl SampleGrid {
+    /// The grid over `points` (the metric's coordinates), or None for fewer than two.
+    pub(crate) fn new(points: &[Vector6<f64>]) -> Option<Self> {
+        if points.len() < 2 {
+            return None;
+        }
+        let range = |k: usize| {
+            points
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                    (lo.min(p[k]), hi.max(p[k]))
+                })
+        };
+        let mut widths: Vec<(f64, usize)> = (0..6)
+            .map(|k| {
+                let (lo, hi) = range(k);
+                (hi - lo, k)
+            })
+            .collect();
+        widths.sort_by(|a, b| b.0.total_cmp(&a.0));
+        let axes = [widths[0].1, widths[1].1, widths[2].1];
+        let volume: f64 = widths[..3]
+            .iter()
+            .map(|w| w.0.max(f64::MIN_POSITIVE))
+            .product();
+        let cell = (volume / (CELLS_PER_SAMPLE * points.len() as f64)).cbrt();
+        if !(cell.is_finite() && cell > 0.0) {
+            return None; // every sample in one plane of the wide coordinates
+        }
+        let low = axes.map(|k| range(k).0);
+        let dims: [usize; 3] = std::array::from_fn(|i| (widths[i].0 / cell).floor() as usize + 1);
+        let cells = dims.iter().product::<usize>();
+        let grid_cell = |p: &Vector6<f64>| {
+            let c: [usize; 3] =
+                std::array::from_fn(|i| (((p[axes[i]] - low[i]) / cell) as usize).min(dims[i] - 1));
+            (c[0] * dims[1] + c[1]) * dims[2] + c[2]
+        };
+        let mut order: Vec<u32> = (0..points.len() as u32).collect();
+        order.sort_by_key(|&i| grid_cell(&points[i as usize]));
+        let mut starts = vec![0u32; cells + 1];
+        for &i in &order {
+            starts[grid_cell(&points[i as usize]) + 1] += 1;
+        }
+        for c in 0..cells {
+            starts[c + 1] += starts[c];
+        }
+        Some(Self {
+            axes,
+            low,
+            cell,
+            dims,
+            starts,
+            points: order.iter().map(|&i| points[i as usize]).collect(),
+            index: order,
+        })
+    }
+
+    /// The cells' index ranges along each wide axis that a box of half-width `bound`
+    /// around `query` meets.
+    fn ranges(&self, query: &Vector6<f64>, bound: f64) -> [(usize, usize); 3] {
+        std::array::from_fn(|i| {
+            let at = |x: f64| {
+                let c = ((x - self.low[i]) / self.cell).floor();
+                (c.max(0.0) as usize).min(self.dims[i] - 1)
+            };
+            let k = self.axes[i];
+            (at(query[k] - bound), at(query[k] + bound))
+        })
+    }
+
+    /// How many samples [`Self::within`] would scan.
+    pub(crate) fn scan_size(&self, query: &Vector6<f64>, bound: f64) -> usize {
+        let mut size = 0;
+        self.for_each_run(query, bound, |start, end| size += end - start);
+        size
+    }
+
+    /// Every sample within `bound` of `query` (index, distance), in no order.
+    pub(crate) fn within(&self, query: &Vector6<f64>, bound: f64, found: &mut Vec<(u32, f64)>) {
+        found.clear();
+        let squared = bound * bound;
+        self.for_each_run(query, bound, |start, end| {
+            for (point, &index) in self.points[start..end].iter().zip(&self.index[start..end]) {
+                let d = (point - query).norm_squared();
+                if d <= squared {
+                    found.push((index, d.sqrt()));
+                }
+            }
+        });
+    }
+
+    /// The sample nearest to `query` (index, distance), from shells of cells around the
+    /// query's: after the cells within `k` of its own, every sample left is at least
+    /// `k` cells away in some wide coordinate. None once more than `max_scan` samples
+    /// were scanned without a sure answer.
+    pub(crate) fn nearest(&self, query: &Vector6<f64>, max_scan: usize) -> Option<(u32, f64)> {
+        let home: [usize; 3] = self.ranges(query, 0.0).map(|(c, _)| c);
+        let mut best: Option<(u32, f64)> = None;
+        let mut scanned = 0;
+        for k in 0.. {
+            let Some(shell) = self.shell(home, k) else {
+                // Every cell scanned: the best is the nearest of all.
+                return best.map(|(index, d)| (index, d.sqrt()));
+            };
+            for (start, end) in shell {
+                scanned += end - start;
+                for (point, &index) in self.points[start..end].iter().zip(&self.index[start..end]) {
+                    let d = (point - query).norm_squared();
+                    if best.is_none_or(|(_, b)| d < b) {
+                        best = Some((index, d));
+                    }
+                }
+            }
+            // Shell k scanned: every sample not yet seen is beyond k whole cells in some
+            // wide coordinate.
+            let reach = k as f64 * self.cell;
+            if let Some((index, d)) = best.filter(|&(_, d)| d <= reach * reach) {
+                return Some((index, d.sqrt()));
+            }
+            if scanned > max_scan {
+                return None;
+            }
+        }
+        None
+    }
+
+    /// The index runs of the cells exactly `k` cells (Chebyshev) from `home`, or None
+    /// when the shell lies wholly outside the grid (every cell is nearer).
+    fn shell(&self, home: [usize; 3], k: usize) -> Option<Vec<(usize, usize)>> {
+        let span: [(usize, usize); 3] = std::array::from_fn(|i| {
+            (
+                home[i].saturating_sub(k),
+                (home[i] + k).min(self.dims[i] - 1),
+            )
+        });
+        let outside = (0..3).all(|i| span[i].0 + k > home[i] && home[i] + k > span[i].1);
+        if k > 0 && outside {
+            return None; // the grid is within k - 1 of home on every side
+        }
+        let on_edge = |i: usize, c: usize| c + k == home[i] || c == home[i] + k;
+        let mut runs = Vec::new();
+        for a in span[0].0..=span[0].1 {
+            for b in span[1].0..=span[1].1 {
+                let row = (a * self.dims[1] + b) * self.dims[2];
+                let run = |c0: usize, c1: usize| {
+                    (
+                        self.starts[row + c0] as usize,
+                        self.starts[row + c1 + 1] as usize,
+                    )
+                };
+                if k == 0 || on_edge(0, a) || on_edge(1, b) {
+                    runs.push(run(span[2].0, span[2].1));
+                } else {
+                    for c in [home[2].checked_sub(k), Some(home[2] + k)]
+                        .into_iter()
+                        .flatten()
+                    {
+                        if c < self.dims[2] {
+                            runs.push(run(c, c));
+                        }
+                    }
+                }
+            }
+        }
+        Some(runs)
+    }
+
+    /// `f(start, end)` for each run of contiguous cells (one per pair of the first two
+    /// axes' cells) the box of half-width `bound` around `query` meets.
+    fn for_each_run(&self, query: &Vector6<f64>, bound: f64, mut f: impl FnMut(usize, usize)) {
+        let [a, b, c] = self.ranges(query, bound);
+        for i in a.0..=a.1 {
+            for j in b.0..=b.1 {
+                let row = (i * self.dims[1] + j) * self.dims[2];
+                f(
+                    self.starts[row + c.0] as usize,
+                    self.starts[row + c.1 + 1] as usize,
+                );
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// Points thin in three coordinates and wide in the others, as a contact manifold
+    /// is, and queries inside, near and well outside their extent.
+    fn thin_points_and_queries() -> (Vec<Vector6<f64>>, Vec<Vector6<f64>>) {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let widths = [0.3, 0.4, 12.0, 15.0, 15.0, 1.4];
+        let points = (0..5_000)
+            .map(|_| Vector6::from_fn(|k, _| widths[k] * rng.random_range(-0.5..0.5)))
+            .collect();
+        let queries = (0..300)
+            .map(|i| {
+                let reach = [0.6, 1.0, 3.0][i % 3];
+                Vector6::from_fn(|k, _| widths[k] * reach * rng.random_range(-0.5..0.5))
+            })
+            .collect();
+        (points, queries)
+    }
+
+    #[test]
+    fn a_box_scan_finds_exactly_the_samples_within_the_bound() {
+        let (points, queries) = thin_points_and_queries();
+        let grid = SampleGrid::new(&points).expect("a grid");
+        // The cells split the three widest coordinates, widest first.
+        assert!(grid.axes[..2].iter().all(|&k| k == 3 || k == 4));
+        assert_eq!(grid.axes[2], 2);
+        let mut found = Vec::new();
+        for q in &queries {
+            for bound in [0.05, 0.5, 2.0] {
+                grid.within(q, bound, &mut found);
+                let mut got: Vec<u32> = found.iter().map(|f| f.0).collect();
+                got.sort_unstable();
+                let brute: Vec<u32> = (0..points.len() as u32)
+                    .filter(|&i| (points[i as usize] - q).norm() <= bound)
+                    .collect();
+                assert_eq!(got, brute, "bound {bound}");
+                for (i, d) in &found {
+                    assert_eq!(*d, (points[*i as usize] - q).norm());
+                }
+                assert!(grid.scan_size(q, bound) >= found.len());
+            }
+        }
+    }
+
+    #[test]
+    fn the_shells_find_the_nearest_sample_or_give_up() {
+        let (points, queries) = thin_points_and_queries();
+        let grid = SampleGrid::new(&points).expect("a grid");
+        let mut answered = 0;
+        for q in &queries {
+            let brute = (0..points.len())
+                .map(|i| (i as u32, (points[i] - q).norm()))
+                .fold((0, f64::INFINITY), |b, c| if c.1 < b.1 { c } else { b });
+            // None: more than 2,000 scanned without a sure answer.
+            if let Some(found) = grid.nearest(q, 2_000) {
+                assert_eq!(found, brute, "{q:?}");
+                answered += 1;
+            }
+            // With no limit the shells always end with the nearest.
+            assert_eq!(grid.nearest(q, usize::MAX), Some(brute), "{q:?}");
+        }
+        // Most queries near the samples are settled within the limit.
+        assert!(answered > queries.len() / 3, "{answered} answered");
+    }
+
+    #[test]
+    fn too_few_or_flat_samples_give_no_grid() {
+        assert!(SampleGrid::new(&[Vector6::zeros()]).is_none());
+        let flat: Vec<Vector6<f64>> = (0..10)
+            .map(|i| Vector6::new(f64::from(i), 0.0, 0.0, 0.0, 0.0, 0.0))
+            .collect();
+        assert!(SampleGrid::new(&flat).is_none());
+    }
+}
