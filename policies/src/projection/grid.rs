@@ -119,33 +119,47 @@ impl SampleGrid {
         });
     }
 
-    /// The sample nearest to `query` (index, distance), from shells of cells around the
-    /// query's: after the cells within `k` of its own, every sample left is at least
-    /// `k` cells away in some wide coordinate. None once more than `max_scan` samples
-    /// were scanned without a sure answer.
+    /// The sample nearest to `query` (index, distance): [`Self::nearest_n`] of one.
     pub(crate) fn nearest(&self, query: &Vector6<f64>, max_scan: usize) -> Option<(u32, f64)> {
+        self.nearest_n(query, 1, max_scan)?.first().copied()
+    }
+
+    /// The `n` samples nearest to `query` (index, distance), nearest first (all of them
+    /// if fewer), from shells of cells around the query's: after the cells within `k` of
+    /// its own, every sample left is at least `k` cells away in some wide coordinate.
+    /// None once more than `max_scan` samples were scanned without a sure answer.
+    pub(crate) fn nearest_n(
+        &self,
+        query: &Vector6<f64>,
+        n: usize,
+        max_scan: usize,
+    ) -> Option<Vec<(u32, f64)>> {
         let home: [usize; 3] = self.ranges(query, 0.0).map(|(c, _)| c);
-        let mut best: Option<(u32, f64)> = None;
+        // The best so far, by squared distance (then index, so ties order as a rule).
+        let mut best: Vec<(u32, f64)> = Vec::with_capacity(n + 1);
+        let by_distance = |a: &(u32, f64), b: &(u32, f64)| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0));
         let mut scanned = 0;
+        let finish = |best: Vec<(u32, f64)>| best.into_iter().map(|(i, d)| (i, d.sqrt())).collect();
         for k in 0.. {
             let Some(shell) = self.shell(home, k) else {
-                // Every cell scanned: the best is the nearest of all.
-                return best.map(|(index, d)| (index, d.sqrt()));
+                return Some(finish(best)); // every cell scanned
             };
             for (start, end) in shell {
                 scanned += end - start;
                 for (point, &index) in self.points[start..end].iter().zip(&self.index[start..end]) {
-                    let d = (point - query).norm_squared();
-                    if best.is_none_or(|(_, b)| d < b) {
-                        best = Some((index, d));
+                    let hit = (index, (point - query).norm_squared());
+                    if best.len() < n || by_distance(&hit, &best[best.len() - 1]).is_lt() {
+                        let at = best.partition_point(|b| by_distance(b, &hit).is_lt());
+                        best.insert(at, hit);
+                        best.truncate(n);
                     }
                 }
             }
             // Shell k scanned: every sample not yet seen is beyond k whole cells in some
             // wide coordinate.
             let reach = k as f64 * self.cell;
-            if let Some((index, d)) = best.filter(|&(_, d)| d <= reach * reach) {
-                return Some((index, d.sqrt()));
+            if best.len() == n && best[n - 1].1 <= reach * reach {
+                return Some(finish(best));
             }
             if scanned > max_scan {
                 return None;
@@ -277,6 +291,22 @@ mod tests {
         }
         // Most queries near the samples are settled within the limit.
         assert!(answered > queries.len() / 3, "{answered} answered");
+    }
+
+    #[test]
+    fn the_shells_find_the_n_nearest_samples_in_order() {
+        let (points, queries) = thin_points_and_queries();
+        let grid = SampleGrid::new(&points).expect("a grid");
+        for q in queries.iter().step_by(5) {
+            let mut brute: Vec<(u32, f64)> = (0..points.len())
+                .map(|i| (i as u32, (points[i] - q).norm()))
+                .collect();
+            brute.sort_by(|a, b| a.1.total_cmp(&b.1));
+            for n in [1, 24, 6_000] {
+                let found = grid.nearest_n(q, n, usize::MAX).expect("no limit");
+                assert_eq!(found, brute[..n.min(points.len())], "{n} nearest of {q:?}");
+            }
+        }
     }
 
     #[test]

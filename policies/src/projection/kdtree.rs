@@ -88,17 +88,28 @@ impl KdProjection {
     /// (itself included), fitted in the scaled metric.
     fn plane_at(&self, index: usize) -> &LocalPlane {
         self.planes[index].get_or_init(|| {
-            let found = self
-                .tree
-                .query(&self.scaled[index].into())
-                .nearest_n::<SquaredEuclidean<f64>>(
-                    std::num::NonZeroUsize::new(SURFACE_NEIGHBOURS)
-                        .unwrap_or(std::num::NonZeroUsize::MIN),
-                )
-                .execute();
-            let points: Vec<Vector6<f64>> = found
+            let at = &self.scaled[index];
+            let from_grid = self
+                .grid
+                .as_ref()
+                .and_then(|grid| grid.nearest_n(at, SURFACE_NEIGHBOURS, GRID_NEAREST_MAX));
+            let neighbours: Vec<u32> = match from_grid {
+                Some(found) => found.iter().map(|hit| hit.0).collect(),
+                None => self
+                    .tree
+                    .query(&(*at).into())
+                    .nearest_n::<SquaredEuclidean<f64>>(
+                        std::num::NonZeroUsize::new(SURFACE_NEIGHBOURS)
+                            .unwrap_or(std::num::NonZeroUsize::MIN),
+                    )
+                    .execute()
+                    .iter()
+                    .map(|hit| hit.item)
+                    .collect(),
+            };
+            let points: Vec<Vector6<f64>> = neighbours
                 .iter()
-                .map(|hit| self.scaled[hit.item as usize])
+                .map(|&i| self.scaled[i as usize])
                 .collect();
             let n = points.len().max(1) as f64;
             let centre = points.iter().fold(Vector6::zeros(), |a, p| a + p) / n;
