@@ -1,23 +1,39 @@
 //! A bucket grid over the manifold samples' three widest coordinates, for the kd-tree
-//! projection's searches with a known bound ([`super::kdtree::KdProjection`]).
+//! projection's searches during a registration ([`super::kdtree::KdProjection`]).
 //!
 //! Why: a contact manifold is thin in some coordinates (the cross's samples span 0.27 mm
 //! in x against 15.7 deg in tilt), so a 6-D kd-tree cannot prune them and a search reads
-//! about a twentieth of the samples. Once a search knows a distance the nearest sample is
-//! within (a kept sample's, during a registration), every sample that close lies in the
-//! cells of a box of that half-width in the three wide coordinates; those cells'
-//! samples, stored contiguously, are scanned in full. Measured on the three parts'
-//! 80,000 samples with a bound 1.3x the nearest distance: 6-9x faster than the tree's
-//! eight nearest (docs/throughput.md).
+//! about a twentieth of the samples. Two searches instead:
+//! - with a bound (a kept sample's distance, a registration's later evaluations): every
+//!   sample that close lies in the cells of a box of that half-width in the three wide
+//!   coordinates, whose samples, stored contiguously, are scanned in full
+//!   ([`SampleGrid::within`]);
+//! - without one (the first evaluation, a sample's plane neighbours): shells of cells
+//!   around the query's own until the n-th best is nearer than anything outside them,
+//!   skipping a column's run whose box (its cells, and the range of its samples' thin
+//!   coordinates) is farther than the n-th best ([`SampleGrid::nearest_n`]).
+//!
+//! Both are exact. Measured on the three parts' 80,000 samples (docs/throughput.md):
+//! the bounded scan 6-9x faster than the tree's eight nearest, and the cross's
+//! registrations twice as fast again once the shells skip runs.
 
 use nalgebra::Vector6;
 
 /// The grid targets about this many cells per sample (empty cells cost one offset).
 const CELLS_PER_SAMPLE: f64 = 4.0;
 
+/// Samples `start..end` in cell order: one column's (its index) cells `c0..=c1` along
+/// the third axis.
+type Run = (usize, usize, usize, (usize, usize));
+
 pub(crate) struct SampleGrid {
     /// The three coordinates the cells split, widest first.
     axes: [usize; 3],
+    /// The other three, with the samples' range in each.
+    thin: [(usize, f64, f64); 3],
+    /// For each column of cells (a pair of cells along the first two axes), the range
+    /// of its samples' thin coordinates (empty: lower above upper).
+    column_thin: Vec<[(f64, f64); 3]>,
     low: [f64; 3],
     cell: f64,
     dims: [usize; 3],
@@ -49,6 +65,10 @@ impl SampleGrid {
             .collect();
         widths.sort_by(|a, b| b.0.total_cmp(&a.0));
         let axes = [widths[0].1, widths[1].1, widths[2].1];
+        let thin = [3, 4, 5].map(|i| {
+            let (lo, hi) = range(widths[i].1);
+            (widths[i].1, lo, hi)
+        });
         let volume: f64 = widths[..3]
             .iter()
             .map(|w| w.0.max(f64::MIN_POSITIVE))
@@ -74,8 +94,17 @@ impl SampleGrid {
         for c in 0..cells {
             starts[c + 1] += starts[c];
         }
+        let mut column_thin = vec![[(f64::INFINITY, f64::NEG_INFINITY); 3]; dims[0] * dims[1]];
+        for p in points {
+            let column = grid_cell(p) / dims[2];
+            for (range, &(k, _, _)) in column_thin[column].iter_mut().zip(&thin) {
+                *range = (range.0.min(p[k]), range.1.max(p[k]));
+            }
+        }
         Some(Self {
             axes,
+            thin,
+            column_thin,
             low,
             cell,
             dims,
@@ -103,6 +132,18 @@ impl SampleGrid {
         let mut size = 0;
         self.for_each_run(query, bound, |start, end| size += end - start);
         size
+    }
+
+    /// Whether a run's box lies farther than the squared distance `squared` from `query`
+    /// (the factor covers rounding).
+    fn run_beyond(
+        &self,
+        query: &Vector6<f64>,
+        column: usize,
+        cells: (usize, usize),
+        squared: f64,
+    ) -> bool {
+        self.run_apart(query, column, cells) * (1.0 - 1e-9) > squared
     }
 
     /// Every sample within `bound` of `query` (index, distance), in no order.
@@ -135,6 +176,13 @@ impl SampleGrid {
         max_scan: usize,
     ) -> Option<Vec<(u32, f64)>> {
         let home: [usize; 3] = self.ranges(query, 0.0).map(|(c, _)| c);
+        // Every sample is at least this far (squared) from the query in the thin
+        // coordinates: a query off the manifold is often off there.
+        let thin_apart: f64 = self
+            .thin
+            .iter()
+            .map(|&(k, lo, hi)| (lo - query[k]).max(query[k] - hi).max(0.0).powi(2))
+            .sum();
         // The best so far, by squared distance (then index, so ties order as a rule).
         let mut best: Vec<(u32, f64)> = Vec::with_capacity(n + 1);
         let by_distance = |a: &(u32, f64), b: &(u32, f64)| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0));
@@ -144,7 +192,12 @@ impl SampleGrid {
             let Some(shell) = self.shell(home, k) else {
                 return Some(finish(best)); // every cell scanned
             };
-            for (start, end) in shell {
+            for (start, end, column, cells) in shell {
+                // A run whose box (its cells, its column's thin ranges) lies farther
+                // than the n-th best has nothing better.
+                if best.len() == n && self.run_beyond(query, column, cells, best[n - 1].1) {
+                    continue;
+                }
                 scanned += end - start;
                 for (point, &index) in self.points[start..end].iter().zip(&self.index[start..end]) {
                     let hit = (index, (point - query).norm_squared());
@@ -156,9 +209,9 @@ impl SampleGrid {
                 }
             }
             // Shell k scanned: every sample not yet seen is beyond k whole cells in some
-            // wide coordinate.
+            // wide coordinate, and `thin_apart` in the thin ones.
             let reach = k as f64 * self.cell;
-            if best.len() == n && best[n - 1].1 <= reach * reach {
+            if best.len() == n && best[n - 1].1 <= reach * reach + thin_apart {
                 return Some(finish(best));
             }
             if scanned > max_scan {
@@ -168,9 +221,34 @@ impl SampleGrid {
         None
     }
 
+    /// The squared distance from `query` to the box of a run: the column's cells along
+    /// the first two axes, the run's cells `c0..=c1` along the third, the column's thin
+    /// ranges.
+    fn run_apart(&self, query: &Vector6<f64>, column: usize, (c0, c1): (usize, usize)) -> f64 {
+        let gap = |x: f64, lo: f64, hi: f64| (lo - x).max(x - hi).max(0.0);
+        let cells = [
+            (column / self.dims[1], column / self.dims[1]),
+            (column % self.dims[1], column % self.dims[1]),
+            (c0, c1),
+        ];
+        let wide: f64 = (0..3)
+            .map(|i| {
+                let lo = self.low[i] + cells[i].0 as f64 * self.cell;
+                let hi = self.low[i] + (cells[i].1 + 1) as f64 * self.cell;
+                gap(query[self.axes[i]], lo, hi).powi(2)
+            })
+            .sum();
+        let thin: f64 = self.column_thin[column]
+            .iter()
+            .zip(&self.thin)
+            .map(|(&(lo, hi), &(k, _, _))| gap(query[k], lo, hi).powi(2))
+            .sum();
+        wide + thin
+    }
+
     /// The index runs of the cells exactly `k` cells (Chebyshev) from `home`, or None
     /// when the shell lies wholly outside the grid (every cell is nearer).
-    fn shell(&self, home: [usize; 3], k: usize) -> Option<Vec<(usize, usize)>> {
+    fn shell(&self, home: [usize; 3], k: usize) -> Option<Vec<Run>> {
         let span: [(usize, usize); 3] = std::array::from_fn(|i| {
             (
                 home[i].saturating_sub(k),
@@ -185,11 +263,14 @@ impl SampleGrid {
         let mut runs = Vec::new();
         for a in span[0].0..=span[0].1 {
             for b in span[1].0..=span[1].1 {
-                let row = (a * self.dims[1] + b) * self.dims[2];
+                let column = a * self.dims[1] + b;
+                let row = column * self.dims[2];
                 let run = |c0: usize, c1: usize| {
                     (
                         self.starts[row + c0] as usize,
                         self.starts[row + c1 + 1] as usize,
+                        column,
+                        (c0, c1),
                     )
                 };
                 if k == 0 || on_edge(0, a) || on_edge(1, b) {
@@ -209,8 +290,8 @@ impl SampleGrid {
         Some(runs)
     }
 
-    /// `f(start, end)` for each run of contiguous cells (one per pair of the first two
-    /// axes' cells) the box of half-width `bound` around `query` meets.
+    /// `f(start, end)` for each run of contiguous cells (one per column: a pair of the
+    /// first two axes' cells) the box of half-width `bound` around `query` meets.
     fn for_each_run(&self, query: &Vector6<f64>, bound: f64, mut f: impl FnMut(usize, usize)) {
         let [a, b, c] = self.ranges(query, bound);
         for i in a.0..=a.1 {
