@@ -19,8 +19,8 @@
 
 use nalgebra::Vector6;
 
-/// The grid targets about this many cells per sample (empty cells cost one offset).
-const CELLS_PER_SAMPLE: f64 = 4.0;
+/// The most cells per sample the grid makes (an empty cell costs an offset).
+const MAX_CELLS_PER_SAMPLE: f64 = 16.0;
 
 /// Samples `start..end` in cell order: one column's (its index) cells `c0..=c1` along
 /// the third axis.
@@ -45,8 +45,10 @@ pub(crate) struct SampleGrid {
 }
 
 impl SampleGrid {
-    /// The grid over `points` (the metric's coordinates), or None for fewer than two.
-    pub(crate) fn new(points: &[Vector6<f64>]) -> Option<Self> {
+    /// The grid over `points` (the metric's coordinates) with cells about `spacing` wide
+    /// (a typical distance from a sample to its near neighbours), or None for fewer than
+    /// two points.
+    pub(crate) fn new(points: &[Vector6<f64>], spacing: f64) -> Option<Self> {
         if points.len() < 2 {
             return None;
         }
@@ -73,9 +75,22 @@ impl SampleGrid {
             .iter()
             .map(|w| w.0.max(f64::MIN_POSITIVE))
             .product();
-        let cell = (volume / (CELLS_PER_SAMPLE * points.len() as f64)).cbrt();
+        // Cells about as wide as the samples' spacing, so that a search settles within a
+        // shell or two, but no more of them than the cap per sample (wider cells where
+        // the spacing is small against the wide coordinates).
+        let most = MAX_CELLS_PER_SAMPLE * points.len() as f64;
+        let count = |cell: f64| {
+            widths[..3]
+                .iter()
+                .map(|w| (w.0 / cell).floor() + 1.0)
+                .product::<f64>()
+        };
+        let mut cell = spacing.max((volume / most).cbrt());
         if !(cell.is_finite() && cell > 0.0) {
-            return None; // every sample in one plane of the wide coordinates
+            return None; // the samples coincide
+        }
+        while count(cell) > most {
+            cell *= 1.25;
         }
         let low = axes.map(|k| range(k).0);
         let dims: [usize; 3] = std::array::from_fn(|i| (widths[i].0 / cell).floor() as usize + 1);
@@ -331,7 +346,7 @@ mod tests {
     #[test]
     fn a_box_scan_finds_exactly_the_samples_within_the_bound() {
         let (points, queries) = thin_points_and_queries();
-        let grid = SampleGrid::new(&points).expect("a grid");
+        let grid = SampleGrid::new(&points, 0.1).expect("a grid");
         // The cells split the three widest coordinates, widest first.
         assert!(grid.axes[..2].iter().all(|&k| k == 3 || k == 4));
         assert_eq!(grid.axes[2], 2);
@@ -356,7 +371,7 @@ mod tests {
     #[test]
     fn the_shells_find_the_nearest_sample_or_give_up() {
         let (points, queries) = thin_points_and_queries();
-        let grid = SampleGrid::new(&points).expect("a grid");
+        let grid = SampleGrid::new(&points, 0.1).expect("a grid");
         let mut answered = 0;
         for q in &queries {
             let brute = (0..points.len())
@@ -377,7 +392,7 @@ mod tests {
     #[test]
     fn the_shells_find_the_n_nearest_samples_in_order() {
         let (points, queries) = thin_points_and_queries();
-        let grid = SampleGrid::new(&points).expect("a grid");
+        let grid = SampleGrid::new(&points, 0.1).expect("a grid");
         for q in queries.iter().step_by(5) {
             let mut brute: Vec<(u32, f64)> = (0..points.len())
                 .map(|i| (i as u32, (points[i] - q).norm()))
@@ -391,11 +406,27 @@ mod tests {
     }
 
     #[test]
-    fn too_few_or_flat_samples_give_no_grid() {
-        assert!(SampleGrid::new(&[Vector6::zeros()]).is_none());
-        let flat: Vec<Vector6<f64>> = (0..10)
-            .map(|i| Vector6::new(f64::from(i), 0.0, 0.0, 0.0, 0.0, 0.0))
+    fn a_grid_needs_two_distinct_samples_and_a_line_of_them_still_answers_exactly() {
+        assert!(SampleGrid::new(&[Vector6::zeros()], 0.1).is_none());
+        assert!(SampleGrid::new(&[Vector6::zeros(); 10], 0.0).is_none());
+        // A line: the other two wide coordinates have no width, and the cells stay few.
+        let line: Vec<Vector6<f64>> = (0..50)
+            .map(|i| Vector6::new(0.0, 0.0, 0.0, f64::from(i) * 0.3, 0.0, 0.0))
             .collect();
-        assert!(SampleGrid::new(&flat).is_none());
+        let grid = SampleGrid::new(&line, 1e-9).expect("a grid along the line");
+        assert!(
+            grid.starts.len() <= 16 * line.len() + 1,
+            "{} cells",
+            grid.starts.len() - 1
+        );
+        for q in [
+            Vector6::new(0.1, 0.0, 0.0, 4.0, 0.2, 0.0),
+            Vector6::new(0.0, 0.0, 0.0, -3.0, 0.0, 1.0),
+        ] {
+            let brute = (0..line.len())
+                .map(|i| (i as u32, (line[i] - q).norm()))
+                .fold((0, f64::INFINITY), |b, c| if c.1 < b.1 { c } else { b });
+            assert_eq!(grid.nearest(&q, usize::MAX), Some(brute));
+        }
     }
 }

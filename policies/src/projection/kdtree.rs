@@ -69,7 +69,7 @@ impl KdProjection {
         let tree = ImmutableKdTree::new_from_slice(&scaled)
             .map_err(|e| ProjectionError::KdTree(format!("{e:?}")))?;
         let scaled: Vec<Vector6<f64>> = scaled.into_iter().map(Vector6::from).collect();
-        let grid = SampleGrid::new(&scaled);
+        let grid = SampleGrid::new(&scaled, spacing(&tree, &scaled));
         let planes = std::iter::repeat_with(OnceLock::new)
             .take(poses.len())
             .collect();
@@ -303,6 +303,28 @@ impl KdProjection {
     pub fn scale(&self) -> MetricScale {
         self.scale
     }
+}
+
+/// The median distance from a sample to its [`SEARCH_CANDIDATES`]-th nearest other
+/// sample, over up to 256 samples spread through the set: the grid's cell width.
+fn spacing(tree: &ImmutableKdTree<f64, 6>, scaled: &[Vector6<f64>]) -> f64 {
+    let step = (scaled.len() / 256).max(1);
+    let mut distances: Vec<f64> = scaled
+        .iter()
+        .step_by(step)
+        .filter_map(|p| {
+            let found = tree
+                .query(&(*p).into())
+                .nearest_n::<SquaredEuclidean<f64>>(
+                    std::num::NonZeroUsize::new(SEARCH_CANDIDATES + 1)
+                        .unwrap_or(std::num::NonZeroUsize::MIN),
+                )
+                .execute();
+            found.last().map(|hit| hit.distance.sqrt())
+        })
+        .collect();
+    distances.sort_by(f64::total_cmp);
+    distances.get(distances.len() / 2).copied().unwrap_or(0.0)
 }
 
 fn squared(a: &Pose6, b: &Pose6) -> f64 {
