@@ -38,10 +38,11 @@ pub struct KdProjection {
     /// and a fit (24 neighbours, a 6x6 eigen-decomposition) costs ten nearest-neighbour
     /// queries.
     planes: Vec<OnceLock<LocalPlane>>,
-    /// The samples bucketed by their three widest coordinates, for searches with a bound.
+    /// The samples bucketed by their three widest coordinates, for a registration's
+    /// searches and the planes' neighbours (`super::grid`).
     grid: Option<SampleGrid>,
-    /// Nearest-sample searches of the tree since construction (the planes' fits not
-    /// counted): a registration's cost independent of the machine's speed.
+    /// Nearest-sample searches (grid or tree) since construction, the planes' fits not
+    /// counted: a registration's cost independent of the machine's speed.
     searches: std::sync::atomic::AtomicUsize,
 }
 
@@ -277,8 +278,8 @@ impl KdProjection {
         map_on_cores(queries, 4096, |(q, k)| self.nearest_near(q, k))
     }
 
-    /// Nearest-sample searches of the tree since construction (every query not answered
-    /// from kept samples; the planes' fits not counted).
+    /// Nearest-sample searches (grid or tree) since construction: every query not
+    /// answered from kept samples, the planes' fits not counted.
     pub fn searches(&self) -> usize {
         self.searches.load(std::sync::atomic::Ordering::Relaxed)
     }
