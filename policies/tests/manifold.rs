@@ -11,7 +11,7 @@ use policies::manifold::{
 use policies::part::{Part, PartKind, PartSpec, Prism};
 use policies::pose::{PoseVec, offset_pose};
 use policies::projection::kdtree::KdProjection;
-use policies::projection::mlp::{MlpConfig, MlpProjection};
+use policies::projection::mlp::{MlpConfig, MlpProjection, NormalSource};
 use policies::projection::{
     MetricScale, Projected, Projection, SEARCH_CANDIDATES, SampleSearch, SurfacePoint,
 };
@@ -278,6 +278,8 @@ fn small_mlp_learns_the_projection_and_round_trips() {
         // The paper's offsets, which the held-out inputs below are drawn with.
         offset_mm: 1.0,
         offset_deg: 1.0,
+        // The normals kept and stepped below are the Jacobian's.
+        normals: NormalSource::Jacobian,
         ..MlpConfig::default()
     };
     let (mlp, report) = MlpProjection::train(config.clone(), &kd, &scale, &mut |_, _| {}).unwrap();
@@ -363,6 +365,98 @@ fn small_mlp_learns_the_projection_and_round_trips() {
     assert!(diff < 1e-4, "retrained network differs by {diff}");
 }
 
+#[test]
+fn the_learned_normal_follows_the_kd_trees_planes_better_than_the_jacobian() {
+    // The normal network learns the kd-tree's plane normal at each training input's
+    // nearest sample; on held-out queries near the manifold it must be nearer those
+    // planes than the projection network's own Jacobian, cost one pass of each network
+    // per evaluation, and survive a save and load.
+    let poses = sample_with_rays(PartKind::Gear, 0.3, 3000, 1, RayDirections::Region);
+    let scale = MetricScale::default();
+    let kd = KdProjection::new(poses, scale).unwrap();
+    let config = MlpConfig {
+        hidden_layers: 3,
+        width: 64,
+        batch_size: 256,
+        epochs: 20,
+        normals: NormalSource::Learned,
+        normal_width: 32,
+        normal_epochs: 30,
+        ..MlpConfig::default()
+    };
+    let (mlp, report) = MlpProjection::train(config.clone(), &kd, &scale, &mut |_, _| {}).unwrap();
+    let normal_loss = report.normal_loss.expect("learned normals trained");
+    assert!(
+        normal_loss.is_finite() && normal_loss < 1.0,
+        "{normal_loss}"
+    );
+    let mut rng = ChaCha8Rng::seed_from_u64(78);
+    let queries: Vec<Pose6> = kd
+        .poses()
+        .iter()
+        .step_by(10)
+        .map(|p| offset_pose(&mut rng, p, 0.05, 0.05))
+        .collect();
+    let planes = kd.project_onto_surface(&queries).unwrap();
+    let rows = mlp.rows_evaluated();
+    let surface = mlp.project_onto_surface(&queries).unwrap();
+    assert_eq!(
+        mlp.rows_evaluated() - rows,
+        queries.len(),
+        "one projection pass"
+    );
+    let points: Vec<Pose6> = surface.iter().map(|s| s.point).collect();
+    let jacobian = policies::projection::normals_by_differences(
+        |batch| mlp.project(batch),
+        &queries,
+        &points,
+        &scale,
+    )
+    .unwrap();
+    let angle = |a: &[f64; 6], b: &[f64; 6]| -> f64 {
+        let cos: f64 = (0..6).map(|k| a[k] * b[k]).sum();
+        cos.abs().min(1.0).acos().to_degrees()
+    };
+    let median = |mut v: Vec<f64>| -> f64 {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let learned = median(
+        planes
+            .iter()
+            .zip(&surface)
+            .map(|(p, s)| angle(&p.normal, &s.normal))
+            .collect(),
+    );
+    let differentiated = median(
+        planes
+            .iter()
+            .zip(&jacobian)
+            .map(|(p, j)| angle(&p.normal, j))
+            .collect(),
+    );
+    eprintln!(
+        "median angle to the planes: learned {learned:.1} deg, Jacobian {differentiated:.1} deg"
+    );
+    // On this small manifold the planes themselves are noisy (24 neighbours among 3,000
+    // samples), and a random direction in 6-D lies a median 72 deg from any: the learned
+    // normal must beat the Jacobian clearly, and chance by a margin.
+    assert!(
+        learned < 0.85 * differentiated,
+        "learned {learned} deg, Jacobian {differentiated} deg"
+    );
+    assert!(learned < 65.0, "learned {learned} deg");
+    // A later evaluation asks again: nothing kept, one pass.
+    let again = mlp.project_onto_surface_near(&queries, &surface).unwrap();
+    assert_eq!(again, surface);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("mlp.safetensors");
+    mlp.save(&path, &Default::default()).unwrap();
+    let (loaded, _) = MlpProjection::load(&path).unwrap();
+    assert_eq!(loaded.config(), &config);
+    assert_eq!(loaded.project_onto_surface(&queries).unwrap(), surface);
+}
+
 /// A one-hidden-layer ReLU network that is the exact nearest-point projection, in the
 /// metric `scale`, onto the hyperplane `n_s . S q = c` (`n_s` a unit vector of the scaled
 /// metric): `p = q - S^-1 n_s (n_s . S q - c)`, from two hidden units `relu(+-(a . q - c))`
@@ -380,6 +474,7 @@ fn plane_projection_file(
     let config = MlpConfig {
         hidden_layers: 1,
         width: 2,
+        normals: NormalSource::Jacobian,
         ..MlpConfig::default()
     };
     let f32s = |shape: Vec<usize>, data: Vec<f32>| tensors::Tensor {

@@ -118,7 +118,16 @@ pub fn trained_mlp(
         trained
             .report
             .as_ref()
-            .map(|r| format!(" ({} steps, final loss {:.5})", r.steps, r.final_loss))
+            .map(|r| {
+                let normals = r
+                    .normal_loss
+                    .map(|loss| format!(", learned normals' loss {loss:.4}"))
+                    .unwrap_or_default();
+                format!(
+                    " ({} steps, final loss {:.5}{normals})",
+                    r.steps, r.final_loss
+                )
+            })
             .unwrap_or_default(),
         trained.path.display()
     );

@@ -21,6 +21,19 @@ pub enum OptimizerKind {
     Sgd,
 }
 
+/// Where the MLP's normals come from (for the point-to-plane solver).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum NormalSource {
+    /// A second, small network trained on the kd-tree's plane normal at each training
+    /// input's nearest sample: one pass beside the projection's.
+    Learned,
+    /// The projection network's own Jacobian (`I - sym(J)`), by forward differences:
+    /// six more passes per normal, and on a network whose Jacobian is not a
+    /// projection's (the extrusion's) a poor guide (docs/manifold.md).
+    Jacobian,
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MlpConfig {
@@ -35,6 +48,32 @@ pub struct MlpConfig {
     pub offset_mm: f64,
     pub offset_deg: f64,
     pub seed: u64,
+    /// The normals' source, and the learned normal network's width (two hidden layers)
+    /// and training epochs. Left out of the serialised config at their defaults, so that
+    /// the cache keys of networks trained before they existed still hold.
+    #[serde(skip_serializing_if = "NormalSource::is_jacobian")]
+    pub normals: NormalSource,
+    #[serde(skip_serializing_if = "is_default_normal_width")]
+    pub normal_width: usize,
+    #[serde(skip_serializing_if = "is_default_normal_epochs")]
+    pub normal_epochs: usize,
+}
+
+const DEFAULT_NORMAL_WIDTH: usize = 64;
+const DEFAULT_NORMAL_EPOCHS: usize = 20;
+
+fn is_default_normal_width(width: &usize) -> bool {
+    *width == DEFAULT_NORMAL_WIDTH
+}
+
+fn is_default_normal_epochs(epochs: &usize) -> bool {
+    *epochs == DEFAULT_NORMAL_EPOCHS
+}
+
+impl NormalSource {
+    fn is_jacobian(&self) -> bool {
+        *self == NormalSource::Jacobian
+    }
 }
 
 impl Default for MlpConfig {
@@ -54,6 +93,11 @@ impl Default for MlpConfig {
             offset_mm: 0.5,
             offset_deg: 0.5,
             seed: 0,
+            // The learned normals take half the network rows or less, but in trials their
+            // registrations were less accurate (docs/manifold.md).
+            normals: NormalSource::Jacobian,
+            normal_width: DEFAULT_NORMAL_WIDTH,
+            normal_epochs: DEFAULT_NORMAL_EPOCHS,
         }
     }
 }
@@ -78,6 +122,9 @@ impl MlpConfig {
         if !(self.offset_mm >= 0.0 && self.offset_deg >= 0.0) {
             return bad("offset_mm", "offsets must be non-negative");
         }
+        if self.normals == NormalSource::Learned && self.normal_width == 0 {
+            return bad("normal_width", "must be at least 1 with learned normals");
+        }
         Ok(())
     }
 
@@ -86,6 +133,42 @@ impl MlpConfig {
         let mut dims = vec![6];
         dims.extend(std::iter::repeat_n(self.width, self.hidden_layers));
         dims.push(6);
-        dims.windows(2).map(|w| w[0] * w[1] + w[1]).sum()
+        let count = |dims: &[usize]| -> usize { dims.windows(2).map(|w| w[0] * w[1] + w[1]).sum() };
+        count(&dims)
+            + match self.normals {
+                NormalSource::Learned => count(&self.normal_dims()),
+                NormalSource::Jacobian => 0,
+            }
+    }
+
+    /// The learned normal network's layer sizes, input first: two hidden layers.
+    pub(crate) fn normal_dims(&self) -> Vec<usize> {
+        vec![6, self.normal_width, self.normal_width, 6]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_normals_settings_stay_out_of_a_default_config_and_round_trip_otherwise() {
+        // Cache keys hash the serialised config: a default one must read as it did
+        // before the settings existed.
+        let default = serde_json::to_string(&MlpConfig::default()).expect("serialises");
+        assert!(!default.contains("normal"), "{default}");
+        let learned = MlpConfig {
+            normals: NormalSource::Learned,
+            normal_width: 32,
+            ..MlpConfig::default()
+        };
+        let text = serde_json::to_string(&learned).expect("serialises");
+        assert!(text.contains("\"normals\":\"learned\"") && text.contains("\"normal_width\":32"));
+        let back: MlpConfig = serde_json::from_str(&text).expect("parses");
+        assert_eq!(back, learned);
+        assert_eq!(
+            serde_json::from_str::<MlpConfig>(&default).expect("parses"),
+            MlpConfig::default()
+        );
     }
 }

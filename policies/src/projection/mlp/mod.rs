@@ -17,7 +17,7 @@ use candle_nn::Module;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-pub use config::{Activation, MlpConfig, OptimizerKind};
+pub use config::{Activation, MlpConfig, NormalSource, OptimizerKind};
 pub use train::TrainReport;
 
 use super::{
@@ -44,9 +44,31 @@ struct Layer {
     bias: Var,
 }
 
+/// Layers of the sizes `dims` (input first), He-uniform weights from a ChaCha stream
+/// seeded `seed`, zero biases.
+fn initialised(dims: &[usize], seed: u64, device: &Device) -> Result<Vec<Layer>, ProjectionError> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    dims.windows(2)
+        .map(|w| {
+            let (fan_in, fan_out) = (w[0], w[1]);
+            let bound = (6.0 / fan_in as f64).sqrt() as f32;
+            let weights: Vec<f32> = (0..fan_in * fan_out)
+                .map(|_| rng.random_range(-bound..=bound))
+                .collect();
+            let weight = Var::from_tensor(&Tensor::from_vec(weights, (fan_out, fan_in), device)?)?;
+            let bias = Var::from_tensor(&Tensor::zeros(fan_out, DType::F32, device)?)?;
+            Ok(Layer { weight, bias })
+        })
+        .collect()
+}
+
 pub struct MlpProjection {
     config: MlpConfig,
     layers: Vec<Layer>,
+    /// The learned normal network (empty with [`NormalSource::Jacobian`]): from the
+    /// standardised query to the manifold's unit normal (pose coordinates) at its
+    /// projection.
+    normal_layers: Vec<Layer>,
     /// Per-dimension standardisation of inputs and of the predicted correction.
     mean: [f64; 6],
     std: [f64; 6],
@@ -83,24 +105,21 @@ impl MlpProjection {
         }
         config.validate()?;
         let device = Device::Cpu;
-        let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
         let mut dims = vec![6];
         dims.extend(std::iter::repeat_n(config.width, config.hidden_layers));
         dims.push(6);
-        let mut layers = Vec::with_capacity(dims.len() - 1);
-        for w in dims.windows(2) {
-            let (fan_in, fan_out) = (w[0], w[1]);
-            let bound = (6.0 / fan_in as f64).sqrt() as f32;
-            let weights: Vec<f32> = (0..fan_in * fan_out)
-                .map(|_| rng.random_range(-bound..=bound))
-                .collect();
-            let weight = Var::from_tensor(&Tensor::from_vec(weights, (fan_out, fan_in), &device)?)?;
-            let bias = Var::from_tensor(&Tensor::zeros(fan_out, DType::F32, &device)?)?;
-            layers.push(Layer { weight, bias });
-        }
+        let layers = initialised(&dims, config.seed, &device)?;
+        // Its own stream, so the projection network starts as it did before there was one.
+        let normal_layers = match config.normals {
+            NormalSource::Learned => {
+                initialised(&config.normal_dims(), config.seed.wrapping_add(7), &device)?
+            }
+            NormalSource::Jacobian => Vec::new(),
+        };
         Ok(Self {
             config,
             layers,
+            normal_layers,
             mean,
             std,
             scale,
@@ -165,9 +184,35 @@ impl MlpProjection {
     }
 
     fn forward(&self, x: &Tensor) -> Result<Tensor, ProjectionError> {
+        self.run(&self.layers, x)
+    }
+
+    /// The learned normal network's raw output for standardised queries.
+    fn normal_forward(&self, x: &Tensor) -> Result<Tensor, ProjectionError> {
+        self.run(&self.normal_layers, x)
+    }
+
+    /// The learned unit normals (pose coordinates) at the queries' projections.
+    fn learned_normals(&self, queries: &[Pose6]) -> Result<Vec<[f64; 6]>, ProjectionError> {
+        if queries.is_empty() {
+            return Ok(Vec::new());
+        }
+        let out = self
+            .normal_forward(&self.standardise(queries)?)?
+            .to_vec2::<f32>()?;
+        Ok(out
+            .iter()
+            .map(|row| {
+                let v = nalgebra::Vector6::from_fn(|k, _| f64::from(row[k]));
+                (v / v.norm().max(f64::MIN_POSITIVE)).into()
+            })
+            .collect())
+    }
+
+    fn run(&self, layers: &[Layer], x: &Tensor) -> Result<Tensor, ProjectionError> {
         let mut h = x.clone();
-        let last = self.layers.len() - 1;
-        for (i, layer) in self.layers.iter().enumerate() {
+        let last = layers.len().saturating_sub(1);
+        for (i, layer) in layers.iter().enumerate() {
             let linear = candle_nn::Linear::new(
                 layer.weight.as_tensor().clone(),
                 Some(layer.bias.as_tensor().clone()),
@@ -211,16 +256,37 @@ impl Projection for MlpProjection {
             .collect())
     }
 
-    /// The projection from one forward pass; the normal is the previous evaluation's
-    /// where the projection has moved less than [`NORMAL_REUSE_MM_DEG`] from where that
-    /// normal was taken, else one power step from it (one more pass), else, where the step
-    /// says the previous normal is no guide, differentiated in full.
+    /// The projection and the learned normal (a pass of each network), or with
+    /// [`NormalSource::Jacobian`] the normal by differences of the projection.
+    fn project_onto_surface(
+        &self,
+        queries: &[Pose6],
+    ) -> Result<Vec<SurfacePoint>, ProjectionError> {
+        let points = self.project(queries)?;
+        let normals = match self.config.normals {
+            NormalSource::Learned => self.learned_normals(queries)?,
+            NormalSource::Jacobian => {
+                normals_by_differences(|batch| self.project(batch), queries, &points, &self.scale)?
+            }
+        };
+        Ok(points
+            .into_iter()
+            .zip(normals)
+            .map(|(point, normal)| SurfacePoint::new(point, normal))
+            .collect())
+    }
+
+    /// With learned normals, [`Self::project_onto_surface`]. With the Jacobian's: the
+    /// projection from one forward pass; the normal is the previous evaluation's where the
+    /// projection has moved less than [`NORMAL_REUSE_MM_DEG`] from where that normal was
+    /// taken, else one power step from it (one more pass), else, where the step says the
+    /// previous normal is no guide, differentiated in full.
     fn project_onto_surface_near(
         &self,
         queries: &[Pose6],
         previous: &[SurfacePoint],
     ) -> Result<Vec<SurfacePoint>, ProjectionError> {
-        if previous.len() != queries.len() {
+        if self.config.normals == NormalSource::Learned || previous.len() != queries.len() {
             return self.project_onto_surface(queries);
         }
         let points = self.project(queries)?;

@@ -16,16 +16,18 @@ impl MlpProjection {
         extra: &BTreeMap<String, String>,
     ) -> Result<(), ProjectionError> {
         let mut tensors = BTreeMap::new();
-        for (i, layer) in self.layers.iter().enumerate() {
-            for (name, var) in [("weight", &layer.weight), ("bias", &layer.bias)] {
-                let t = var.as_tensor();
-                tensors.insert(
-                    format!("layer{i}.{name}"),
-                    store::Tensor {
-                        shape: t.dims().to_vec(),
-                        data: TensorData::F32(t.flatten_all()?.to_vec1::<f32>()?),
-                    },
-                );
+        for (prefix, layers) in [("layer", &self.layers), ("normal", &self.normal_layers)] {
+            for (i, layer) in layers.iter().enumerate() {
+                for (name, var) in [("weight", &layer.weight), ("bias", &layer.bias)] {
+                    let t = var.as_tensor();
+                    tensors.insert(
+                        format!("{prefix}{i}.{name}"),
+                        store::Tensor {
+                            shape: t.dims().to_vec(),
+                            data: TensorData::F32(t.flatten_all()?.to_vec1::<f32>()?),
+                        },
+                    );
+                }
             }
         }
         for (name, values) in [
@@ -73,9 +75,12 @@ impl MlpProjection {
         // an older file is refused, and the harness's cache retrains it).
         let scale = MetricScale(norm("metric.scale")?);
         let model = Self::new(config, norm("norm.mean")?, norm("norm.std")?, scale)?;
-        for (i, layer) in model.layers.iter().enumerate() {
+        let all = [("layer", &model.layers), ("normal", &model.normal_layers)];
+        for (prefix, i, layer) in all.iter().flat_map(|(prefix, layers)| {
+            layers.iter().enumerate().map(move |(i, l)| (prefix, i, l))
+        }) {
             for (name, var) in [("weight", &layer.weight), ("bias", &layer.bias)] {
-                let key = format!("layer{i}.{name}");
+                let key = format!("{prefix}{i}.{name}");
                 match tensors.get(&key) {
                     Some(store::Tensor {
                         shape,

@@ -8,11 +8,11 @@ use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 
-use super::{MlpConfig, MlpProjection, OptimizerKind};
+use super::{MlpConfig, MlpProjection, NormalSource, OptimizerKind};
 use crate::manifold::Pose6;
 use crate::pose::offset_pose;
 use crate::projection::kdtree::KdProjection;
-use crate::projection::{MetricScale, ProjectionError};
+use crate::projection::{MetricScale, Projection, ProjectionError};
 
 /// Training statistics.
 #[derive(Debug, Clone, PartialEq)]
@@ -20,6 +20,9 @@ pub struct TrainReport {
     pub steps: usize,
     /// Mean squared error (scaled metric units) of the last epoch.
     pub final_loss: f64,
+    /// The learned normal network's last-epoch mean squared error (unit normals), if it
+    /// has one.
+    pub normal_loss: Option<f64>,
 }
 
 impl MlpProjection {
@@ -141,12 +144,90 @@ impl MlpProjection {
             next_epoch = found;
             progress(epoch + 1, final_loss);
         }
+        let normal_loss = match config.normals {
+            NormalSource::Learned => Some(model.train_normals(kd, &config)?),
+            NormalSource::Jacobian => None,
+        };
         Ok((
             model,
             TrainReport {
                 steps: step,
                 final_loss,
+                normal_loss,
             },
         ))
+    }
+
+    /// Trains the normal network on inputs drawn as the projection's are (their own
+    /// stream): the target is the unit normal (pose coordinates) of the kd-tree's plane at
+    /// each input's nearest sample, turned to face away from the aligned pose at its depth
+    /// (the contact boundary is met along rays from there, so the sign is the same on
+    /// both sides of the surface and along it). Returns the last epoch's mean squared
+    /// error.
+    fn train_normals(&self, kd: &KdProjection, config: &MlpConfig) -> Result<f64, ProjectionError> {
+        let mut rng = ChaCha8Rng::seed_from_u64(config.seed.wrapping_add(3));
+        let inputs: Vec<Pose6> = kd
+            .poses()
+            .iter()
+            .map(|p| offset_pose(&mut rng, p, config.offset_mm, config.offset_deg))
+            .collect();
+        let targets: Vec<[f64; 6]> = kd
+            .project_onto_surface(&inputs)?
+            .iter()
+            .map(|s| outward(s.normal, &s.point))
+            .collect();
+        let vars: Vec<Var> = self
+            .normal_layers
+            .iter()
+            .flat_map(|l| [l.weight.clone(), l.bias.clone()])
+            .collect();
+        let mut optimizer = AdamW::new(
+            vars,
+            ParamsAdamW {
+                lr: config.learning_rate,
+                weight_decay: 0.0,
+                ..ParamsAdamW::default()
+            },
+        )?;
+        let mut order: Vec<usize> = (0..inputs.len()).collect();
+        let total_steps = (inputs.len().div_ceil(config.batch_size) * config.normal_epochs).max(1);
+        let mut step = 0;
+        let mut last_loss = f64::NAN;
+        for _ in 0..config.normal_epochs {
+            order.shuffle(&mut rng);
+            let (mut loss_sum, mut count) = (0.0, 0usize);
+            for chunk in order.chunks(config.batch_size) {
+                let batch: Vec<Pose6> = chunk.iter().map(|&i| inputs[i]).collect();
+                let target: Vec<f32> = chunk
+                    .iter()
+                    .flat_map(|&i| targets[i].map(|v| v as f32))
+                    .collect();
+                let target = Tensor::from_vec(target, (chunk.len(), 6), &self.device)?;
+                let err = (self.normal_forward(&self.standardise(&batch)?)? - target)?;
+                let loss = err.sqr()?.sum(1)?.mean_all()?;
+                let progress_frac = step as f64 / total_steps as f64;
+                optimizer.set_learning_rate(
+                    config.learning_rate
+                        * (0.1 + 0.9 * 0.5 * (1.0 + (std::f64::consts::PI * progress_frac).cos())),
+                );
+                optimizer.backward_step(&loss)?;
+                loss_sum += f64::from(loss.to_scalar::<f32>()?) * chunk.len() as f64;
+                count += chunk.len();
+                step += 1;
+            }
+            last_loss = loss_sum / count.max(1) as f64;
+        }
+        Ok(last_loss)
+    }
+}
+
+/// `normal` (at the surface point `at`) with the sign that faces away from the aligned
+/// pose at `at`'s depth: positive along `at`'s offset from it in every coordinate but z.
+pub(crate) fn outward(normal: [f64; 6], at: &Pose6) -> [f64; 6] {
+    let along: f64 = (0..6).filter(|&k| k != 2).map(|k| normal[k] * at[k]).sum();
+    if along < 0.0 {
+        normal.map(|x| -x)
+    } else {
+        normal
     }
 }
