@@ -6,7 +6,9 @@
 //! the correction `target - input` (a residual form: the identity is free, so the
 //! network's capacity goes to the correction); the output is still a pose.
 //! Weights are initialised from a seeded ChaCha stream (candle's CPU RNG cannot be
-//! seeded), so a training run is reproducible from its config.
+//! seeded), so a training run is reproducible from its config. The point-to-plane
+//! solver's normals come from the network's Jacobian, or optionally from a second, small
+//! network trained on the kd-tree's planes ([`NormalSource`]).
 
 mod config;
 mod storage;
@@ -136,8 +138,9 @@ impl MlpProjection {
         self.scale
     }
 
-    /// Poses through the network since construction (every [`Projection::project`] row,
-    /// the normals' included).
+    /// Poses through the projection network since construction (every
+    /// [`Projection::project`] row, the Jacobian's normals' included; the learned normal
+    /// network's passes are not counted).
     pub fn rows_evaluated(&self) -> usize {
         self.rows_evaluated
             .load(std::sync::atomic::Ordering::Relaxed)

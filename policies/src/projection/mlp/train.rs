@@ -223,7 +223,7 @@ impl MlpProjection {
 
 /// `normal` (at the surface point `at`) with the sign that faces away from the aligned
 /// pose at `at`'s depth: positive along `at`'s offset from it in every coordinate but z.
-pub(crate) fn outward(normal: [f64; 6], at: &Pose6) -> [f64; 6] {
+fn outward(normal: [f64; 6], at: &Pose6) -> [f64; 6] {
     let along: f64 = (0..6).filter(|&k| k != 2).map(|k| normal[k] * at[k]).sum();
     if along < 0.0 {
         normal.map(|x| -x)
