@@ -49,31 +49,10 @@ pub struct MlpConfig {
     pub offset_deg: f64,
     pub seed: u64,
     /// The normals' source, and the learned normal network's width (two hidden layers)
-    /// and training epochs. Left out of the serialised config at their defaults, so that
-    /// the cache keys of networks trained before they existed still hold.
-    #[serde(skip_serializing_if = "NormalSource::is_jacobian")]
+    /// and training epochs.
     pub normals: NormalSource,
-    #[serde(skip_serializing_if = "is_default_normal_width")]
     pub normal_width: usize,
-    #[serde(skip_serializing_if = "is_default_normal_epochs")]
     pub normal_epochs: usize,
-}
-
-const DEFAULT_NORMAL_WIDTH: usize = 64;
-const DEFAULT_NORMAL_EPOCHS: usize = 20;
-
-fn is_default_normal_width(width: &usize) -> bool {
-    *width == DEFAULT_NORMAL_WIDTH
-}
-
-fn is_default_normal_epochs(epochs: &usize) -> bool {
-    *epochs == DEFAULT_NORMAL_EPOCHS
-}
-
-impl NormalSource {
-    fn is_jacobian(&self) -> bool {
-        *self == NormalSource::Jacobian
-    }
 }
 
 impl Default for MlpConfig {
@@ -96,8 +75,8 @@ impl Default for MlpConfig {
             // The learned normals take half the network rows or less, but in trials their
             // registrations were less accurate (docs/manifold.md).
             normals: NormalSource::Jacobian,
-            normal_width: DEFAULT_NORMAL_WIDTH,
-            normal_epochs: DEFAULT_NORMAL_EPOCHS,
+            normal_width: 64,
+            normal_epochs: 20,
         }
     }
 }
@@ -152,11 +131,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_normals_settings_stay_out_of_a_default_config_and_round_trip_otherwise() {
-        // Cache keys hash the serialised config: a default one must read as it did
-        // before the settings existed.
-        let default = serde_json::to_string(&MlpConfig::default()).expect("serialises");
-        assert!(!default.contains("normal"), "{default}");
+    fn the_normals_settings_round_trip_and_a_file_without_them_reads_as_the_jacobian() {
         let learned = MlpConfig {
             normals: NormalSource::Learned,
             normal_width: 32,
@@ -166,9 +141,8 @@ mod tests {
         assert!(text.contains("\"normals\":\"learned\"") && text.contains("\"normal_width\":32"));
         let back: MlpConfig = serde_json::from_str(&text).expect("parses");
         assert_eq!(back, learned);
-        assert_eq!(
-            serde_json::from_str::<MlpConfig>(&default).expect("parses"),
-            MlpConfig::default()
-        );
+        // A network stored before the settings existed.
+        let older: MlpConfig = serde_json::from_str(r#"{"width": 256}"#).expect("parses");
+        assert_eq!(older.normals, NormalSource::Jacobian);
     }
 }
