@@ -561,6 +561,13 @@ pub(super) fn setting_fields(s: &Scenario) -> Vec<NumericField> {
         },
     );
     f.one("projection.mlp.offset_deg", mlp.offset_deg, TILT_DEG);
+    f.count("projection.mlp.normal_width", mlp.normal_width, 1, 65_536);
+    f.count(
+        "projection.mlp.normal_epochs",
+        mlp.normal_epochs,
+        1,
+        100_000,
+    );
 
     let ph = &s.physics;
     // Contacts at 0.1-1 mm clearances and the controller are tuned for steps of a few
