@@ -261,18 +261,30 @@ fn mae(a: &[Pose6], b: &[Pose6]) -> (f64, f64) {
     (t, r)
 }
 
-#[test]
-fn small_mlp_learns_the_projection_and_round_trips() {
-    // Box rays: the bound below is stated for their manifold. With free-space rays 3000
-    // poses spread over the tilted corners too, and the nearest sample is as far in tilt
-    // as the query's own offset (identity and MLP both about 0.26 deg here).
+/// A 3,000-pose gear manifold from box rays and its kd-tree (1 mm = 1 deg). Box rays: the
+/// MLP test's bound is stated for their manifold. With free-space rays 3000 poses spread
+/// over the tilted corners too, and the nearest sample is as far in tilt as the query's
+/// own offset (identity and MLP both about 0.26 deg there).
+fn small_gear_kd() -> (KdProjection, MetricScale) {
     let poses = sample_with_rays(PartKind::Gear, 0.3, 3000, 1, RayDirections::Region);
     let scale = MetricScale::default();
-    let kd = KdProjection::new(poses, scale).unwrap();
-    let config = MlpConfig {
+    (KdProjection::new(poses, scale).unwrap(), scale)
+}
+
+/// A network small enough to train in seconds on [`small_gear_kd`].
+fn small_mlp() -> MlpConfig {
+    MlpConfig {
         hidden_layers: 3,
         width: 64,
         batch_size: 256,
+        ..MlpConfig::default()
+    }
+}
+
+#[test]
+fn small_mlp_learns_the_projection_and_round_trips() {
+    let (kd, scale) = small_gear_kd();
+    let config = MlpConfig {
         epochs: 40,
         learning_rate: 3e-3,
         // The paper's offsets, which the held-out inputs below are drawn with.
@@ -280,7 +292,7 @@ fn small_mlp_learns_the_projection_and_round_trips() {
         offset_deg: 1.0,
         // The normals kept and stepped below are the Jacobian's.
         normals: NormalSource::Jacobian,
-        ..MlpConfig::default()
+        ..small_mlp()
     };
     let (mlp, report) = MlpProjection::train(config.clone(), &kd, &scale, &mut |_, _| {}).unwrap();
     assert!(report.final_loss.is_finite());
@@ -371,18 +383,13 @@ fn the_learned_normal_follows_the_kd_trees_planes_better_than_the_jacobian() {
     // nearest sample; on held-out queries near the manifold it must be nearer those
     // planes than the projection network's own Jacobian, cost one pass of each network
     // per evaluation, and survive a save and load.
-    let poses = sample_with_rays(PartKind::Gear, 0.3, 3000, 1, RayDirections::Region);
-    let scale = MetricScale::default();
-    let kd = KdProjection::new(poses, scale).unwrap();
+    let (kd, scale) = small_gear_kd();
     let config = MlpConfig {
-        hidden_layers: 3,
-        width: 64,
-        batch_size: 256,
         epochs: 20,
         normals: NormalSource::Learned,
         normal_width: 32,
         normal_epochs: 30,
-        ..MlpConfig::default()
+        ..small_mlp()
     };
     let (mlp, report) = MlpProjection::train(config.clone(), &kd, &scale, &mut |_, _| {}).unwrap();
     let normal_loss = report.normal_loss.expect("learned normals trained");

@@ -196,7 +196,7 @@ impl SampleGrid {
         let thin_apart: f64 = self
             .thin
             .iter()
-            .map(|&(k, lo, hi)| (lo - query[k]).max(query[k] - hi).max(0.0).powi(2))
+            .map(|&(k, lo, hi)| gap(query[k], lo, hi).powi(2))
             .sum();
         // The best so far, by squared distance (then index, so ties order as a rule).
         let mut best: Vec<(u32, f64)> = Vec::with_capacity(n + 1);
@@ -240,7 +240,6 @@ impl SampleGrid {
     /// the first two axes, the run's cells `c0..=c1` along the third, the column's thin
     /// ranges.
     fn run_apart(&self, query: &Vector6<f64>, column: usize, (c0, c1): (usize, usize)) -> f64 {
-        let gap = |x: f64, lo: f64, hi: f64| (lo - x).max(x - hi).max(0.0);
         let cells = [
             (column / self.dims[1], column / self.dims[1]),
             (column % self.dims[1], column % self.dims[1]),
@@ -319,6 +318,11 @@ impl SampleGrid {
             }
         }
     }
+}
+
+/// How far `x` lies outside `[lo, hi]` (0 inside).
+fn gap(x: f64, lo: f64, hi: f64) -> f64 {
+    (lo - x).max(x - hi).max(0.0)
 }
 
 #[cfg(test)]

@@ -109,18 +109,7 @@ pub trait Projection {
         &self,
         queries: &[Pose6],
     ) -> Result<Vec<SurfacePoint>, ProjectionError> {
-        let points = self.project(queries)?;
-        let normals = normals_by_differences(
-            |batch| self.project(batch),
-            queries,
-            &points,
-            &self.metric(),
-        )?;
-        Ok(points
-            .into_iter()
-            .zip(normals)
-            .map(|(point, normal)| SurfacePoint::new(point, normal))
-            .collect())
+        surface_by_differences(|batch| self.project(batch), queries, &self.metric())
     }
     /// [`Self::project_onto_surface`], given each query's surface point from the call
     /// before (the registration's previous evaluation; the queries move little between
@@ -181,6 +170,22 @@ pub fn normals_by_differences(
                 nalgebra::Matrix6::identity() - 0.5 * (jacobian + jacobian.transpose());
             scale.pose_normal(largest_eigenvector(off_surface))
         })
+        .collect())
+}
+
+/// Each query's projection by `project` with its normal by [`normals_by_differences`]:
+/// [`Projection::project_onto_surface`]'s default.
+pub fn surface_by_differences(
+    project: impl Fn(&[Pose6]) -> Result<Vec<Pose6>, ProjectionError>,
+    queries: &[Pose6],
+    scale: &MetricScale,
+) -> Result<Vec<SurfacePoint>, ProjectionError> {
+    let points = project(queries)?;
+    let normals = normals_by_differences(&project, queries, &points, scale)?;
+    Ok(points
+        .into_iter()
+        .zip(normals)
+        .map(|(point, normal)| SurfacePoint::new(point, normal))
         .collect())
 }
 

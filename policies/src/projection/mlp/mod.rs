@@ -23,7 +23,8 @@ pub use config::{Activation, MlpConfig, NormalSource, OptimizerKind};
 pub use train::TrainReport;
 
 use super::{
-    DIFFERENCE_STEP, MetricScale, Projection, ProjectionError, SurfacePoint, normals_by_differences,
+    DIFFERENCE_STEP, MetricScale, Projection, ProjectionError, SurfacePoint,
+    normals_by_differences, surface_by_differences,
 };
 use crate::manifold::Pose6;
 
@@ -265,18 +266,17 @@ impl Projection for MlpProjection {
         &self,
         queries: &[Pose6],
     ) -> Result<Vec<SurfacePoint>, ProjectionError> {
-        let points = self.project(queries)?;
-        let normals = match self.config.normals {
-            NormalSource::Learned => self.learned_normals(queries)?,
+        match self.config.normals {
+            NormalSource::Learned => Ok(self
+                .project(queries)?
+                .into_iter()
+                .zip(self.learned_normals(queries)?)
+                .map(|(point, normal)| SurfacePoint::new(point, normal))
+                .collect()),
             NormalSource::Jacobian => {
-                normals_by_differences(|batch| self.project(batch), queries, &points, &self.scale)?
+                surface_by_differences(|batch| self.project(batch), queries, &self.scale)
             }
-        };
-        Ok(points
-            .into_iter()
-            .zip(normals)
-            .map(|(point, normal)| SurfacePoint::new(point, normal))
-            .collect())
+        }
     }
 
     /// With learned normals, [`Self::project_onto_surface`]. With the Jacobian's: the

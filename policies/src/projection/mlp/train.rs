@@ -56,30 +56,7 @@ impl MlpProjection {
             .iter()
             .flat_map(|l| [l.weight.clone(), l.bias.clone()])
             .collect();
-        let mut optimizer: Box<dyn FnMut(&Tensor, f64) -> candle_core::Result<()>> =
-            match config.optimizer {
-                OptimizerKind::Adam => {
-                    let mut opt = AdamW::new(
-                        vars,
-                        ParamsAdamW {
-                            lr: config.learning_rate,
-                            weight_decay: 0.0,
-                            ..ParamsAdamW::default()
-                        },
-                    )?;
-                    Box::new(move |loss, lr| {
-                        opt.set_learning_rate(lr);
-                        opt.backward_step(loss)
-                    })
-                }
-                OptimizerKind::Sgd => {
-                    let mut opt = SGD::new(vars, config.learning_rate)?;
-                    Box::new(move |loss, lr| {
-                        opt.set_learning_rate(lr);
-                        opt.backward_step(loss)
-                    })
-                }
-            };
+        let mut optimizer = optimiser(&config, vars)?;
         // The loss weights each dimension by the metric scale, in standardised units.
         let weight: Vec<f32> = (0..6)
             .map(|k| (scale.0[k] * std[k]).powi(2) as f32)
@@ -121,12 +98,7 @@ impl MlpProjection {
                         let y = model.corrections(&batch_in, &batch_target)?;
                         let err = (model.forward(&x)? - y)?;
                         let loss = err.sqr()?.broadcast_mul(&weight)?.sum(1)?.mean_all()?;
-                        // Cosine decay to a tenth of the initial rate.
-                        let progress_frac = step as f64 / total_steps as f64;
-                        let lr = config.learning_rate
-                            * (0.1
-                                + 0.9 * 0.5 * (1.0 + (std::f64::consts::PI * progress_frac).cos()));
-                        optimizer(&loss, lr)?;
+                        optimizer(&loss, cosine_rate(config.learning_rate, step, total_steps))?;
                         loss_sum += f64::from(loss.to_scalar::<f32>()?) * chunk.len() as f64;
                         count += chunk.len();
                         step += 1;
@@ -181,14 +153,7 @@ impl MlpProjection {
             .iter()
             .flat_map(|l| [l.weight.clone(), l.bias.clone()])
             .collect();
-        let mut optimizer = AdamW::new(
-            vars,
-            ParamsAdamW {
-                lr: config.learning_rate,
-                weight_decay: 0.0,
-                ..ParamsAdamW::default()
-            },
-        )?;
+        let mut optimizer = optimiser(config, vars)?;
         let mut order: Vec<usize> = (0..inputs.len()).collect();
         let total_steps = (inputs.len().div_ceil(config.batch_size) * config.normal_epochs).max(1);
         let mut step = 0;
@@ -205,12 +170,7 @@ impl MlpProjection {
                 let target = Tensor::from_vec(target, (chunk.len(), 6), &self.device)?;
                 let err = (self.normal_forward(&self.standardise(&batch)?)? - target)?;
                 let loss = err.sqr()?.sum(1)?.mean_all()?;
-                let progress_frac = step as f64 / total_steps as f64;
-                optimizer.set_learning_rate(
-                    config.learning_rate
-                        * (0.1 + 0.9 * 0.5 * (1.0 + (std::f64::consts::PI * progress_frac).cos())),
-                );
-                optimizer.backward_step(&loss)?;
+                optimizer(&loss, cosine_rate(config.learning_rate, step, total_steps))?;
                 loss_sum += f64::from(loss.to_scalar::<f32>()?) * chunk.len() as f64;
                 count += chunk.len();
                 step += 1;
@@ -219,6 +179,42 @@ impl MlpProjection {
         }
         Ok(last_loss)
     }
+}
+
+/// One optimisation step on a loss at a learning rate.
+type Step = Box<dyn FnMut(&Tensor, f64) -> candle_core::Result<()>>;
+
+/// The configured optimiser (Adam as AdamW without weight decay, or SGD) over `vars`.
+fn optimiser(config: &MlpConfig, vars: Vec<Var>) -> Result<Step, ProjectionError> {
+    Ok(match config.optimizer {
+        OptimizerKind::Adam => {
+            let mut opt = AdamW::new(
+                vars,
+                ParamsAdamW {
+                    lr: config.learning_rate,
+                    weight_decay: 0.0,
+                    ..ParamsAdamW::default()
+                },
+            )?;
+            Box::new(move |loss, lr| {
+                opt.set_learning_rate(lr);
+                opt.backward_step(loss)
+            })
+        }
+        OptimizerKind::Sgd => {
+            let mut opt = SGD::new(vars, config.learning_rate)?;
+            Box::new(move |loss, lr| {
+                opt.set_learning_rate(lr);
+                opt.backward_step(loss)
+            })
+        }
+    })
+}
+
+/// The learning rate at `step` of `total`: cosine decay from `base` to a tenth of it.
+fn cosine_rate(base: f64, step: usize, total: usize) -> f64 {
+    let progress = step as f64 / total.max(1) as f64;
+    base * (0.1 + 0.9 * 0.5 * (1.0 + (std::f64::consts::PI * progress).cos()))
 }
 
 /// `normal` (at the surface point `at`) with the sign that faces away from the aligned
