@@ -1255,15 +1255,17 @@ fn bench_prints_every_figure_as_a_ratio() {
         let rows = count.filter(|_| row.starts_with("mlp"));
         let [project, every_iteration, stopped, iterations] = figures;
         // 100 observations: the mean projects them once per iteration; point-to-plane
-        // differentiates every normal in full first (seven rows each) and projects them at
-        // least once per iteration.
+        // takes every normal in its first evaluation (by a power step from the direction
+        // to the query, one row more, or in full, six more), projects them once per
+        // iteration, and takes a normal again at most once per observation and accepted
+        // iteration (one row, or seven).
         match rows {
             Some(rows) if row.ends_with("mean") => {
                 assert_eq!(rows, 100.0 * iterations, "{row}:\n{out}");
             }
             Some(rows) => {
                 assert!(
-                    rows >= 700.0 + 100.0 * iterations,
+                    (200.0 + 100.0 * iterations..=700.0 + 800.0 * iterations).contains(&rows),
                     "{row}: {rows} rows:\n{out}"
                 );
             }

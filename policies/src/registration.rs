@@ -238,7 +238,8 @@ pub fn register(
 /// Finite-difference step of the point-to-plane Jacobian, mm and deg.
 const JACOBIAN_STEP: f64 = 1e-4;
 /// Levenberg-Marquardt damping, relative to the normal matrix's diagonal: its start,
-/// bounds, and the factors it shrinks by after a step that lowers the cost and grows by
+/// bounds, and the factors it shrinks by at most after a step that lowers the cost (as
+/// much as the linear model predicted; less, or it grows, for a smaller fall) and grows by
 /// after one that does not. A direction the observations leave unconstrained (one-sided
 /// tilt) then cannot run away, and the normals' jumps where the surface has a crease
 /// (two walls touched at once) cannot make the steps cycle.
@@ -265,12 +266,16 @@ fn on_surface(
         .collect();
     let vecs: Vec<Pose6> = q.iter().map(to_pose6).collect();
     let surface = projection.project_onto_surface_near(&vecs, previous)?;
-    let cost = vecs
-        .iter()
-        .zip(&surface)
-        .map(|(v, s)| along_normal(v, s).powi(2))
-        .sum();
+    let cost = plane_cost(&vecs, &surface);
     Ok((q, vecs, surface, cost))
+}
+
+/// The sum of squared distances of the observations `vecs` from their tangent planes.
+fn plane_cost(vecs: &[Pose6], surface: &[SurfacePoint]) -> f64 {
+    vecs.iter()
+        .zip(surface)
+        .map(|(v, s)| along_normal(v, s).powi(2))
+        .sum()
 }
 
 /// The signed distance of `v` from the tangent plane at `s`.
@@ -281,8 +286,8 @@ fn along_normal(v: &Pose6, s: &SurfacePoint) -> f64 {
 /// [`Solver::PointToPlane`]: Levenberg-Marquardt on the hole-frame correction `delta`
 /// (x, y, z, alpha, beta, gamma; z fixed when `known_z`) that minimises the sum of squared
 /// distances of the observations `v(delta^-1 q_i)` from the tangent planes at their
-/// projections. An iteration is one linearisation; it stops once an accepted step is
-/// shorter than `convergence_mm_deg` or no step lowers the cost.
+/// projections. An iteration is one linearisation; it stops once a step, accepted or
+/// rejected, is shorter than `convergence_mm_deg`, or no step lowers the cost.
 fn register_point_to_plane(
     observations: &[Isometry3<f64>],
     initial_estimate: &Isometry3<f64>,
@@ -348,9 +353,19 @@ fn register_point_to_plane(
         }
         let next = on_surface(observations, &candidate, projection, &surface)?;
         if next.3 <= cost {
+            // By how well the linear model predicted the fall (Nielsen's rule): a step
+            // that fell as predicted shrinks the damping by `shrink`, one that fell by
+            // half keeps it, one that barely fell grows it, so the next step is not
+            // bolder than the model has earned (a third of the MLP's steps were rejected
+            // after a bold shrink).
+            let predicted = 2.0 * step.dot(&rhs) - step.dot(&(&normal_matrix * &step));
+            let gain = (cost - next.3) / predicted.max(f64::MIN_POSITIVE);
+            let factor = (1.0 - (2.0 * gain - 1.0).powi(3)).max(1.0 / shrink);
+            damping = (damping * factor).clamp(lowest, highest);
             estimate = candidate;
-            (q, vecs, surface, cost) = next;
-            damping = (damping / shrink).max(lowest);
+            (q, vecs) = (next.0, next.1);
+            surface = projection.refresh_normals(&vecs, next.2)?;
+            cost = plane_cost(&vecs, &surface);
             history.push(estimate);
             if size < params.convergence_mm_deg {
                 break;
@@ -359,6 +374,13 @@ fn register_point_to_plane(
             // Rejected: the estimate stays, and the history says so (one entry per
             // iteration, as the logs count them).
             history.push(estimate);
+            // Converged already: the retry, more damped, would be shorter still, and an
+            // accepted step this short stops the registration anyway. Below the
+            // tolerance a sampled or learned projection's cost is its own rounding (the
+            // MLP's float32), so retrying took up to a dozen more evaluations.
+            if size < params.convergence_mm_deg {
+                break;
+            }
             damping = (damping * grow).max(REJECTED_DAMPING_FLOOR);
             if damping > highest {
                 break;

@@ -318,8 +318,9 @@ fn small_mlp_learns_the_projection_and_round_trips() {
         "identity {identity_t} mm {identity_r} deg"
     );
 
-    // A registration's next evaluation: the normal is kept while the projection stays
-    // within NORMAL_REUSE_MM_DEG of where it was differentiated, and taken afresh after.
+    // A registration's next evaluation keeps every normal while a step is tried; once the
+    // step is accepted a normal is kept while the projection stays within
+    // NORMAL_REUSE_MM_DEG of where it was taken, and taken afresh after.
     let some = &queries[..30];
     let surface = mlp.project_onto_surface(some).unwrap();
     let again = mlp.project_onto_surface_near(some, &surface).unwrap();
@@ -329,14 +330,20 @@ fn small_mlp_learns_the_projection_and_round_trips() {
     }
     let points: Vec<Pose6> = again.iter().map(|a| a.point).collect();
     assert_eq!(points, mlp.project(some).unwrap());
+    assert_eq!(mlp.refresh_normals(some, again.clone()).unwrap(), again);
     let moved: Vec<Pose6> = some
         .iter()
         .map(|q| [q[0] + 0.5, q[1], q[2], q[3], q[4], q[5]])
         .collect();
-    let near = mlp.project_onto_surface_near(&moved, &surface).unwrap();
+    let tried = mlp.project_onto_surface_near(&moved, &surface).unwrap();
+    for ((t, s), point) in tried.iter().zip(&surface).zip(mlp.project(&moved).unwrap()) {
+        assert_eq!(t.point, point);
+        assert_eq!((t.normal, t.normal_at), (s.normal, s.normal_at));
+    }
+    let near = mlp.refresh_normals(&moved, tried.clone()).unwrap();
     let mut kept = 0;
-    for ((n, s), point) in near.iter().zip(&surface).zip(mlp.project(&moved).unwrap()) {
-        assert_eq!(n.point, point);
+    for ((n, s), t) in near.iter().zip(&surface).zip(&tried) {
+        assert_eq!(n.point, t.point);
         let from_before: f64 = (0..6).map(|k| (n.point[k] - s.normal_at[k]).abs()).sum();
         if from_before > policies::projection::mlp::NORMAL_REUSE_MM_DEG {
             // Taken afresh here (by a power step or in full: the known-plane test below
@@ -464,20 +471,22 @@ fn the_learned_normal_follows_the_kd_trees_planes_better_than_the_jacobian() {
     assert_eq!(loaded.project_onto_surface(&queries).unwrap(), surface);
 }
 
-/// A one-hidden-layer ReLU network that is the exact nearest-point projection, in the
-/// metric `scale`, onto the hyperplane `n_s . S q = c` (`n_s` a unit vector of the scaled
-/// metric): `p = q - S^-1 n_s (n_s . S q - c)`, from two hidden units `relu(+-(a . q - c))`
-/// with `a = S n_s`. Written as the file format `MlpProjection::load` reads.
+/// A one-hidden-layer ReLU network that moves a query the share `gain` of the way to its
+/// nearest point, in the metric `scale`, on the hyperplane `n_s . S q = c` (`n_s` a unit
+/// vector of the scaled metric): `p = q - gain S^-1 n_s (n_s . S q - c)`, from two hidden
+/// units `relu(+-(a . q - c))` with `a = S n_s`; with `gain` 1 the exact nearest-point
+/// projection. Written as the file format `MlpProjection::load` reads.
 fn plane_projection_file(
     path: &std::path::Path,
     n_s: [f64; 6],
     c: f64,
     scale: MetricScale,
+    gain: f64,
 ) -> MlpProjection {
     use policies::store::{self as tensors, TensorData};
     let s = scale.0;
     let a: Vec<f32> = (0..6).map(|k| (s[k] * n_s[k]) as f32).collect();
-    let b: Vec<f32> = (0..6).map(|k| (n_s[k] / s[k]) as f32).collect();
+    let b: Vec<f32> = (0..6).map(|k| (gain * n_s[k] / s[k]) as f32).collect();
     let config = MlpConfig {
         hidden_layers: 1,
         width: 2,
@@ -521,7 +530,7 @@ fn the_mlp_normal_is_the_planes_by_one_power_step_from_a_kept_normal_or_in_full(
     let norm = raw.iter().map(|x: &f64| x * x).sum::<f64>().sqrt();
     let n_s: [f64; 6] = raw.map(|x| x / norm);
     let dir = tempfile::tempdir().unwrap();
-    let mlp = plane_projection_file(&dir.path().join("plane.safetensors"), n_s, 0.3, scale);
+    let mlp = plane_projection_file(&dir.path().join("plane.safetensors"), n_s, 0.3, scale, 1.0);
     let pose_normal = {
         let v: Vec<f64> = (0..6).map(|k| scale.0[k] * n_s[k]).collect();
         let length = v.iter().map(|x| x * x).sum::<f64>().sqrt();
@@ -572,11 +581,22 @@ fn the_mlp_normal_is_the_planes_by_one_power_step_from_a_kept_normal_or_in_full(
             })
             .collect()
     };
+    // A tried step keeps the previous normals as they are, one pass per query; the
+    // normals are brought up to date once it is accepted.
+    let tried = |previous: &[policies::projection::SurfacePoint]| {
+        let before = mlp.rows_evaluated();
+        let near = mlp.project_onto_surface_near(&queries, previous).unwrap();
+        assert_eq!(mlp.rows_evaluated() - before, queries.len());
+        for (n, p) in near.iter().zip(previous) {
+            assert_eq!((n.normal, n.normal_at), (p.normal, p.normal_at));
+        }
+        near
+    };
     // 40 deg off (cosine 0.77): one power step, one more pass per query, and the plane's
     // normal again.
     let before = mlp.rows_evaluated();
     let stepped = mlp
-        .project_onto_surface_near(&queries, &previous_turned(40.0))
+        .refresh_normals(&queries, tried(&previous_turned(40.0)))
         .unwrap();
     assert_eq!(mlp.rows_evaluated() - before, 2 * queries.len());
     for (s, f) in stepped.iter().zip(&full) {
@@ -593,7 +613,7 @@ fn the_mlp_normal_is_the_planes_by_one_power_step_from_a_kept_normal_or_in_full(
     assert!(80f64.to_radians().cos() < policies::projection::mlp::POWER_STEP_MIN_COSINE);
     let before = mlp.rows_evaluated();
     let redone = mlp
-        .project_onto_surface_near(&queries, &previous_turned(80.0))
+        .refresh_normals(&queries, tried(&previous_turned(80.0)))
         .unwrap();
     assert_eq!(mlp.rows_evaluated() - before, 8 * queries.len());
     for s in &redone {
@@ -610,10 +630,69 @@ fn the_mlp_normal_is_the_planes_by_one_power_step_from_a_kept_normal_or_in_full(
         s.normal_at = s.point;
     }
     let before = mlp.rows_evaluated();
-    let kept = mlp.project_onto_surface_near(&queries, &here).unwrap();
+    let kept = mlp.refresh_normals(&queries, tried(&here)).unwrap();
     assert_eq!(mlp.rows_evaluated() - before, queries.len());
     for (k, h) in kept.iter().zip(&here) {
         assert_eq!(k.normal, h.normal);
+    }
+
+    // A first evaluation: off the plane the direction from the projection to the query is
+    // the normal, so one power step from it (two passes per query) gives the plane's; on
+    // the plane (the origin, on the plane through it, where the network's correction is
+    // zero to the bit) there is no direction, and the normal is differentiated in full.
+    let before = mlp.rows_evaluated();
+    let first = mlp.project_onto_surface_near(&queries, &[]).unwrap();
+    assert_eq!(mlp.rows_evaluated() - before, 2 * queries.len());
+    for (s, f) in first.iter().zip(&full) {
+        assert!(
+            parallel(&s.normal) > 1.0 - 1e-6,
+            "first normal {:?}",
+            s.normal
+        );
+        assert_eq!((s.point, s.normal_at), (f.point, f.point));
+    }
+    let through_origin =
+        plane_projection_file(&dir.path().join("origin.safetensors"), n_s, 0.0, scale, 1.0);
+    let origin = [[0.0; 6]];
+    let before = through_origin.rows_evaluated();
+    let first = through_origin
+        .project_onto_surface_near(&origin, &[])
+        .unwrap();
+    assert_eq!(through_origin.rows_evaluated() - before, 8);
+    assert_eq!(first[0].point, [0.0; 6]);
+    assert!(
+        parallel(&first[0].normal) > 1.0 - 1e-6,
+        "{:?}",
+        first[0].normal
+    );
+
+    // A network that moves queries only half way to the plane (`I - J` is half the
+    // projector onto the normal, as a trained network's shrinks it): the step from a normal
+    // 40 deg off is half as long, but its direction is the plane's normal, and it is taken.
+    let half = plane_projection_file(&dir.path().join("half.safetensors"), n_s, 0.3, scale, 0.5);
+    let half_full = half.project_onto_surface(&queries).unwrap();
+    for s in &half_full {
+        assert!(
+            parallel(&s.normal) > 1.0 - 1e-6,
+            "half-way normal {:?}",
+            s.normal
+        );
+    }
+    let turned = previous_turned(40.0);
+    let half_tried = half.project_onto_surface_near(&queries, &turned).unwrap();
+    let before = half.rows_evaluated();
+    let half_stepped = half.refresh_normals(&queries, half_tried).unwrap();
+    assert_eq!(
+        half.rows_evaluated() - before,
+        queries.len(),
+        "one power step each"
+    );
+    for s in &half_stepped {
+        assert!(
+            parallel(&s.normal) > 1.0 - 1e-6,
+            "half-way stepped {:?}",
+            s.normal
+        );
     }
 
     // A file from before the metric was stored is refused, naming what is missing.

@@ -502,3 +502,77 @@ fn registration_on_the_kd_tree_gives_the_trees_answer_from_its_kept_samples_and_
         }
     }
 }
+
+/// The plane `x = shift 3^k` at its `k`-th evaluation, its normal along x: the plane
+/// recedes faster than a step can follow it, so every step is rejected.
+struct Receding {
+    shift: f64,
+    calls: std::cell::Cell<i32>,
+}
+
+impl Projection for Receding {
+    fn project(&self, queries: &[Pose6]) -> Result<Vec<Pose6>, ProjectionError> {
+        self.calls.set(self.calls.get() + 1);
+        let x = self.shift * 3f64.powi(self.calls.get());
+        Ok(queries
+            .iter()
+            .map(|q| [x, q[1], q[2], q[3], q[4], q[5]])
+            .collect())
+    }
+    fn project_onto_surface(
+        &self,
+        queries: &[Pose6],
+    ) -> Result<Vec<SurfacePoint>, ProjectionError> {
+        Ok(self
+            .project(queries)?
+            .into_iter()
+            .map(|p| SurfacePoint::new(p, [1.0, 0.0, 0.0, 0.0, 0.0, 0.0]))
+            .collect())
+    }
+    fn name(&self) -> &'static str {
+        "receding plane"
+    }
+}
+
+#[test]
+fn point_to_plane_stops_at_a_rejected_step_shorter_than_the_tolerance() {
+    // A rejected step shorter than the tolerance ends the registration: the retry, more
+    // damped, would be shorter still, and an accepted step that short stops it anyway.
+    // (Below the tolerance a float32 network's cost is its own rounding; growing the
+    // damping until it gave up took a dozen more evaluations.) Observations on x = 0, the
+    // estimate at the truth: the first step follows the plane by 3 shifts.
+    let params = RegistrationParams {
+        solver: Solver::PointToPlane,
+        ..Default::default()
+    };
+    let observations: Vec<Isometry3<f64>> = (0..20)
+        .map(|i| {
+            let t = f64::from(i);
+            PoseVec([0.0, 0.1 * t, -0.2 * t, 0.3 * t.sin(), 0.2 * t.cos(), 0.1]).to_isometry()
+        })
+        .collect();
+    let start = Isometry3::identity();
+    let register_receding = |shift: f64| {
+        let plane = Receding {
+            shift,
+            calls: std::cell::Cell::new(0),
+        };
+        let r = register(&observations, &start, &plane, &params).unwrap();
+        (r, plane.calls.get())
+    };
+    // A first step of 3e-6 mm, rejected: done, the estimate where it started, after two
+    // evaluations (the start's and the step's).
+    let (short, evaluations) = register_receding(1e-6);
+    assert_eq!((short.iterations, evaluations), (1, 2));
+    assert_eq!(short.estimate, start);
+    // A first step of 3e-3 mm, rejected: retried, shorter each time, until a retry is
+    // shorter than the tolerance, well before the damping's limit.
+    let (long, evaluations) = register_receding(1e-3);
+    assert!(
+        (3..=8).contains(&long.iterations),
+        "{} iterations",
+        long.iterations
+    );
+    assert_eq!(evaluations as usize, long.iterations + 1);
+    assert_eq!(long.estimate, start);
+}

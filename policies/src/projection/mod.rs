@@ -124,6 +124,19 @@ pub trait Projection {
         let _ = previous;
         self.project_onto_surface(queries)
     }
+    /// `surface`'s normals brought up to date at its points, once the registration has
+    /// accepted the step that led there: a projection whose normal is costly may keep the
+    /// previous evaluation's normals in [`Self::project_onto_surface_near`] while a step is
+    /// only tried, so that a tried and a current cost are taken on the same planes. The
+    /// default keeps nothing, so has nothing to do.
+    fn refresh_normals(
+        &self,
+        queries: &[Pose6],
+        surface: Vec<SurfacePoint>,
+    ) -> Result<Vec<SurfacePoint>, ProjectionError> {
+        let _ = queries;
+        Ok(surface)
+    }
     fn name(&self) -> &'static str;
     /// The metric the projection is nearest in, whose coordinates its differentiated
     /// normals are taken in (the default 1 mm = 1 deg unless the projection knows its own).

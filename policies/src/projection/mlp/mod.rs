@@ -29,18 +29,27 @@ use super::{
 use crate::manifold::Pose6;
 
 /// How far (mm + deg, in the pose metric's units) a query's projection may move from the
-/// point its normal was differentiated at before it is differentiated again. The normal is the
-/// surface's at the projection; within this the manifold's facets are flat to the
-/// differences' own accuracy, and a registration's later iterations move far less, so
-/// they pay one forward pass per query instead of seven.
-pub const NORMAL_REUSE_MM_DEG: f64 = 0.05;
+/// point its normal was taken at before it is taken again. The normal is the surface's at
+/// the projection; the trained networks' normals are a weak guide anyway (a median
+/// 50-60 deg from the kd-tree's planes), so taking them again within this bought no
+/// accuracy on sixteen synthetic registrations per part and cost a pass per query each
+/// time (0.05 took 2,300-2,600 network rows a registration where 0.2 takes 2,100-2,600,
+/// docs/throughput.md).
+pub const NORMAL_REUSE_MM_DEG: f64 = 0.2;
 
-/// The least `|(I - J) n|` for which one power step from a kept normal `n` is taken as
-/// the new normal. For a projection onto a flat facet `(I - J) n` is the new normal
-/// scaled by its cosine with `n`; below this the kept normal lies too near the new
-/// tangent space (the projection crossed onto another facet) and the normal is
-/// differentiated in full.
+/// The least cosine between a normal guess `n` and one power step from it, `(I - J) n`,
+/// for the step to be taken as the normal here. For a projection onto a flat facet the
+/// step is the facet's normal scaled by its cosine with `n`; below this the guess lies too
+/// near the tangent space (the projection crossed onto another facet, or the guess is no
+/// normal at all) and the normal is differentiated in full. The direction is what is
+/// tested, not the step's length: a trained network's `I - J` shrinks the normal by its
+/// own factor (0.3-0.5 on the extrusion), where a length test refused every step.
 pub const POWER_STEP_MIN_COSINE: f64 = 0.5;
+
+/// The least length of a power step `(I - J) n` from a unit guess `n` for its direction
+/// to be trusted: a shorter step is the differences' rounding (a guess in the tangent
+/// space, or a zero one).
+pub const POWER_STEP_MIN_LENGTH: f64 = 0.1;
 
 struct Layer {
     weight: Var,
@@ -147,44 +156,89 @@ impl MlpProjection {
             .load(std::sync::atomic::Ordering::Relaxed)
     }
 
-    /// One power step of `I - J` from each kept normal (one pass per query): for a
-    /// nearest-point map `I - J` is the projector onto the normal, so one step turns a
-    /// normal taken nearby into the one here. `None` where the step is shorter than
-    /// [`POWER_STEP_MIN_COSINE`] (the kept normal is no guide; differentiate in full).
+    /// One power step of `I - J` from each guess of the normal (unit, in the scaled
+    /// metric; one pass per query): for a nearest-point map `I - J` is the projector onto
+    /// the normal, so one step turns a normal taken nearby, or any direction within 60 deg
+    /// of it, into the one here. `None` where the step turns more than
+    /// [`POWER_STEP_MIN_COSINE`] allows or is shorter than [`POWER_STEP_MIN_LENGTH`] (the
+    /// guess is no guide; differentiate in full).
     fn normals_stepped(
         &self,
         queries: &[Pose6],
         points: &[Pose6],
-        kept: &[[f64; 6]],
+        guesses: &[nalgebra::Vector6<f64>],
     ) -> Result<Vec<Option<[f64; 6]>>, ProjectionError> {
         let s = self.scale.0;
-        let starts: Vec<nalgebra::Vector6<f64>> = kept
-            .iter()
-            .map(|n| {
-                // A pose-coordinate normal S n_s back to the scaled metric's n_s.
-                let w = nalgebra::Vector6::from_fn(|i, _| n[i] / s[i]);
-                w / w.norm().max(f64::MIN_POSITIVE)
-            })
-            .collect();
         let moved: Vec<Pose6> = queries
             .iter()
-            .zip(&starts)
+            .zip(guesses)
             .map(|(q, w)| std::array::from_fn(|k| q[k] + DIFFERENCE_STEP * w[k] / s[k]))
             .collect();
         let projected = self.project(&moved)?;
         Ok(projected
             .iter()
             .zip(points)
-            .zip(&starts)
+            .zip(guesses)
             .map(|((row, p), w)| {
                 let along =
                     nalgebra::Vector6::from_fn(|i, _| s[i] * (row[i] - p[i]) / DIFFERENCE_STEP);
                 let stepped = w - along;
                 let length = stepped.norm();
-                (length >= POWER_STEP_MIN_COSINE)
+                (length >= POWER_STEP_MIN_LENGTH
+                    && stepped.dot(w) >= POWER_STEP_MIN_COSINE * length)
                     .then(|| self.scale.pose_normal((stepped / length).into()))
             })
             .collect())
+    }
+
+    /// A pose-coordinate normal `S n_s` back to the scaled metric's unit `n_s`.
+    fn scaled_normal(&self, normal: &[f64; 6]) -> nalgebra::Vector6<f64> {
+        let w = nalgebra::Vector6::from_fn(|i, _| normal[i] / self.scale.0[i]);
+        w / w.norm().max(f64::MIN_POSITIVE)
+    }
+
+    /// The direction from a projection to its query in the scaled metric, unit (zero for
+    /// a query on the surface): for a nearest-point map it is the normal there, so it is
+    /// the first evaluation's guess.
+    fn residual_direction(&self, query: &Pose6, point: &Pose6) -> nalgebra::Vector6<f64> {
+        let d = nalgebra::Vector6::from_fn(|i, _| self.scale.0[i] * (query[i] - point[i]));
+        let length = d.norm();
+        if length > 0.0 { d / length } else { d }
+    }
+
+    /// `points` (the projections of `queries`) as surface points: those at `which` with
+    /// a normal by one power step from `guesses` (one per `which`), or differentiated in
+    /// full where the step refuses; the others `kept` as they are.
+    fn normals_from_guesses(
+        &self,
+        queries: &[Pose6],
+        points: &[Pose6],
+        which: &[usize],
+        guesses: &[nalgebra::Vector6<f64>],
+        mut kept: Vec<Option<SurfacePoint>>,
+    ) -> Result<Vec<SurfacePoint>, ProjectionError> {
+        let pick =
+            |from: &[Pose6], at: &[usize]| -> Vec<Pose6> { at.iter().map(|&i| from[i]).collect() };
+        let stepped = self.normals_stepped(&pick(queries, which), &pick(points, which), guesses)?;
+        let mut lost = Vec::new();
+        for (&i, normal) in which.iter().zip(stepped) {
+            match normal {
+                Some(normal) => kept[i] = Some(SurfacePoint::new(points[i], normal)),
+                None => lost.push(i),
+            }
+        }
+        let differentiated = normals_by_differences(
+            |batch| self.project(batch),
+            &pick(queries, &lost),
+            &pick(points, &lost),
+            &self.scale,
+        )?;
+        for (&i, normal) in lost.iter().zip(differentiated) {
+            kept[i] = Some(SurfacePoint::new(points[i], normal));
+        }
+        kept.into_iter()
+            .map(|s| s.ok_or_else(|| ProjectionError::Mlp("a normal left untaken".into())))
+            .collect()
     }
 
     fn forward(&self, x: &Tensor) -> Result<Tensor, ProjectionError> {
@@ -280,61 +334,72 @@ impl Projection for MlpProjection {
     }
 
     /// With learned normals, [`Self::project_onto_surface`]. With the Jacobian's: the
-    /// projection from one forward pass; the normal is the previous evaluation's where the
-    /// projection has moved less than [`NORMAL_REUSE_MM_DEG`] from where that normal was
-    /// taken, else one power step from it (one more pass), else, where the step says the
-    /// previous normal is no guide, differentiated in full.
+    /// projection from one forward pass, and the previous evaluation's normal kept as it
+    /// is (brought up to date by [`Self::refresh_normals`] once a registration accepts the
+    /// step). With no previous evaluation the normal is taken by one power step from the
+    /// direction between the projection and its query (for a nearest-point map the
+    /// normal; a registration's start is off the surface by its error), differentiated in
+    /// full where that direction is no guide: two passes a query where it holds, not
+    /// seven.
     fn project_onto_surface_near(
         &self,
         queries: &[Pose6],
         previous: &[SurfacePoint],
     ) -> Result<Vec<SurfacePoint>, ProjectionError> {
-        if self.config.normals == NormalSource::Learned || previous.len() != queries.len() {
+        if self.config.normals == NormalSource::Learned {
             return self.project_onto_surface(queries);
         }
         let points = self.project(queries)?;
-        // From where the kept normal was taken, so small moves do not add up.
-        let moved = |i: usize| {
-            (0..6)
-                .map(|k| (points[i][k] - previous[i].normal_at[k]).abs())
-                .sum::<f64>()
-        };
-        let mut surface: Vec<SurfacePoint> = points
+        if previous.len() == queries.len() {
+            return Ok(points
+                .iter()
+                .zip(previous)
+                .map(|(point, before)| SurfacePoint {
+                    point: *point,
+                    search: None,
+                    ..*before
+                })
+                .collect());
+        }
+        let guesses: Vec<nalgebra::Vector6<f64>> = queries
             .iter()
-            .zip(previous)
-            .map(|(point, before)| SurfacePoint {
-                point: *point,
-                normal: before.normal,
-                normal_at: before.normal_at,
-                search: None,
+            .zip(&points)
+            .map(|(q, p)| self.residual_direction(q, p))
+            .collect();
+        let all: Vec<usize> = (0..queries.len()).collect();
+        self.normals_from_guesses(queries, &points, &all, &guesses, vec![None; queries.len()])
+    }
+
+    /// A kept normal is kept while its projection stays within [`NORMAL_REUSE_MM_DEG`] of
+    /// where it was taken; beyond that it is taken by one power step from the kept one
+    /// (one more pass), or, where the step says the kept normal is no guide, in full.
+    fn refresh_normals(
+        &self,
+        queries: &[Pose6],
+        surface: Vec<SurfacePoint>,
+    ) -> Result<Vec<SurfacePoint>, ProjectionError> {
+        if self.config.normals == NormalSource::Learned || surface.len() != queries.len() {
+            return Ok(surface);
+        }
+        // From where the kept normal was taken, so small moves do not add up.
+        let stale: Vec<usize> = surface
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| {
+                (0..6)
+                    .map(|k| (s.point[k] - s.normal_at[k]).abs())
+                    .sum::<f64>()
+                    > NORMAL_REUSE_MM_DEG
             })
+            .map(|(i, _)| i)
             .collect();
-        let stale: Vec<usize> = (0..queries.len())
-            .filter(|&i| moved(i) > NORMAL_REUSE_MM_DEG)
+        let guesses: Vec<nalgebra::Vector6<f64>> = stale
+            .iter()
+            .map(|&i| self.scaled_normal(&surface[i].normal))
             .collect();
-        let pick = |from: &[Pose6], which: &[usize]| -> Vec<Pose6> {
-            which.iter().map(|&i| from[i]).collect()
-        };
-        let kept: Vec<[f64; 6]> = stale.iter().map(|&i| previous[i].normal).collect();
-        let stepped =
-            self.normals_stepped(&pick(queries, &stale), &pick(&points, &stale), &kept)?;
-        let mut lost = Vec::new();
-        for (&i, normal) in stale.iter().zip(stepped) {
-            match normal {
-                Some(normal) => surface[i] = SurfacePoint::new(points[i], normal),
-                None => lost.push(i),
-            }
-        }
-        let differentiated = normals_by_differences(
-            |batch| self.project(batch),
-            &pick(queries, &lost),
-            &pick(&points, &lost),
-            &self.scale,
-        )?;
-        for (&i, normal) in lost.iter().zip(differentiated) {
-            surface[i] = SurfacePoint::new(points[i], normal);
-        }
-        Ok(surface)
+        let points: Vec<Pose6> = surface.iter().map(|s| s.point).collect();
+        let kept = surface.into_iter().map(Some).collect();
+        self.normals_from_guesses(queries, &points, &stale, &guesses, kept)
     }
 
     fn name(&self) -> &'static str {
