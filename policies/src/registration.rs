@@ -249,6 +249,10 @@ const DAMPING: (f64, f64, f64, f64, f64) = (1e-3, 1e-7, 1e7, 3.0, 4.0);
 /// six full evaluations before a retry differed (the MLP's normals are seven forward
 /// passes each); at 1 the retry is about half the rejected step.
 const REJECTED_DAMPING_FLOOR: f64 = 1.0;
+/// A rejected step is retried only while it is longer than this many convergence
+/// tolerances (`convergence_mm_deg`): 1e-3 mm + deg by default, a hundredth of the paper's
+/// accuracy.
+const RETRIED_STEPS_MIN: f64 = 10.0;
 /// The largest update one iteration takes, mm + deg: the planes are local.
 const MAX_STEP: f64 = 1.0;
 
@@ -286,8 +290,9 @@ fn along_normal(v: &Pose6, s: &SurfacePoint) -> f64 {
 /// [`Solver::PointToPlane`]: Levenberg-Marquardt on the hole-frame correction `delta`
 /// (x, y, z, alpha, beta, gamma; z fixed when `known_z`) that minimises the sum of squared
 /// distances of the observations `v(delta^-1 q_i)` from the tangent planes at their
-/// projections. An iteration is one linearisation; it stops once a step, accepted or
-/// rejected, is shorter than `convergence_mm_deg`, or no step lowers the cost.
+/// projections. An iteration is one linearisation; it stops once an accepted step is
+/// shorter than `convergence_mm_deg`, a rejected one shorter than [`RETRIED_STEPS_MIN`]
+/// times that, or no step lowers the cost.
 fn register_point_to_plane(
     observations: &[Isometry3<f64>],
     initial_estimate: &Isometry3<f64>,
@@ -374,11 +379,13 @@ fn register_point_to_plane(
             // Rejected: the estimate stays, and the history says so (one entry per
             // iteration, as the logs count them).
             history.push(estimate);
-            // Converged already: the retry, more damped, would be shorter still, and an
-            // accepted step this short stops the registration anyway. Below the
-            // tolerance a sampled or learned projection's cost is its own rounding (the
-            // MLP's float32), so retrying took up to a dozen more evaluations.
-            if size < params.convergence_mm_deg {
+            // Converged as far as retries can tell: each retry, more damped, is at most
+            // about half the step before it, so the retries together could move the
+            // estimate by about this step's length, under RETRIED_STEPS_MIN tolerances.
+            // Near the fit a sampled or learned projection's cost is its own roughness
+            // (the MLP's float32), so retrying down to the tolerance took up to a dozen
+            // more evaluations, none accepted.
+            if size < RETRIED_STEPS_MIN * params.convergence_mm_deg {
                 break;
             }
             damping = (damping * grow).max(REJECTED_DAMPING_FLOOR);

@@ -535,16 +535,18 @@ impl Projection for Receding {
 }
 
 #[test]
-fn point_to_plane_stops_at_a_rejected_step_shorter_than_the_tolerance() {
-    // A rejected step shorter than the tolerance ends the registration: the retry, more
-    // damped, would be shorter still, and an accepted step that short stops it anyway.
-    // (Below the tolerance a float32 network's cost is its own rounding; growing the
-    // damping until it gave up took a dozen more evaluations.) Observations on x = 0, the
-    // estimate at the truth: the first step follows the plane by 3 shifts.
+fn point_to_plane_stops_at_a_rejected_step_shorter_than_ten_tolerances() {
+    // A rejected step shorter than ten convergence tolerances (1e-3 mm + deg) ends the
+    // registration: each retry, more damped, is at most about half the one before, so
+    // the retries together could move the estimate by about that much. (Near its fit a
+    // float32 network's cost is its own roughness; growing the damping until it gave up
+    // took a dozen more evaluations.) Observations on x = 0, the estimate at the truth:
+    // the first step follows the plane by 3 shifts.
     let params = RegistrationParams {
         solver: Solver::PointToPlane,
         ..Default::default()
     };
+    assert_eq!(params.convergence_mm_deg, 1e-4);
     let observations: Vec<Isometry3<f64>> = (0..20)
         .map(|i| {
             let t = f64::from(i);
@@ -560,14 +562,21 @@ fn point_to_plane_stops_at_a_rejected_step_shorter_than_the_tolerance() {
         let r = register(&observations, &start, &plane, &params).unwrap();
         (r, plane.calls.get())
     };
-    // A first step of 3e-6 mm, rejected: done, the estimate where it started, after two
+    // A first step of 6e-4 mm, rejected: done, the estimate where it started, after two
     // evaluations (the start's and the step's).
-    let (short, evaluations) = register_receding(1e-6);
+    let (short, evaluations) = register_receding(2e-4);
     assert_eq!((short.iterations, evaluations), (1, 2));
     assert_eq!(short.estimate, start);
-    // A first step of 3e-3 mm, rejected: retried, shorter each time, until a retry is
-    // shorter than the tolerance, well before the damping's limit.
-    let (long, evaluations) = register_receding(1e-3);
+    // A first step of 1.5e-3 mm, rejected: retried.
+    let (just_over, _) = register_receding(5e-4);
+    assert!(
+        just_over.iterations >= 2,
+        "{} iterations",
+        just_over.iterations
+    );
+    // A first step of 3e-2 mm, rejected: retried, shorter each time, until a retry is
+    // shorter than ten tolerances, well before the damping's limit.
+    let (long, evaluations) = register_receding(1e-2);
     assert!(
         (3..=8).contains(&long.iterations),
         "{} iterations",
