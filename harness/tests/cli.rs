@@ -1317,6 +1317,45 @@ fn bench_prints_every_figure_as_a_ratio() {
         (kd_target - 10.0 / 22.0).abs() < 0.01 && (mlp_target - 30.0 / 22.0).abs() < 0.01,
         "{out}"
     );
+    // The MLP against its own 50 iterations of the mean: the stopped mean takes no more
+    // rows than all 50 (each iteration one pass), so no more time, up to the timer's
+    // noise, whatever the machine.
+    let [
+        iterations,
+        all_mean,
+        low,
+        high,
+        target,
+        target_low,
+        target_high,
+        mean_share,
+        ptp_share,
+    ] = numbers("mlp against its own")[..]
+    else {
+        panic!("the MLP against its own mean: nine figures wanted:\n{out}");
+    };
+    assert_eq!(
+        (iterations, low, high, target),
+        (50.0, 44.0, 59.0, 30.0),
+        "{out}"
+    );
+    assert!(
+        (target_low - 30.0 / 59.0).abs() < 0.01 && (target_high - 30.0 / 44.0).abs() < 0.01,
+        "{out}"
+    );
+    within(all_mean, 0.0, 60_000.0, "the MLP's 50 iterations, ms");
+    within(
+        mean_share,
+        0.0,
+        1.0,
+        "the stopped mean's share of 50 iterations",
+    );
+    within(
+        ptp_share,
+        0.0,
+        100.0,
+        "point-to-plane's share of the mean's 50 iterations",
+    );
     let [first_registration] = numbers("kd-tree (2000 poses), p-t-p, planes unfitted")[..] else {
         panic!("the kd-tree's first registration, one figure wanted:\n{out}");
     };

@@ -364,6 +364,10 @@ const REGISTER_REPEATS: u32 = 5;
 const YARDSTICK_QUERIES: usize = 5_000;
 const YARDSTICK_POINTS: usize = 100_000;
 const YARDSTICK_FILED_MS: f64 = 22.0;
+/// The MLP's registration of 100 observations through all 50 iterations of the mean
+/// when the issue set its targets (docs/results.md then): the MLP target's yardstick.
+const MLP_FILED_MS_LOW: f64 = 44.0;
+const MLP_FILED_MS_HIGH: f64 = 59.0;
 
 struct Yardstick {
     kd: KdProjection,
@@ -514,7 +518,7 @@ fn projections(ctx: &Ctx, scenario: &Scenario, part: &policies::part::Part) -> R
             format!("{stopped:.1} ({iterations} iters{rows})"),
             stopped / beside
         );
-        times.push((project, all));
+        times.push((project, all, stopped));
     }
     // The rows above reuse the kd-tree's planes from their first registration; a worker's
     // first trial fits them as it meets them.
@@ -537,6 +541,21 @@ fn projections(ctx: &Ctx, scenario: &Scenario, part: &policies::part::Part) -> R
          (issue fourteen): {YARDSTICK_FILED_MS} ms; the targets in yardsticks: kd-tree {:.2}, MLP {:.2}",
         10.0 / YARDSTICK_FILED_MS,
         30.0 / YARDSTICK_FILED_MS
+    );
+    // The MLP's own yardstick: the issue measured its 50 iterations of the mean (5,000
+    // network rows) at 44-59 ms when it set 30 ms, so network passes timed in this run
+    // carry the target where the kd-tree's queries (memory-bound where the network is
+    // compute-bound) drift apart from them.
+    let mlp_all_mean = times[1].1;
+    outln!(
+        "mlp against its own {} iterations of the mean ({mlp_all_mean:.1} ms here; \
+         {MLP_FILED_MS_LOW} to {MLP_FILED_MS_HIGH} ms when the targets were set, the 30 ms target {:.2} to {:.2} of it): \
+         mean {:.2}, point-to-plane {:.2} (stopped)",
+        mean.iterations,
+        30.0 / MLP_FILED_MS_HIGH,
+        30.0 / MLP_FILED_MS_LOW,
+        times[1].2 / mlp_all_mean,
+        times[3].2 / mlp_all_mean
     );
     outln!(
         "ratio mlp / kd-tree: projection {:.2}, registration {:.2} with the mean, {:.2} \
