@@ -261,6 +261,17 @@ fn mae(a: &[Pose6], b: &[Pose6]) -> (f64, f64) {
     (t, r)
 }
 
+/// Every `step`-th of `poses`, each offset by up to `mm` / `deg` (uniform, seeded): held-out
+/// queries near the manifold.
+fn offset_every(poses: &[Pose6], step: usize, mm: f64, deg: f64, seed: u64) -> Vec<Pose6> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    poses
+        .iter()
+        .step_by(step)
+        .map(|p| offset_pose(&mut rng, p, mm, deg))
+        .collect()
+}
+
 /// A 3,000-pose gear manifold from box rays and its kd-tree (1 mm = 1 deg). Box rays: the
 /// MLP test's bound is stated for their manifold. With free-space rays 3000 poses spread
 /// over the tilted corners too, and the nearest sample is as far in tilt as the query's
@@ -298,13 +309,7 @@ fn small_mlp_learns_the_projection_and_round_trips() {
     assert!(report.final_loss.is_finite());
 
     // Held-out inputs: manifold poses with fresh offsets.
-    let mut rng = ChaCha8Rng::seed_from_u64(77);
-    let queries: Vec<Pose6> = kd
-        .poses()
-        .iter()
-        .step_by(5)
-        .map(|p| offset_pose(&mut rng, p, 1.0, 1.0))
-        .collect();
+    let queries = offset_every(kd.poses(), 5, 1.0, 1.0, 77);
     let exact = kd.project(&queries).unwrap();
     let learned = mlp.project(&queries).unwrap();
     let (identity_t, identity_r) = mae(&queries, &exact);
@@ -404,13 +409,7 @@ fn the_learned_normal_follows_the_kd_trees_planes_better_than_the_jacobian() {
         normal_loss.is_finite() && normal_loss < 1.0,
         "{normal_loss}"
     );
-    let mut rng = ChaCha8Rng::seed_from_u64(78);
-    let queries: Vec<Pose6> = kd
-        .poses()
-        .iter()
-        .step_by(10)
-        .map(|p| offset_pose(&mut rng, p, 0.05, 0.05))
-        .collect();
+    let queries = offset_every(kd.poses(), 10, 0.05, 0.05, 78);
     let planes = kd.project_onto_surface(&queries).unwrap();
     let rows = mlp.rows_evaluated();
     let surface = mlp.project_onto_surface(&queries).unwrap();
@@ -908,12 +907,7 @@ fn the_kd_tree_fits_each_samples_plane_once_and_answers_the_same_in_any_order() 
     // The planes are cached per sample: a query's surface point may not depend on which
     // queries came before it (a worker's registrations share one projection).
     let poses = sample_with_rays(PartKind::Gear, 0.3, 3000, 1, RayDirections::Region);
-    let mut rng = ChaCha8Rng::seed_from_u64(5);
-    let queries: Vec<Pose6> = poses
-        .iter()
-        .step_by(30)
-        .map(|p| offset_pose(&mut rng, p, 0.3, 0.3))
-        .collect();
+    let queries = offset_every(&poses, 30, 0.3, 0.3, 5);
     let first = KdProjection::new(poses.clone(), MetricScale::default()).unwrap();
     let forward = first.project_onto_surface(&queries).unwrap();
     let again = first.project_onto_surface(&queries).unwrap();
@@ -944,6 +938,7 @@ fn the_kd_tree_finds_a_nearby_querys_surface_among_the_kept_samples_exactly() {
     // tree's to the bit at every distance, the kept samples must serve most queries that
     // moved little, and a query that moved far must be searched afresh.
     let poses = sample_with_rays(PartKind::Cross, 0.1, 6000, 3, RayDirections::Region);
+    // The same stream moves the queries below.
     let mut rng = ChaCha8Rng::seed_from_u64(8);
     let queries: Vec<Pose6> = poses
         .iter()
