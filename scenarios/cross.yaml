@@ -1,4 +1,7 @@
-# The paper's cross (0.1 mm clearance per side): direct insertion against manifold registration, paired trials.
+# The paper's experiment on its cross (0.1 mm clearance per side): its direct-insertion
+# baseline against its method (blind search, two-stage collection, the candle MLP,
+# Algorithm 1's mean), paired trials. scenarios/cross-beyond.yaml adds this project's
+# own strategies and the controls.
 # Every setting not given here takes the default documented in docs/scenario.md.
 name: cross
 seed: 1
@@ -17,7 +20,7 @@ success:
   time_limit_s: 120
   jam_force_n: 60
 policies: [direct, manifold]
-# Used when projection.kind is mlp: the cross's 0.1 mm clearance wants training inputs
+# The MLP's training: the cross's 0.1 mm clearance wants training inputs
 # nearer the manifold than the default +-0.5 mm, and twice the epochs to fit them
 # (seed 2, 30 draws: translation MAE 0.108 -> 0.020 mm; docs/results.md).
 projection:

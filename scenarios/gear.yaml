@@ -1,4 +1,7 @@
-# The paper's gear (0.3 mm clearance per side): direct insertion against manifold registration, paired trials.
+# The paper's experiment on its gear (0.3 mm clearance per side): its direct-insertion
+# baseline against its method (blind search, two-stage collection, the candle MLP,
+# Algorithm 1's mean), paired trials. scenarios/gear-beyond.yaml adds this project's
+# own strategies and the controls.
 # Every setting not given here takes the default documented in docs/scenario.md.
 name: gear
 seed: 1

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
-use harness::scenario::{Backend, PolicyKind};
+use harness::scenario::Backend;
 
 #[derive(Debug, Parser)]
 #[command(
@@ -132,9 +132,10 @@ pub struct RunArgs {
     /// Physics engine (overrides `backend`).
     #[arg(long, value_enum)]
     pub backend: Option<Backend>,
-    /// Policies to run, comma-separated (overrides `policies`).
-    #[arg(long, value_enum, value_delimiter = ',')]
-    pub policies: Option<Vec<PolicyKind>>,
+    /// Strategies to run, comma-separated: built-in names (direct, manifold, probe,
+    /// measured, oracle) or the scenario's `strategies` (overrides `policies`).
+    #[arg(long, value_delimiter = ',')]
+    pub policies: Option<Vec<String>>,
     /// Parent directory of the run directory (overrides `out`).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -192,9 +193,10 @@ pub struct SweepArgs {
     /// Physics engine (overrides `backend`).
     #[arg(long, value_enum)]
     pub backend: Option<Backend>,
-    /// Policies to run, comma-separated (overrides `policies`).
-    #[arg(long, value_enum, value_delimiter = ',')]
-    pub policies: Option<Vec<PolicyKind>>,
+    /// Strategies to run, comma-separated: built-in names (direct, manifold, probe,
+    /// measured, oracle) or the scenario's `strategies` (overrides `policies`).
+    #[arg(long, value_delimiter = ',')]
+    pub policies: Option<Vec<String>>,
     /// Parent directory of the sweep directory (overrides `out`).
     #[arg(long)]
     pub out: Option<PathBuf>,

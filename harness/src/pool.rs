@@ -109,9 +109,9 @@ fn spawn(
 }
 
 /// The `error` record of a trial its worker could not report: `why` says what happened.
-fn lost_trial(scenario: &Scenario, task: Task, why: String) -> Finished {
+fn lost_trial(scenario: &Scenario, task: &Task, why: String) -> Finished {
     let spec = trial_spec(scenario, task.trial);
-    let mut record = unfinished_record(scenario, &spec, task.policy);
+    let mut record = unfinished_record(scenario, &spec, &task.policy);
     record.reason = why;
     Finished {
         record,
@@ -176,7 +176,7 @@ pub fn run(
                     id,
                     Some(lost_trial(
                         scenario,
-                        tasks[task],
+                        &tasks[task],
                         format!("worker {id} could not report the trial: {message}"),
                     )),
                 )
@@ -188,7 +188,7 @@ pub fn run(
                 let status = dead.child.wait().map(|s| s.to_string()).unwrap_or(why);
                 if let Some(task) = dead.busy {
                     let why = format!("worker process died during the trial: {status}");
-                    done(tasks[task], lost_trial(scenario, tasks[task], why))?;
+                    done(tasks[task].clone(), lost_trial(scenario, &tasks[task], why))?;
                     flushed += 1;
                     consecutive_deaths += 1;
                     if consecutive_deaths > 2 * jobs {
@@ -205,7 +205,7 @@ pub fn run(
         };
         if let (Some(finished), Some(worker)) = (finished, workers[id].as_mut()) {
             if let Some(task) = worker.busy.take() {
-                done(tasks[task], finished)?;
+                done(tasks[task].clone(), finished)?;
                 flushed += 1;
             }
             assign(worker, &mut next);

@@ -13,15 +13,19 @@ use reports::TrialRecord;
 use serde::{Deserialize, Serialize};
 
 use crate::log::{LogError, LogMeta, LoggedCell, TrialLog};
-use crate::scenario::{PolicyKind, Scenario};
+use crate::scenario::{ProjectionKind, Scenario};
 use crate::trial::{TrialCell, TrialResult, nominal_hole, run_trial, trial_spec};
 
 /// One unit of work.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Task {
     pub trial: u32,
-    pub policy: PolicyKind,
+    /// The strategy's name (`Scenario::policies`).
+    pub policy: String,
 }
+
+/// The projections a run's strategies register with, each built once.
+pub type Projections = BTreeMap<ProjectionKind, Box<dyn Projection>>;
 
 /// A finished task: the reproducible record and the wall-clock facts.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -41,7 +45,10 @@ pub fn tasks(scenario: &Scenario, keep: impl Fn(u32) -> bool) -> Vec<Task> {
             scenario
                 .policies
                 .iter()
-                .map(move |&policy| Task { trial, policy })
+                .map(move |policy| Task {
+                    trial,
+                    policy: policy.clone(),
+                })
         })
         .collect()
 }
@@ -51,7 +58,7 @@ pub struct TrialRunner<C: TrialCell> {
     pub cell: C,
     pub scenario: Scenario,
     pub part: Part,
-    pub projection: Option<Box<dyn Projection>>,
+    pub projections: Projections,
     /// The effective scenario YAML and the versions, for each log's metadata.
     pub scenario_text: String,
     pub versions: BTreeMap<String, String>,
@@ -60,27 +67,26 @@ pub struct TrialRunner<C: TrialCell> {
 }
 
 impl<C: TrialCell> TrialRunner<C> {
-    pub fn log_path(&self, task: Task) -> PathBuf {
-        self.run_dir.join("mcap").join(format!(
-            "trial{:04}-{}.mcap",
-            task.trial,
-            task.policy.name()
-        ))
+    pub fn log_path(&self, task: &Task) -> PathBuf {
+        self.run_dir
+            .join("mcap")
+            .join(format!("trial{:04}-{}.mcap", task.trial, task.policy))
     }
+
 
     /// Runs the task; a log that cannot be written is the only error (the trial's own
     /// failures are outcomes in its record).
-    pub fn run(&mut self, task: Task) -> Result<Finished, LogError> {
+    pub fn run(&mut self, task: &Task) -> Result<Finished, LogError> {
         let started = Instant::now();
         let spec = trial_spec(&self.scenario, task.trial);
-        let projection = self.projection.as_deref();
+        let projection = projection_for(&self.scenario, &self.projections, &task.policy);
         let result = if self.scenario.log.mcap {
             let meta = LogMeta {
                 scenario_text: self.scenario_text.clone(),
                 scenario_name: self.scenario.name.clone(),
                 trial: task.trial,
                 seed: spec.seed,
-                policy: task.policy.name().into(),
+                policy: task.policy.clone(),
                 backend: self.scenario.backend.name().into(),
                 versions: self.versions.clone(),
             };
@@ -105,7 +111,7 @@ impl<C: TrialCell> TrialRunner<C> {
                     &self.scenario,
                     &self.part,
                     &spec,
-                    task.policy,
+                    &task.policy,
                     projection,
                 )
             };
@@ -124,7 +130,7 @@ impl<C: TrialCell> TrialRunner<C> {
                 &self.scenario,
                 &self.part,
                 &spec,
-                task.policy,
+                &task.policy,
                 projection,
             )
         };
@@ -139,6 +145,16 @@ impl<C: TrialCell> TrialRunner<C> {
             registration_time_s,
         })
     }
+}
+
+/// The projection the strategy `name` registers with, if it has one.
+pub fn projection_for<'a>(
+    scenario: &Scenario,
+    projections: &'a Projections,
+    name: &str,
+) -> Option<&'a dyn Projection> {
+    let kind = scenario.pipeline(name).ok()?.projection;
+    projections.get(&kind).map(|p| p.as_ref())
 }
 
 /// Versions recorded in every log: the engines', the harness's and the mcap crate's.
@@ -178,7 +194,7 @@ mod tests {
             cell,
             scenario,
             part,
-            projection: None,
+            projections: Projections::new(),
             scenario_text: String::new(),
             versions: log_versions(&[]),
             run_dir: run_dir.to_owned(),
@@ -191,13 +207,13 @@ mod tests {
         let mut runner = runner(StandInCell::new(15.0), dir.path());
         let task = Task {
             trial: 0,
-            policy: PolicyKind::Direct,
+            policy: "direct".into(),
         };
-        let done = runner.run(task).unwrap();
+        let done = runner.run(&task).unwrap();
         let r = &done.record;
         assert_eq!(r.outcome, Outcome::Inserted, "{}", r.reason);
         assert!(r.partial_insertion);
-        assert!(runner.log_path(task).is_file());
+        assert!(runner.log_path(&task).is_file());
         assert!(done.wall_time_s > 0.0);
     }
 
@@ -209,13 +225,13 @@ mod tests {
         let mut runner = runner(cell, dir.path());
         let task = Task {
             trial: 1,
-            policy: PolicyKind::Direct,
+            policy: "direct".into(),
         };
-        let done = runner.run(task).unwrap();
+        let done = runner.run(&task).unwrap();
         assert_eq!(done.record.outcome, Outcome::Error);
         assert_eq!(done.record.reason, "no scene");
         assert!(
-            runner.log_path(task).is_file(),
+            runner.log_path(&task).is_file(),
             "the log holds the failed result"
         );
     }

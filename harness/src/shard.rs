@@ -83,24 +83,22 @@ pub fn merge(run_dir: &Path, tasks: &[Task], logs: bool) -> anyhow::Result<Vec<(
         }
     }
     let mut merged = Vec::with_capacity(tasks.len());
-    for &task in tasks {
-        let key = (task.trial, task.policy.name().to_owned());
+    for task in tasks {
+        let key = (task.trial, task.policy.clone());
         let record = records.remove(&key).with_context(|| {
             format!(
                 "no shard returned trial {} {}",
-                task.trial,
-                task.policy.name()
+                task.trial, task.policy
             )
         })?;
         let timing = timings.remove(&key).with_context(|| {
             format!(
                 "a shard returned trial {} {} without its timing.jsonl line",
-                task.trial,
-                task.policy.name()
+                task.trial, task.policy
             )
         })?;
         merged.push((
-            task,
+            task.clone(),
             Finished {
                 record,
                 wall_time_s: timing.wall_time_s,

@@ -2,22 +2,18 @@
 
 use nalgebra::{Isometry3, Translation3};
 use policies::part::Part;
-use policies::policy::direct::DirectPolicy;
-use policies::policy::manifold::ManifoldPolicy;
-use policies::policy::measured::MeasuredPolicy;
-use policies::policy::oracle::OraclePolicy;
+use policies::pipeline::{EstimateKind, PipelinePolicy};
 use policies::policy::{Belief, Finish, Policy};
 use policies::pose::{PoseVec, uniform_symmetric};
 use policies::projection::Projection;
 use policies::registration;
 use policies::robot::{Robot, RobotError};
-use policies::search::Search;
 use policies::session::{Limits, Session, Stop};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use reports::{Outcome, TrialIdentity, TrialRecord};
 
-use crate::scenario::{PolicyKind, Scenario};
+use crate::scenario::Scenario;
 
 /// One trial's identity: everything random about it follows from `seed`.
 #[derive(Debug, Clone, PartialEq)]
@@ -87,14 +83,15 @@ pub struct TrialResult {
 
 /// A trial's record before it runs (see [`TrialRecord::unfinished`]): the nominal
 /// estimate's error, nothing measured.
-pub fn unfinished_record(scenario: &Scenario, spec: &TrialSpec, policy: PolicyKind) -> TrialRecord {
+pub fn unfinished_record(scenario: &Scenario, spec: &TrialSpec, policy: &str) -> TrialRecord {
     let true_hole = nominal_hole(scenario) * spec.hole_error.to_isometry();
     let identity = TrialIdentity {
         scenario: scenario.name.clone(),
         part: scenario.part.kind.name().into(),
         clearance_mm: scenario.part.clearance_mm,
         backend: scenario.backend.name().into(),
-        policy: policy.name().into(),
+        policy: policy.into(),
+        pipeline: scenario.describe(policy),
         trial: spec.index,
         seed: spec.seed,
         hole_error: spec.hole_error.0,
@@ -103,54 +100,44 @@ pub fn unfinished_record(scenario: &Scenario, spec: &TrialSpec, policy: PolicyKi
     TrialRecord::unfinished(identity, prior_error)
 }
 
-/// The policy `kind` with the scenario's parameters: the one place a `PolicyKind` becomes
-/// code. `None` when it needs a projection (`PolicyKind::needs_projection`) and has none.
+/// The strategy `name` with the scenario's settings: the one place a strategy's name
+/// becomes code. `Err` with the reason when its name does not resolve or it registers and
+/// has no projection.
 pub fn policy_for<'a>(
-    kind: PolicyKind,
+    name: &str,
     scenario: &'a Scenario,
     projection: Option<&'a dyn Projection>,
     part: &'a Part,
     true_hole: Isometry3<f64>,
-) -> Option<Box<dyn Policy + 'a>> {
-    if kind.needs_projection(scenario.manifold_policy.collect.stage2_centre) && projection.is_none()
+) -> Result<PipelinePolicy<'a>, String> {
+    let pipeline = scenario.pipeline(name).map_err(|e| e.to_string())?;
+    if pipeline.needs_projection(scenario.manifold_policy.collect.stage2_centre)
+        && projection.is_none()
     {
-        return None;
+        return Err(format!(
+            "the {name} strategy needs the manifold's projection (internal error)"
+        ));
     }
-    let search = Search {
-        params: &scenario.search,
+    Ok(PipelinePolicy {
+        pipeline,
+        search: &scenario.search,
         part,
-    };
-    Some(match kind {
-        PolicyKind::Direct => Box::new(DirectPolicy {
-            search,
-            params: &scenario.direct,
-        }),
-        PolicyKind::Manifold => Box::new(ManifoldPolicy {
-            search,
-            params: &scenario.manifold_policy,
-            projection: projection?,
-        }),
-        PolicyKind::Measured => Box::new(MeasuredPolicy {
-            search,
-            params: &scenario.manifold_policy,
-            projection,
-        }),
-        PolicyKind::Oracle => Box::new(OraclePolicy {
-            search,
-            params: &scenario.manifold_policy,
-            projection,
-            true_hole,
-        }),
+        wiggle_push: &scenario.direct,
+        collecting: &scenario.manifold_policy,
+        projection,
+        // The one estimate given the truth, by construction.
+        true_hole: (pipeline.estimate == EstimateKind::Oracle).then_some(true_hole),
     })
 }
 
-/// Runs one policy on one trial. `projection` is required by the manifold policy.
+/// Runs one strategy on one trial. `projection` is the one its pipeline registers with,
+/// if it does.
 pub fn run_trial(
     cell: &mut dyn TrialCell,
     scenario: &Scenario,
     part: &Part,
     spec: &TrialSpec,
-    policy: PolicyKind,
+    policy: &str,
     projection: Option<&dyn Projection>,
 ) -> TrialResult {
     let nominal = nominal_hole(scenario);
@@ -158,6 +145,17 @@ pub fn run_trial(
     let estimate = nominal;
     let mut record = unfinished_record(scenario, spec, policy);
     let start = scenario.search.start_pose(&estimate);
+    let runner = match policy_for(policy, scenario, projection, part, true_hole) {
+        Ok(runner) => runner,
+        Err(reason) => {
+            record.reason = reason;
+            return TrialResult {
+                record,
+                registration_time_s: None,
+                belief: Belief::default(),
+            };
+        }
+    };
     let initial = match cell.reset(spec.seed, &true_hole, &start) {
         Ok(state) => state,
         Err(e) => {
@@ -187,20 +185,7 @@ pub fn run_trial(
         initial,
     );
     let mut belief = Belief::default();
-    let result = match policy_for(policy, scenario, projection, part, true_hole) {
-        Some(runner) => runner.run(&mut session, &estimate, &mut belief),
-        None => {
-            record.reason = format!(
-                "the {} policy needs the manifold's projection (internal error)",
-                policy.name()
-            );
-            return TrialResult {
-                record,
-                registration_time_s: None,
-                belief: Belief::default(),
-            };
-        }
-    };
+    let result = runner.run(&mut session, &estimate, &mut belief);
     if let Some(estimate) = &belief.estimate {
         record.estimate_error = PoseVec::from_isometry(&(true_hole.inverse() * estimate)).0;
         record.estimated = true;
@@ -221,7 +206,7 @@ pub fn run_trial(
             &belief.observed,
             &true_hole,
             projection,
-            &scenario.manifold_policy.registration,
+            &runner.registration(),
         )
         .ok()
         .map(|from_truth| PoseVec::from_isometry(&(true_hole.inverse() * from_truth.estimate)).0);
@@ -416,11 +401,11 @@ mod tests {
     /// Runs the direct policy on the stand-in with the true hole at `hole_error` from the
     /// nominal one.
     fn outcome(cell: &mut StandInCell, extra: &str, hole_error: [f64; 6]) -> TrialRecord {
-        outcome_of(PolicyKind::Direct, cell, extra, hole_error)
+        outcome_of("direct", cell, extra, hole_error)
     }
 
     fn outcome_of(
-        policy: PolicyKind,
+        policy: &str,
         cell: &mut StandInCell,
         extra: &str,
         hole_error: [f64; 6],
@@ -429,7 +414,7 @@ mod tests {
     }
 
     fn outcome_with(
-        policy: PolicyKind,
+        policy: &str,
         cell: &mut StandInCell,
         extra: &str,
         hole_error: [f64; 6],
@@ -472,7 +457,7 @@ mod tests {
         // The stand-in's walls push back with the commanded lateral stiffness only.
         cell.robot.contact_threshold_n = 0.1;
         let r = outcome_with(
-            PolicyKind::Manifold,
+            "manifold",
             &mut cell,
             "",
             hole_error,
@@ -488,7 +473,7 @@ mod tests {
         );
         // A policy that registers nothing has nothing to diagnose.
         let r = outcome_of(
-            PolicyKind::Measured,
+            "measured",
             &mut StandInCell::new(15.0),
             "",
             hole_error,
@@ -504,7 +489,7 @@ mod tests {
         let hole_error = [2.0, 0.0, 0.0, 0.0, 0.0, 0.0];
         // The oracle inserts along the truth: its estimate has no error at all.
         let r = outcome_of(
-            PolicyKind::Oracle,
+            "oracle",
             &mut StandInCell::new(15.0),
             "",
             hole_error,
@@ -521,7 +506,7 @@ mod tests {
         // moves the estimate's mouth point by about depth x tilt more), against the
         // nominal's 2 mm; the push along it goes in.
         let r = outcome_of(
-            PolicyKind::Measured,
+            "measured",
             &mut StandInCell::new(15.0),
             "",
             hole_error,
@@ -532,7 +517,7 @@ mod tests {
         assert!(across < 0.5, "{:?}", r.estimate_error);
         // Without a partial insertion neither makes an estimate.
         let far = [9.5, 0.0, 0.0, 0.0, 0.0, 0.0];
-        let r = outcome_of(PolicyKind::Measured, &mut StandInCell::new(15.0), "", far);
+        let r = outcome_of("measured", &mut StandInCell::new(15.0), "", far);
         assert!(!r.estimated && r.outcome == Outcome::Timeout, "{r:?}");
     }
 
@@ -541,7 +526,7 @@ mod tests {
         let extra = "manifold_policy: {collect: {stage2_centre: registered}}\n";
         let on_spiral = [2.0, 0.0, 0.0, 0.0, 0.0, 0.0];
         let r = outcome_of(
-            PolicyKind::Oracle,
+            "oracle",
             &mut StandInCell::new(15.0),
             extra,
             on_spiral,
@@ -549,7 +534,7 @@ mod tests {
         assert_eq!(r.outcome, Outcome::Error);
         assert!(
             r.reason
-                .contains("oracle policy needs the manifold's projection"),
+                .contains("oracle strategy needs the manifold's projection"),
             "{}",
             r.reason
         );
@@ -559,7 +544,7 @@ mod tests {
     fn the_collection_records_how_shallow_the_tip_got_after_the_partial_insertion() {
         let hole_error = [2.0, 0.0, 0.0, 0.0, 0.0, 0.0];
         let r = outcome_of(
-            PolicyKind::Measured,
+            "measured",
             &mut StandInCell::new(15.0),
             "",
             hole_error,
@@ -580,7 +565,7 @@ mod tests {
             "{r:?}"
         );
         let far = [9.5, 0.0, 0.0, 0.0, 0.0, 0.0];
-        let r = outcome_of(PolicyKind::Measured, &mut StandInCell::new(15.0), "", far);
+        let r = outcome_of("measured", &mut StandInCell::new(15.0), "", far);
         assert!(r.collection_min_depth_mm.is_none(), "{r:?}");
     }
 

@@ -245,7 +245,7 @@ fn scenario_cases() -> Vec<(&'static str, String, &'static str)> {
         (
             "observations below the manifold",
             with(
-                "policies: [manifold]\nprojection: {kind: kdtree}\n\
+                "policies: [manifold]\nstrategies: {manifold: {projection: kdtree}}\n\
                  manifold_policy: {collect: {target_depth_mm: 14}}",
             ),
             "target_depth_mm",

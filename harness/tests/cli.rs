@@ -507,7 +507,7 @@ fn runs_started_together_share_a_cache_and_an_out_without_collisions() {
         "name: together\nseed: 3\ntrials: 1\npart: {kind: gear, clearance_mm: 0.3, depth_mm: 8}\n\
          hole: {error_xy_mm: 1.0, error_rotation_deg: 0.5}\npolicies: [manifold]\n\
          manifold_policy: {collect: {target_depth_mm: 4}}\n\
-         manifold: {count: 3000}\nprojection: {kind: kdtree}\nsuccess: {time_limit_s: 30}\n",
+         manifold: {count: 3000}\nstrategies: {manifold: {projection: kdtree}}\nsuccess: {time_limit_s: 30}\n",
     );
     let spawn = || {
         harness_command(&[
@@ -568,7 +568,7 @@ fn manifold_policy_runs_paired_with_the_baseline_and_prints_table_one() {
         "name: paired\nseed: 3\ntrials: 2\npart: {kind: gear, clearance_mm: 0.3, depth_mm: 8}\n\
          hole: {error_xy_mm: 1.0, error_rotation_deg: 0.5}\npolicies: [direct, manifold]\n\
          manifold_policy: {collect: {target_depth_mm: 4}}\n\
-         manifold: {count: 3000}\nprojection: {kind: kdtree}\nsuccess: {time_limit_s: 60}\n",
+         manifold: {count: 3000}\nstrategies: {manifold: {projection: kdtree}}\nsuccess: {time_limit_s: 60}\n",
     );
     let out = tmp.path().join("out");
     let o = harness_with_cache(
@@ -1465,7 +1465,7 @@ fn the_probe_search_reaches_a_partial_insertion_on_both_engines() {
                 "--trials",
                 "1",
                 "--policies",
-                "direct",
+                "probe",
                 "--backend",
                 backend,
             ],

@@ -150,6 +150,7 @@ fn the_probe_search_traces_the_mouth_without_sinking_into_its_walls() {
         let robot: &mut dyn Robot = &mut env;
         let mut session = Session::new(robot, limits, scenario.control.period_s, 1.0, initial);
         let search = Search {
+            kind: policies::search::SearchKind::Probe,
             params: &scenario.search,
             part: &part,
         };

@@ -158,7 +158,7 @@ impl Default for CollectParams {
             ],
             frame: CollectFrame::Search,
             stage2_centre: Stage2Centre::Measured,
-            observed_stages: ObservedStages::Second,
+            observed_stages: ObservedStages::Both,
         }
     }
 }

@@ -5,6 +5,7 @@
 pub mod collect;
 pub mod manifold;
 pub mod part;
+pub mod pipeline;
 pub mod policy;
 pub mod pose;
 pub mod primitives;

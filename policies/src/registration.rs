@@ -46,10 +46,21 @@ pub enum Solver {
     PointToPlane,
 }
 
+impl Solver {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Mean => "mean",
+            Self::PointToPlane => "point_to_plane",
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RegistrationParams {
     pub iterations: usize,
+    /// The strategy's choice (`strategies.NAME.solver`), not a scenario setting of its own.
+    #[serde(skip)]
     pub solver: Solver,
     pub composition: Composition,
     /// Stop when the estimate has moved less than this (translation mm plus rotation

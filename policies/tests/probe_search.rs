@@ -28,7 +28,6 @@ struct Outcome {
 
 fn run(part: &Part, error: &PoseVec) -> Outcome {
     let params = SearchParams {
-        kind: SearchKind::Probe,
         max_time_s: 60.0,
         ..SearchParams::default()
     };
@@ -42,6 +41,7 @@ fn run(part: &Part, error: &PoseVec) -> Outcome {
     };
     let mut session = Session::new(&mut robot, limits, PERIOD_S, 1.0, initial);
     let search = Search {
+        kind: SearchKind::Probe,
         params: &params,
         part,
     };

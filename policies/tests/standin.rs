@@ -8,8 +8,7 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use policies::collect::{CollectParams, ObservedStages};
 use policies::manifold::Pose6;
 use policies::part::{Part, PartKind, PartSpec};
-use policies::policy::direct::{DirectParams, DirectPolicy};
-use policies::policy::manifold::{ManifoldPolicy, ManifoldPolicyParams};
+use policies::pipeline::{self, CollectingParams, PipelinePolicy, WigglePushParams};
 use policies::policy::{Belief, Finish, Policy};
 use policies::pose::local_translation;
 use policies::primitives::{self, PushParams};
@@ -23,9 +22,34 @@ const PERIOD_S: f64 = 0.004;
 /// The spiral search: the point-like stand-in has no part geometry for the probe search
 /// to trace (tests/probe_search.rs runs that against the prism stand-in).
 fn spiral() -> SearchParams {
-    SearchParams {
+    SearchParams::default()
+}
+
+/// The spiral search as a strategy runs it.
+fn spiral_search<'a>(params: &'a SearchParams) -> Search<'a> {
+    Search {
         kind: SearchKind::Spiral,
-        ..SearchParams::default()
+        params,
+        part: gear(),
+    }
+}
+
+/// The built-in strategy `name` with the given settings.
+fn strategy<'a>(
+    name: &str,
+    search: &'a SearchParams,
+    wiggle_push: &'a WigglePushParams,
+    collecting: &'a CollectingParams,
+    projection: Option<&'a dyn Projection>,
+) -> PipelinePolicy<'a> {
+    PipelinePolicy {
+        pipeline: pipeline::builtin(name).unwrap(),
+        search,
+        part: gear(),
+        wiggle_push,
+        collecting,
+        projection,
+        true_hole: None,
     }
 }
 
@@ -150,10 +174,7 @@ fn the_search_finds_an_offset_hole_and_records_when() {
         let found = search::reach_partial_insertion(
             &mut s,
             &nominal(),
-            &Search {
-                params: &spiral(),
-                part: gear(),
-            },
+            &spiral_search(&spiral()),
         )
         .unwrap();
         assert!(found, "hole at ({x}, {y}) mm");
@@ -172,10 +193,7 @@ fn the_search_gives_up_on_a_hole_beyond_its_radius_within_its_budget() {
     let found = search::reach_partial_insertion(
         &mut s,
         &nominal(),
-        &Search {
-            params: &params,
-            part: gear(),
-        },
+        &spiral_search(&params),
     )
     .unwrap();
     assert!(!found);
@@ -206,15 +224,12 @@ fn the_push_stops_when_the_peg_stalls_on_the_floor() {
 fn the_direct_policy_inserts_an_offset_hole_and_jams_on_a_low_limit() {
     // On the spiral's path (its radius is 2 mm at angle 0): the search finds it.
     let hole = hole_at(2.0, 0.0);
-    let search = spiral();
-    let params = DirectParams::default();
-    let policy = DirectPolicy {
-        search: Search {
-            params: &search,
-            part: gear(),
-        },
-        params: &params,
-    };
+    let (search, wiggle, collecting) = (
+        spiral(),
+        WigglePushParams::default(),
+        CollectingParams::default(),
+    );
+    let policy = strategy("direct", &search, &wiggle, &collecting, None);
     let mut r = robot(hole.clone());
     let mut s = session(&mut r, limits(60.0, 60.0));
     let finish = policy
@@ -249,15 +264,12 @@ fn run_manifold(
     mut robot: StandInRobot,
     hole: &StandInHole,
 ) -> (Result<Finish, Stop>, Belief, Option<f64>, f64) {
-    let (search, params) = (spiral(), ManifoldPolicyParams::default());
-    let policy = ManifoldPolicy {
-        search: Search {
-            params: &search,
-            part: gear(),
-        },
-        params: &params,
-        projection: &Identity,
-    };
+    let (search, wiggle, params) = (
+        spiral(),
+        WigglePushParams::default(),
+        CollectingParams::default(),
+    );
+    let policy = strategy("manifold", &search, &wiggle, &params, Some(&Identity));
     let mut s = session(&mut robot, limits(60.0, 60.0));
     let mut belief = Belief::default();
     let finish = policy.run(&mut s, &nominal(), &mut belief);
@@ -299,15 +311,12 @@ fn a_manifold_policy_that_senses_nothing_says_so() {
 fn an_unstable_robot_ends_the_policy_with_its_error() {
     let mut r = robot(hole_at(0.0, 0.0));
     r.unstable_from_s = Some(0.2);
-    let search = spiral();
-    let params = DirectParams::default();
-    let policy = DirectPolicy {
-        search: Search {
-            params: &search,
-            part: gear(),
-        },
-        params: &params,
-    };
+    let (search, wiggle, collecting) = (
+        spiral(),
+        WigglePushParams::default(),
+        CollectingParams::default(),
+    );
+    let policy = strategy("direct", &search, &wiggle, &collecting, None);
     let mut s = session(&mut r, limits(60.0, 60.0));
     let stop = policy
         .run(&mut s, &nominal(), &mut Belief::default())
@@ -326,16 +335,13 @@ fn registering_stage_two_alone_keeps_only_the_deep_observations() {
     let observed_depths = |stages: ObservedStages| {
         let mut r = robot(hole.clone());
         r.contact_threshold_n = 0.1;
-        let (search, mut params) = (spiral(), ManifoldPolicyParams::default());
+        let (search, wiggle, mut params) = (
+            spiral(),
+            WigglePushParams::default(),
+            CollectingParams::default(),
+        );
         params.collect.observed_stages = stages;
-        let policy = ManifoldPolicy {
-            search: Search {
-                params: &search,
-                part: gear(),
-            },
-            params: &params,
-            projection: &Identity,
-        };
+        let policy = strategy("manifold", &search, &wiggle, &params, Some(&Identity));
         let mut s = session(&mut r, limits(60.0, 60.0));
         let mut belief = Belief::default();
         let finish = policy.run(&mut s, &nominal(), &mut belief);

@@ -1,6 +1,7 @@
 //! Reports from trial results: the record every trial writes, the tables a run prints,
 //! and the multi-run report (`harness report`) with its statistics and SVG charts.
 
+pub mod paper;
 pub mod record;
 pub mod render;
 pub mod report;

@@ -46,7 +46,12 @@ pub struct TrialRecord {
     #[serde(deserialize_with = "nullable::number")]
     pub clearance_mm: f64,
     pub backend: String,
+    /// The strategy's name (a built-in or one the scenario defines).
     pub policy: String,
+    /// The strategy's pipeline in one line: its search, estimate (with projection and
+    /// solver where it registers) and insertion, so no row is read as another's.
+    #[serde(default)]
+    pub pipeline: String,
     pub trial: u32,
     pub seed: u64,
     pub outcome: Outcome,
@@ -185,6 +190,8 @@ pub struct TrialIdentity {
     pub clearance_mm: f64,
     pub backend: String,
     pub policy: String,
+    /// [`TrialRecord::pipeline`].
+    pub pipeline: String,
     pub trial: u32,
     pub seed: u64,
     pub hole_error: [f64; 6],
@@ -200,6 +207,7 @@ impl TrialIdentity {
             clearance_mm: 0.3,
             backend: "mujoco".into(),
             policy: policy.into(),
+            pipeline: format!("{policy}'s pipeline"),
             trial,
             seed: u64::from(trial),
             hole_error: [0.0; 6],
@@ -218,6 +226,7 @@ impl TrialRecord {
             clearance_mm: identity.clearance_mm,
             backend: identity.backend,
             policy: identity.policy,
+            pipeline: identity.pipeline,
             trial: identity.trial,
             seed: identity.seed,
             outcome: Outcome::Error,

@@ -76,6 +76,7 @@ fn group_table(report: &Report) -> Vec<Vec<String>> {
             "clearance mm",
             "backend",
             "policy",
+            "pipeline",
             "trials",
             "success %",
             "95 % CI",
@@ -100,6 +101,7 @@ fn group_table(report: &Report) -> Vec<Vec<String>> {
             num(g.clearance_mm, 1),
             g.key.backend.clone(),
             g.key.policy.clone(),
+            g.pipeline.clone(),
             g.trials.to_string(),
             pct(g.success_rate),
             format!("{}–{}", pct(g.wilson_low), pct(g.wilson_high)),
@@ -203,7 +205,8 @@ pub fn csv(report: &Report) -> String {
     let mut out = String::from(
         "part,clearance_mm,backend,policy,trials,inserted,success_rate,wilson_low,wilson_high,\
          jammed,timeout,sim_fault,error,translation_mae_mm,rotation_mae_deg,max_penetration_mm,\
-         wall_time_per_trial_s,sim_time_per_trial_s,registration_mean_ms,registration_p95_ms\n",
+         wall_time_per_trial_s,sim_time_per_trial_s,registration_mean_ms,registration_p95_ms,\
+         pipeline\n",
     );
     for g in &report.groups {
         let count = |o: Outcome| g.outcomes.get(o.name()).copied().unwrap_or(0);
@@ -228,6 +231,7 @@ pub fn csv(report: &Report) -> String {
             g.sim_time_per_trial_s.to_string(),
             g.registration_mean_ms.to_string(),
             g.registration_p95_ms.to_string(),
+            csv_field(&g.pipeline),
         ];
         let _ = writeln!(out, "{}", fields.join(","));
     }

@@ -104,6 +104,8 @@ impl GroupKey {
 pub struct GroupRow {
     #[serde(flatten)]
     pub key: GroupKey,
+    /// The strategy's pipeline in one line (its records').
+    pub pipeline: String,
     pub clearance_mm: f64,
     pub trials: usize,
     pub inserted: usize,
@@ -231,6 +233,9 @@ fn group_row(key: GroupKey, trials: &[(&TrialRecord, Option<&TrialTiming>)]) -> 
     });
     GroupRow {
         observed_both_sides_tilt,
+        pipeline: trials
+            .first()
+            .map_or_else(String::new, |(r, _)| r.pipeline.clone()),
         clearance_mm: trials.first().map_or(f64::NAN, |(r, _)| r.clearance_mm),
         trials: n,
         inserted,

@@ -19,6 +19,8 @@ pub struct GroupSummary {
     pub false_detections: usize,
     /// Sim time of each search that reached a partial insertion, s.
     pub search_times_s: Vec<f64>,
+    /// The strategy's pipeline in one line (the group's first record's).
+    pub pipeline: String,
 }
 
 impl GroupSummary {
@@ -37,6 +39,9 @@ pub fn summarize(records: &[TrialRecord]) -> BTreeMap<(String, String, String), 
         let g = groups
             .entry((r.part.clone(), r.backend.clone(), r.policy.clone()))
             .or_default();
+        if g.trials == 0 {
+            g.pipeline.clone_from(&r.pipeline);
+        }
         g.trials += 1;
         *g.outcomes.entry(r.outcome).or_default() += 1;
         g.max_penetration_mm = g.max_penetration_mm.max(r.max_penetration_mm);
@@ -53,22 +58,32 @@ pub fn summarize(records: &[TrialRecord]) -> BTreeMap<(String, String, String), 
     groups
 }
 
-/// A plain-text table, aligned for a terminal.
+/// Width of the policy column: the longest strategy name, at least 8.
+fn policy_width(records: &[TrialRecord]) -> usize {
+    records
+        .iter()
+        .map(|r| r.policy.chars().count())
+        .fold(8, usize::max)
+}
+
+/// A plain-text table, aligned for a terminal; each row ends with its strategy's
+/// pipeline.
 pub fn table(records: &[TrialRecord]) -> String {
+    let w = policy_width(records);
     let mut out = String::new();
     let _ = write!(
         out,
-        "{:<10} {:<9} {:<8} {:>6} {:>8}",
+        "{:<10} {:<9} {:<w$} {:>6} {:>8}",
         "part", "backend", "policy", "trials", "success"
     );
     for o in Outcome::ALL {
         let _ = write!(out, " {:>9}", o.name());
     }
-    let _ = writeln!(out, " {:>10} {:>12}", "depth_mm", "max_pen_mm");
+    let _ = writeln!(out, " {:>10} {:>12}  pipeline", "depth_mm", "max_pen_mm");
     for ((part, backend, policy), g) in summarize(records) {
         let _ = write!(
             out,
-            "{part:<10} {backend:<9} {policy:<8} {:>6} {:>7.1}%",
+            "{part:<10} {backend:<9} {policy:<w$} {:>6} {:>7.1}%",
             g.trials,
             100.0 * g.success_rate()
         );
@@ -77,8 +92,8 @@ pub fn table(records: &[TrialRecord]) -> String {
         }
         let _ = writeln!(
             out,
-            " {:>10.2} {:>12.4}",
-            g.mean_depth_mm, g.max_penetration_mm
+            " {:>10.2} {:>12.4}  {}",
+            g.mean_depth_mm, g.max_penetration_mm, g.pipeline
         );
     }
     out
@@ -87,16 +102,17 @@ pub fn table(records: &[TrialRecord]) -> String {
 /// The search's own table: how often it reached a partial insertion, how often that was
 /// false by the truth, and how long it took when it did (sim s, median and p95).
 pub fn search_table(records: &[TrialRecord]) -> String {
+    let w = policy_width(records);
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "{:<10} {:<9} {:<8} {:>6} {:>8} {:>6} {:>13} {:>13}",
+        "{:<10} {:<9} {:<w$} {:>6} {:>8} {:>6} {:>13} {:>13}",
         "search", "backend", "policy", "trials", "partial", "false", "time_p50_s", "time_p95_s"
     );
     for ((part, backend, policy), g) in summarize(records) {
         let _ = writeln!(
             out,
-            "{part:<10} {backend:<9} {policy:<8} {:>6} {:>7.1}% {:>6} {:>13.2} {:>13.2}",
+            "{part:<10} {backend:<9} {policy:<w$} {:>6} {:>7.1}% {:>6} {:>13.2} {:>13.2}",
             g.trials,
             100.0 * g.partial_insertions as f64 / g.trials.max(1) as f64,
             g.false_detections,
@@ -132,7 +148,14 @@ mod tests {
         assert_eq!(g.trials, 4);
         assert!((g.success_rate() - 0.5).abs() < 1e-12);
         assert!((g.max_penetration_mm - 0.03).abs() < 1e-12);
-        assert!(table(&records).contains("50.0%"));
+        let row: Vec<String> = table(&records)
+            .lines()
+            .nth(1)
+            .map(|l| l.split_whitespace().map(str::to_owned).collect())
+            .unwrap_or_default();
+        assert_eq!(row[3..6], ["4", "50.0%", "2"]);
+        // The row ends with the strategy's pipeline.
+        assert_eq!(row[12..].join(" "), "direct's pipeline");
     }
 
     #[test]

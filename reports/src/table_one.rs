@@ -219,54 +219,67 @@ pub fn table(records: &[TrialRecord], registration_s: &BTreeMap<String, Vec<f64>
     if cols.is_empty() {
         return String::new();
     }
+    // The paper's column for each part we ran, after ours.
+    let mut parts: Vec<&str> = cols.keys().map(|(part, _)| part.as_str()).collect();
+    parts.dedup();
+    let papers: Vec<(&str, crate::paper::PaperColumn)> = parts
+        .iter()
+        .filter_map(|part| Some((*part, crate::paper::column(part)?)))
+        .collect();
     let mut out = String::new();
     let _ = write!(out, "{:<34}", "Table I");
     for (part, backend) in cols.keys() {
         let _ = write!(out, " {:>18}", format!("{part}/{backend}"));
     }
+    for (part, _) in &papers {
+        let _ = write!(out, " {:>18}", format!("{part}/paper"));
+    }
     out.push('\n');
-    let rows: [(&str, fn(&PartColumn) -> String); 14] = [
-        ("Clearance [mm]", |c| format!("{:.1}", c.clearance_mm)),
-        ("Paired trials", |c| c.paired_trials.to_string()),
-        ("Registered", |c| c.registered.to_string()),
+    let rows: [(&str, fn(&PartColumn) -> String, PaperCell); 14] = [
+        ("Clearance [mm]", |c| format!("{:.1}", c.clearance_mm), |p| Some(format!("{:.1}", p.clearance_mm))),
+        ("Paired trials", |c| c.paired_trials.to_string(), |p| Some(p.trials.to_string())),
+        ("Registered", |c| c.registered.to_string(), |_| None),
         ("Translation MAE (x, y) [mm]", |c| {
             format!("{:.3}", c.translation_mae_mm)
-        }),
+        }, |p| Some(format!("{:.3}", p.translation_mae_mm))),
         ("Translation std [mm]", |c| {
             format!("{:.3}", c.translation_std_mm)
-        }),
+        }, |p| Some(format!("{:.3}", p.translation_std_mm))),
         ("Rotation MAE [deg]", |c| {
             format!("{:.3}", c.rotation_mae_deg)
-        }),
+        }, |p| Some(format!("{:.3}", p.rotation_mae_deg))),
         ("Rotation std [deg]", |c| {
             format!("{:.3}", c.rotation_std_deg)
-        }),
+        }, |p| Some(format!("{:.3}", p.rotation_std_deg))),
         ("Observed both sides, tilt [%]", |c| {
             format!("{:.1}", 100.0 * c.both_sides_tilt)
-        }),
+        }, |_| None),
         ("Success, direct insertion [%]", |c| {
             format!("{:.1}", 100.0 * c.success_direct)
-        }),
+        }, |_| None),
         ("Success, manifold [%]", |c| {
             format!("{:.1}", 100.0 * c.success_manifold)
-        }),
+        }, |_| None),
         ("Partial insertions (search)", |c| {
             c.partial_insertions.to_string()
-        }),
+        }, |_| None),
         ("  lost in the collection", |c| {
             c.lost_in_collection.to_string()
-        }),
+        }, |_| None),
         ("  from there, direct [%]", |c| {
             format!("{:.1}", 100.0 * c.success_direct_partial)
-        }),
+        }, |p| Some(format!("{:.1}", p.success_direct_pct))),
         ("  from there, manifold [%]", |c| {
             format!("{:.1}", 100.0 * c.success_manifold_partial)
-        }),
+        }, |p| Some(format!("{:.1}", p.success_method_pct))),
     ];
-    for (name, cell) in rows {
+    for (name, cell, paper) in rows {
         let _ = write!(out, "{name:<34}");
         for c in cols.values() {
             let _ = write!(out, " {:>18}", cell(c));
+        }
+        for (_, p) in &papers {
+            let _ = write!(out, " {:>18}", paper(p).unwrap_or_else(|| "-".into()));
         }
         out.push('\n');
     }
@@ -294,6 +307,9 @@ pub fn table(records: &[TrialRecord], registration_s: &BTreeMap<String, Vec<f64>
             for c in cols.values() {
                 let _ = write!(out, " {:>18}", of(c).map_or_else(|| "-".into(), cell));
             }
+            for _ in &papers {
+                let _ = write!(out, " {:>18}", "-");
+            }
             out.push('\n');
         }
     }
@@ -307,9 +323,32 @@ pub fn table(records: &[TrialRecord], registration_s: &BTreeMap<String, Vec<f64>
             format!("{:.1} / {:.1}", 1e3 * mean, 1e3 * quantile(times, 0.95))
         );
     }
+    for _ in &papers {
+        let _ = write!(
+            out,
+            " {:>18}",
+            format!("{:.1} / -", crate::paper::REGISTRATION_MS)
+        );
+    }
     out.push('\n');
+    // What each compared row ran, so no one reads another pipeline as the paper's.
+    for policy in ["direct", "manifold", "measured", "oracle"] {
+        if let Some(r) = records.iter().find(|r| r.policy == policy) {
+            let _ = writeln!(out, "  {policy}: {}", r.pipeline);
+        }
+    }
+    if !papers.is_empty() {
+        let _ = writeln!(
+            out,
+            "  paper: a real iiwa; both success rates from a partial insertion (Table I of \
+             the paper, quoted)"
+        );
+    }
     out
 }
+
+/// A row's cell in the paper's column (`None`: the paper gives no such figure).
+type PaperCell = fn(&crate::paper::PaperColumn) -> Option<String>;
 
 #[cfg(test)]
 mod tests {
@@ -394,7 +433,56 @@ mod tests {
             .lines()
             .find(|l| l.trim_start().starts_with("lost in the collection"))
             .unwrap();
-        assert_eq!(row.split_whitespace().last(), Some("2"), "{text}");
+        // Our column, then the paper's, which has no such figure.
+        assert_eq!(cell(row, 0), "2", "{text}");
+        assert_eq!(cell(row, 1), "-", "{text}");
+    }
+
+    /// The `k`-th cell (0: the first run's column) of a row of the text table.
+    fn cell(line: &str, k: usize) -> String {
+        let from = (34 + 19 * k).min(line.len());
+        let to = (34 + 19 * (k + 1)).min(line.len());
+        line[from..to].trim().to_owned()
+    }
+
+    #[test]
+    fn the_papers_column_stands_beside_ours_and_the_rows_name_their_pipelines() {
+        let records = vec![
+            record(0, "direct", Outcome::Jammed, [5.0; 6], 0),
+            record(0, "manifold", Outcome::Inserted, [0.1; 6], 10),
+        ];
+        let text = table(&records, &BTreeMap::new());
+        let line = |name: &str| {
+            text.lines()
+                .find(|l| l.starts_with(name))
+                .unwrap_or_else(|| panic!("no {name} row:\n{text}"))
+                .to_owned()
+        };
+        assert_eq!(cell(&line("Table I"), 1), "gear/paper", "{text}");
+        assert_eq!(cell(&line("Paired trials"), 1), "60");
+        assert_eq!(cell(&line("Translation MAE (x, y) [mm]"), 1), "0.090");
+        assert_eq!(cell(&line("Rotation MAE [deg]"), 1), "0.360");
+        assert_eq!(cell(&line("  from there, direct [%]"), 1), "20.0");
+        assert_eq!(cell(&line("  from there, manifold [%]"), 1), "100.0");
+        assert_eq!(cell(&line("Success, manifold [%]"), 1), "-");
+        // Ours beside it.
+        assert_eq!(cell(&line("Rotation MAE [deg]"), 0), "0.100");
+        assert_eq!(cell(&line("  from there, manifold [%]"), 0), "100.0");
+        assert!(
+            text.lines().any(|l| l == "  direct: direct's pipeline")
+                && text.lines().any(|l| l == "  manifold: manifold's pipeline"),
+            "{text}"
+        );
+        // A part the paper did not run has no paper column.
+        let polygon: Vec<TrialRecord> = records
+            .iter()
+            .map(|r| TrialRecord {
+                part: "polygon".into(),
+                ..r.clone()
+            })
+            .collect();
+        let text = table(&polygon, &BTreeMap::new());
+        assert!(!text.contains("/paper"), "{text}");
     }
 
     #[test]
@@ -465,7 +553,7 @@ mod tests {
         let row = |name: &str| {
             text.lines()
                 .find(|l| l.starts_with(name))
-                .map(|l| l[name.len()..].trim().to_owned())
+                .map(|l| cell(l, 0))
                 .unwrap_or_else(|| panic!("no {name} row:\n{text}"))
         };
         assert_eq!(row("Success, measured [%]"), "0.0");

@@ -31,7 +31,7 @@ use crate::progress::OfflineBars;
 use harness::offline;
 use harness::python::{bootstrap, env::PyEnv};
 use harness::runner::{Task, TrialRunner, log_versions};
-use harness::scenario::{Backend, PolicyKind, Scenario};
+use harness::scenario::{Backend, Scenario};
 use harness::scene::scene_config;
 use policies::manifold::Pose6;
 use policies::pose::{PoseVec, offset_pose};
@@ -302,7 +302,7 @@ fn engine(
         cell: env,
         scenario: scenario.clone(),
         part: part.clone(),
-        projection: None,
+        projections: harness::runner::Projections::new(),
         scenario_text: String::new(),
         versions: log_versions(&[]),
         run_dir: tmp.to_owned(),
@@ -310,9 +310,9 @@ fn engine(
     let (mut wall, mut sim) = (0.0, 0.0);
     for trial in 0..trials {
         let done = runner
-            .run(Task {
+            .run(&Task {
                 trial,
-                policy: PolicyKind::Direct,
+                policy: "direct".into(),
             })
             .map_err(|e| Failure::Runtime(e.into()))?;
         wall += done.wall_time_s;

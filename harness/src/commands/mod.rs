@@ -78,24 +78,25 @@ pub fn load(
     Ok((scenario, part))
 }
 
-/// The manifold policy's projection when the scenario runs it (built, trained or taken
+/// The projections the scenario's strategies register with (built, trained or taken
 /// from the cache; progress and summaries on stderr, as stdout is for results).
 pub fn projection_if_needed(
     ctx: &Ctx,
     scenario: &harness::scenario::Scenario,
     part: &policies::part::Part,
-) -> Result<Option<Box<dyn policies::projection::Projection>>, Failure> {
-    let centre = scenario.manifold_policy.collect.stage2_centre;
-    if !scenario.policies.iter().any(|p| p.needs_projection(centre)) {
-        return Ok(None);
+) -> Result<harness::runner::Projections, Failure> {
+    let mut projections = harness::runner::Projections::new();
+    for kind in scenario.projections_needed() {
+        let projection = harness::offline::projection(
+            scenario,
+            kind,
+            part,
+            &ctx.cache_dir,
+            &mut crate::progress::OfflineBars::default(),
+            &mut std::io::stderr(),
+        )
+        .map_err(|e| Failure::Runtime(e.into()))?;
+        projections.insert(kind, projection);
     }
-    harness::offline::projection(
-        scenario,
-        part,
-        &ctx.cache_dir,
-        &mut crate::progress::OfflineBars::default(),
-        &mut std::io::stderr(),
-    )
-    .map(Some)
-    .map_err(|e| Failure::Runtime(e.into()))
+    Ok(projections)
 }

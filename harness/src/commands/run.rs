@@ -118,13 +118,13 @@ pub fn execute(
     });
     let todo: Vec<Task> = all
         .iter()
-        .copied()
-        .filter(|t| !finished.contains(&(t.trial, t.policy.name().to_owned())))
+        .filter(|t| !finished.contains(&(t.trial, t.policy.clone())))
+        .cloned()
         .collect();
     run_dir
         .plan(
             all.iter()
-                .map(|t| (t.trial, t.policy.name().to_owned()))
+                .map(|t| (t.trial, t.policy.clone()))
                 .collect(),
         )
         .map_err(Failure::Runtime)?;
@@ -145,7 +145,7 @@ pub fn execute(
     let mut finish = |task: Task, done: Finished| -> anyhow::Result<()> {
         let timing = TrialTiming {
             trial: task.trial,
-            policy: task.policy.name(),
+            policy: &task.policy,
             wall_time_s: done.wall_time_s,
             sim_time_s: done.record.sim_time_s,
             registration_time_s: done.registration_time_s,
@@ -160,7 +160,7 @@ pub fn execute(
         progress.set_message(format!(
             "trial {} {}: {}",
             task.trial,
-            task.policy.name(),
+            task.policy,
             done.record.outcome.name()
         ));
         progress.inc(1);
@@ -201,14 +201,14 @@ pub fn execute(
             cell: env,
             scenario: scenario.clone(),
             part,
-            projection,
+            projections: projection,
             scenario_text: effective.clone(),
             versions: log_versions(&versions),
             run_dir: run_path,
         };
-        for &task in &todo {
+        for task in todo {
             let done = runner
-                .run(task)
+                .run(&task)
                 .map_err(|e| Failure::Runtime(anyhow::anyhow!("trial log: {e}")))?;
             finish(task, done).map_err(Failure::Runtime)?;
         }
@@ -223,14 +223,14 @@ pub fn execute(
     }
     progress.finish_and_clear();
     let rank = |trial: u32, policy: &str| {
-        let position = scenario.policies.iter().position(|p| p.name() == policy);
+        let position = scenario.policies.iter().position(|p| p == policy);
         trial as usize * (scenario.policies.len() + 1) + position.unwrap_or(scenario.policies.len())
     };
     let finished_dir = run_dir.finish(&rank).map_err(Failure::Runtime)?;
     records.sort_by_key(|r| {
         (
             r.trial,
-            scenario.policies.iter().position(|p| p.name() == r.policy),
+            scenario.policies.iter().position(|p| *p == r.policy),
         )
     });
     if !placement.quiet {

@@ -11,7 +11,7 @@ use super::run::{Placement, execute};
 use super::{Ctx, Failure, load};
 use crate::cli::{RunArgs, SweepArgs};
 use harness::rundir::utc_stamp;
-use harness::scenario::{Backend, PolicyKind, Scenario};
+use harness::scenario::{Backend, Scenario};
 use harness::sweep::{self, Layout, MANIFEST, Manifest, Point};
 
 /// The base scenario, with the command line's overrides, in a sweep directory.
@@ -20,11 +20,11 @@ const BASE: &str = "base.yaml";
 /// Wall seconds one worker takes per trial of a policy, for the estimate before a sweep
 /// starts (this 2-core machine, default scenarios; docs/sweep.md). After each point the
 /// estimate comes from the sweep's own pace instead.
-fn seconds_per_trial(backend: Backend, policy: PolicyKind) -> f64 {
+fn seconds_per_trial(backend: Backend, policy: &str) -> f64 {
     match (backend, policy) {
-        (Backend::Mujoco, PolicyKind::Direct) => 3.0,
+        (Backend::Mujoco, "direct") => 3.0,
         (Backend::Mujoco, _) => 6.0,
-        (Backend::Pybullet, PolicyKind::Direct) => 20.0,
+        (Backend::Pybullet, "direct") => 20.0,
         (Backend::Pybullet, _) => 30.0,
     }
 }
@@ -49,7 +49,7 @@ pub fn run(ctx: &Ctx, args: &SweepArgs) -> Result<(), Failure> {
     let cost = |s: &Scenario| {
         s.policies
             .iter()
-            .map(|p| seconds_per_trial(s.backend, *p) * f64::from(s.trials))
+            .map(|p| seconds_per_trial(s.backend, p) * f64::from(s.trials))
             .sum::<f64>()
             / jobs.max(1) as f64
     };

@@ -23,7 +23,7 @@ pub fn run(ctx: &Ctx, args: &WorkerArgs) -> Result<(), Failure> {
         cell: env,
         scenario,
         part,
-        projection,
+        projections: projection,
         scenario_text,
         versions: log_versions(&versions),
         run_dir: args.run_dir.clone(),
@@ -44,7 +44,7 @@ pub fn run(ctx: &Ctx, args: &WorkerArgs) -> Result<(), Failure> {
     let mut stdout = std::io::stdout();
     for line in incoming {
         let answer: Result<Finished, String> = match serde_json::from_str::<Task>(&line) {
-            Ok(task) => runner.run(task).map_err(|e| format!("trial log: {e}")),
+            Ok(task) => runner.run(&task).map_err(|e| format!("trial log: {e}")),
             Err(e) => Err(format!("bad task line {line:?}: {e}")),
         };
         let json = serde_json::to_string(&answer).map_err(|e| Failure::Runtime(e.into()))?;

@@ -134,16 +134,16 @@ pub fn trained_mlp(
     Ok((kd, trained))
 }
 
-/// The manifold policy's projection as the scenario names it, built or taken from the
-/// cache.
+/// The projection `kind` with the scenario's settings, built or taken from the cache.
 pub fn projection(
     scenario: &Scenario,
+    kind: ProjectionKind,
     part: &Part,
     cache_dir: &Path,
     progress: &mut dyn Progress,
     summary: &mut dyn Write,
 ) -> Result<Box<dyn Projection>, OfflineError> {
-    Ok(match scenario.projection.kind {
+    Ok(match kind {
         ProjectionKind::Kdtree => {
             let built = built_manifold(scenario, part, cache_dir, progress, summary)?;
             Box::new(KdProjection::new(

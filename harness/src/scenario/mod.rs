@@ -4,6 +4,7 @@
 
 mod physics;
 mod ranges;
+mod strategy;
 mod validate;
 mod yaml_error;
 
@@ -11,8 +12,7 @@ use std::path::{Path, PathBuf};
 
 use policies::manifold::ManifoldSpec;
 use policies::part::PartSpec;
-use policies::policy::direct::DirectParams;
-use policies::policy::manifold::ManifoldPolicyParams;
+use policies::pipeline::{CollectingParams, Pipeline, WigglePushParams};
 use policies::projection::MetricScale;
 use policies::projection::mlp::MlpConfig;
 use policies::search::SearchParams;
@@ -22,6 +22,8 @@ pub use physics::{
     Cone, ControllerSpec, PhysicsSpec, PybulletSpec, RobotSpec, SensorSpec, Solver,
     pybullet_max_timestep_s, pybullet_peak_penetration_mm,
 };
+pub use policies::projection::ProjectionKind;
+pub use strategy::{StrategyError, StrategySpec};
 use yaml_error::parse_error;
 pub(crate) use yaml_error::unknown_key_message;
 
@@ -65,42 +67,6 @@ impl Backend {
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum PolicyKind {
-    /// The paper's direct-insertion baseline.
-    Direct,
-    /// The paper's method: observations registered to the contact manifold.
-    Manifold,
-    /// Control: the manifold policy's search and collection, then the peg's own measured
-    /// axis (no manifold).
-    Measured,
-    /// Control: the manifold policy's search and collection, then the true hole pose.
-    Oracle,
-}
-
-impl PolicyKind {
-    /// Whether it needs the manifold's projection, given the scenario's collection.
-    pub fn needs_projection(self, stage2_centre: policies::collect::Stage2Centre) -> bool {
-        match self {
-            Self::Direct => false,
-            Self::Manifold => true,
-            Self::Measured | Self::Oracle => {
-                stage2_centre == policies::collect::Stage2Centre::Registered
-            }
-        }
-    }
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Direct => "direct",
-            Self::Manifold => "manifold",
-            Self::Measured => "measured",
-            Self::Oracle => "oracle",
-        }
-    }
-}
-
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
@@ -120,17 +86,22 @@ pub struct Scenario {
     pub hole: HoleSpec,
     #[serde(default)]
     pub success: SuccessSpec,
+    /// The strategies each trial runs, paired on its draw: built-in names or keys of
+    /// `strategies`.
     #[serde(default = "default_policies")]
-    pub policies: Vec<PolicyKind>,
-    /// The search for a partial insertion, shared by every policy.
+    pub policies: Vec<String>,
+    /// Named pipelines (search, estimate, insertion), and changes to the built-in ones.
+    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub strategies: std::collections::BTreeMap<String, StrategySpec>,
+    /// The search for a partial insertion: settings of both kinds, for every strategy.
     #[serde(default)]
     pub search: SearchParams,
-    /// The direct baseline, after the search.
+    /// The wiggle-and-push insertion (the paper's baseline's), after the search.
     #[serde(default)]
-    pub direct: DirectParams,
-    /// The manifold policy, after the search.
+    pub direct: WigglePushParams,
+    /// The collection, Algorithm 1 and the align-and-push insertion.
     #[serde(default)]
-    pub manifold_policy: ManifoldPolicyParams,
+    pub manifold_policy: CollectingParams,
     #[serde(default)]
     pub manifold: ManifoldSpec,
     #[serde(default)]
@@ -162,27 +133,15 @@ fn default_backend() -> Backend {
 fn default_out() -> PathBuf {
     PathBuf::from("runs")
 }
-fn default_policies() -> Vec<PolicyKind> {
-    vec![PolicyKind::Direct]
+fn default_policies() -> Vec<String> {
+    vec!["direct".into()]
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum ProjectionKind {
-    /// Nearest sample of the manifold (kiddo kd-tree).
-    Kdtree,
-    /// The paper's learned projection, trained on kd-tree targets.
-    Mlp,
-    /// Onto the contact boundary itself, from the part's geometry (no manifold samples);
-    /// use with `registration.solver: point_to_plane`.
-    Exact,
-}
-
-/// The projection onto the manifold used online.
+/// How the sampled projections are built and measured (which one a strategy uses is
+/// its own choice: `strategies.NAME.projection`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ProjectionSpec {
-    pub kind: ProjectionKind,
     /// Per-dimension metric weights on [x, y, z, alpha, beta, gamma] (1 mm = 1 deg).
     pub scale: MetricScale,
     pub mlp: MlpConfig,
@@ -191,7 +150,6 @@ pub struct ProjectionSpec {
 impl Default for ProjectionSpec {
     fn default() -> Self {
         Self {
-            kind: ProjectionKind::Exact,
             scale: MetricScale::default(),
             mlp: MlpConfig::default(),
         }
@@ -288,6 +246,45 @@ impl Default for LogSpec {
 }
 
 impl Scenario {
+    /// The pipeline of the strategy called `name` (a built-in, or defined under
+    /// `strategies`).
+    pub fn pipeline(&self, name: &str) -> Result<Pipeline, StrategyError> {
+        StrategySpec::resolve(name, self.strategies.get(name))
+    }
+
+    /// The pipelines of `policies`, in order, with their names. Validation has resolved
+    /// every one, so an error here is a scenario changed after loading without
+    /// re-validating.
+    pub fn pipelines(&self) -> Result<Vec<(String, Pipeline)>, StrategyError> {
+        self.policies
+            .iter()
+            .map(|name| Ok((name.clone(), self.pipeline(name)?)))
+            .collect()
+    }
+
+    /// The one-line description of the strategy `name`'s pipeline, for records and tables.
+    pub fn describe(&self, name: &str) -> String {
+        match self.pipeline(name) {
+            Ok(p) => p.describe(self.manifold_policy.collect.stage2_centre),
+            Err(e) => e.to_string(),
+        }
+    }
+
+    /// The projections the strategies of `policies` register with, each once.
+    pub fn projections_needed(&self) -> Vec<ProjectionKind> {
+        let centre = self.manifold_policy.collect.stage2_centre;
+        let mut kinds: Vec<ProjectionKind> = self
+            .pipelines()
+            .unwrap_or_default()
+            .iter()
+            .filter(|(_, p)| p.needs_projection(centre))
+            .map(|(_, p)| p.projection)
+            .collect();
+        kinds.sort();
+        kinds.dedup();
+        kinds
+    }
+
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
         let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read {
             path: path.to_owned(),

@@ -82,20 +82,7 @@ impl Scenario {
         let defaults = self.defaults().map(|d| ranges::setting_fields(&d));
         check_ranges(&ranges::setting_fields(self), defaults.as_deref(), &invalid)?;
         self.check_name(&invalid)?;
-        let mut seen = Vec::new();
-        for policy in &self.policies {
-            if seen.contains(policy) {
-                return Err(invalid(
-                    "policies",
-                    format!(
-                        "`{}` is named twice; each policy runs once per trial (paired on the \
-                         same draws), list it once",
-                        policy.name()
-                    ),
-                ));
-            }
-            seen.push(*policy);
-        }
+        self.check_strategies(&invalid)?;
         self.check_consistency(&invalid)?;
         if self.control.period_s < self.physics.timestep_s {
             return Err(invalid(
@@ -176,14 +163,14 @@ impl Scenario {
                 ));
             }
         }
-        let centre = self.manifold_policy.collect.stage2_centre;
-        if self.policies.iter().any(|p| p.needs_projection(centre)) {
+        let needed = self.projections_needed();
+        if !needed.is_empty() {
             // The deepest observations: the partial insertion plus stage 1's descent.
             let deepest =
                 self.search.engage_depth_mm + self.manifold_policy.collect.target_depth_mm;
             let region = self.manifold.region.max_depth_mm;
             // Only a sampled manifold has an edge; the exact projection has none.
-            let sampled = self.projection.kind != super::ProjectionKind::Exact;
+            let sampled = needed.iter().any(|kind| kind.sampled());
             if sampled && deepest > region {
                 return Err(invalid(
                     "manifold_policy.collect.target_depth_mm",
@@ -213,6 +200,46 @@ impl Scenario {
                 "policies",
                 "name at least one policy: [direct]".into(),
             ));
+        }
+        Ok(())
+    }
+
+    /// Every name in `policies` runs once and resolves to a pipeline; every name under
+    /// `strategies` can name a run's log file.
+    fn check_strategies(&self, invalid: &Invalid<'_>) -> Result<(), ScenarioError> {
+        for name in self.strategies.keys() {
+            let valid = !name.is_empty()
+                && name.len() <= 40
+                && name
+                    .chars()
+                    .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_' || c == '-');
+            if !valid {
+                return Err(invalid(
+                    &format!("strategies.{name}"),
+                    "a strategy's name is 1-40 of a-z, 0-9, `_` and `-` (it names records, \
+                     table rows and log files)"
+                        .into(),
+                ));
+            }
+            if let Err(e) = self.pipeline(name) {
+                return Err(invalid(&format!("strategies.{name}"), e.to_string()));
+            }
+        }
+        let mut seen: Vec<&str> = Vec::new();
+        for name in &self.policies {
+            if seen.contains(&name.as_str()) {
+                return Err(invalid(
+                    "policies",
+                    format!(
+                        "`{name}` is named twice; each strategy runs once per trial (paired \
+                         on the same draws), list it once"
+                    ),
+                ));
+            }
+            seen.push(name);
+            if let Err(e) = self.pipeline(name) {
+                return Err(invalid("policies", e.to_string()));
+            }
         }
         Ok(())
     }
@@ -359,7 +386,8 @@ mod tests {
         parse(&ok).unwrap();
         let deep = format!(
             "{base}manifold_policy: {{collect: {{target_depth_mm: 12}}}}\n\
-             manifold: {{region: {{max_depth_mm: 8}}}}\nprojection: {{kind: kdtree}}\n"
+             manifold: {{region: {{max_depth_mm: 8}}}}\n\
+             strategies: {{manifold: {{projection: kdtree}}}}\n"
         );
         let err = parse(&deep).unwrap_err().to_string();
         assert!(
@@ -371,6 +399,6 @@ mod tests {
         // The direct policy alone does not collect, and the exact projection has no
         // sampled region: no constraint.
         parse(&deep.replace("[manifold]", "[direct]")).unwrap();
-        parse(&deep.replace("{kind: kdtree}", "{kind: exact}")).unwrap();
+        parse(&deep.replace("{projection: kdtree}", "{projection: exact}")).unwrap();
     }
 }

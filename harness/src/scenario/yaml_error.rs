@@ -73,7 +73,26 @@ fn first_line(text: &str) -> String {
 
 /// Keys that moved to another section: (old key, a key of the section it was in, where it
 /// is now). An older scenario file is told where each went instead of offered a near miss.
-const MOVED_KEYS: [(&str, &str, &str); 4] = [
+const MOVED_KEYS: [(&str, &str, &str); 7] = [
+    (
+        "kind",
+        "pitch_mm",
+        "each strategy's own search now: `strategies: {NAME: {search: probe}}` (the \
+         built-in `direct`, `manifold`, `measured` and `oracle` search with the spiral, \
+         `probe` with the probe; docs/strategies.md)",
+    ),
+    (
+        "kind",
+        "scale",
+        "each strategy's own projection now: `strategies: {NAME: {projection: exact}}` \
+         (the built-in `manifold` uses the paper's mlp; docs/strategies.md)",
+    ),
+    (
+        "solver",
+        "composition",
+        "each strategy's own solver now: `strategies: {NAME: {solver: point_to_plane}}` \
+         (the built-in `manifold` uses the paper's mean; docs/strategies.md)",
+    ),
     (
         "search",
         "wiggle",
@@ -112,7 +131,7 @@ pub(crate) fn unknown_key_message(what: &str, found: &str, expected: &[&str]) ->
 }
 
 /// Levenshtein distance, for suggesting the key a typo meant.
-fn edit_distance(a: &str, b: &str) -> usize {
+pub(crate) fn edit_distance(a: &str, b: &str) -> usize {
     let b: Vec<char> = b.chars().collect();
     let mut row: Vec<usize> = (0..=b.len()).collect();
     for (i, ca) in a.chars().enumerate() {

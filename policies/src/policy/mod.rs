@@ -6,26 +6,9 @@
 //! what it observed and estimated, and says how it ended ([`Finish`]) when no limit
 //! stopped it. A policy never sees the true hole; the trial judges the outcome.
 //!
-//! Policies share their building blocks, never each other: the search for a partial
-//! insertion ([`crate::search`]), observation collection ([`crate::collect`]) and the
-//! motion primitives ([`crate::primitives`]). One file per policy:
-//! - [`direct::DirectPolicy`]: the paper's baseline, no state estimation.
-//! - [`manifold::ManifoldPolicy`]: the paper's method, observations registered to the
-//!   contact manifold.
-//! - [`measured::MeasuredPolicy`]: a control, the same search and collection, then the
-//!   axis the walls have held the peg at (no manifold): what registration adds over it.
-//! - [`oracle::OraclePolicy`]: a control, the same search and collection, then the true
-//!   hole pose: the ceiling any estimator can reach with this insertion. The only policy
-//!   given the truth, by construction.
-//!
-//! Adding a policy: a new file here implementing [`Policy`], a variant of the harness's
-//! `scenario::PolicyKind` (which names it in scenario files and on the command line), and
-//! its arm in `harness::trial::policy_for`.
-
-pub mod direct;
-pub mod manifold;
-pub mod measured;
-pub mod oracle;
+//! The harness's strategies are all one implementation, [`crate::pipeline::PipelinePolicy`]:
+//! a search, an estimate and an insertion, each chosen by name. A new search or estimator
+//! is a module behind the pipeline's stages, not a new policy.
 
 use nalgebra::Isometry3;
 

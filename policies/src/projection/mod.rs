@@ -38,6 +38,36 @@ impl From<candle_core::Error> for ProjectionError {
     }
 }
 
+/// Which projection a strategy registers with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ProjectionKind {
+    /// Nearest sample of the manifold (kiddo kd-tree).
+    Kdtree,
+    /// The paper's learned projection, trained on kd-tree targets.
+    Mlp,
+    /// Onto the contact boundary itself, from the part's geometry (no manifold samples);
+    /// use with the point-to-plane solver.
+    Exact,
+}
+
+impl ProjectionKind {
+    pub const ALL: [ProjectionKind; 3] = [Self::Kdtree, Self::Mlp, Self::Exact];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Kdtree => "kdtree",
+            Self::Mlp => "mlp",
+            Self::Exact => "exact",
+        }
+    }
+
+    /// Whether it projects onto sampled poses (and so has the sampled region's edge).
+    pub fn sampled(self) -> bool {
+        self != Self::Exact
+    }
+}
+
 /// Per-dimension weights of the pose metric: a distance is `|scale * (a - b)|`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct MetricScale(pub [f64; 6]);

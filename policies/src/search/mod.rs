@@ -21,12 +21,11 @@ use crate::pose::local_translation;
 use crate::primitives::{self, measured_rel};
 use crate::session::{Session, Stop};
 
-/// Scenario section `search`: the approach and the spiral, one set for every policy.
+/// Scenario section `search`: the approach, the spiral and the probe, one set for every
+/// strategy (each strategy picks its [`SearchKind`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SearchParams {
-    /// Which search runs: the probe search ([`probe`]) or the spiral alone.
-    pub kind: SearchKind,
     /// Height of the tip above the estimated mouth at the start of a trial.
     pub approach_height_mm: f64,
     pub approach_speed_mm_s: f64,
@@ -64,9 +63,20 @@ pub enum SearchKind {
     Spiral,
 }
 
-/// A search as a policy runs it: its settings and the part it looks for.
+impl SearchKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Probe => "probe",
+            Self::Spiral => "spiral",
+        }
+    }
+}
+
+/// A search as a policy runs it: which one (the strategy's choice), its settings and the
+/// part it looks for.
 #[derive(Debug, Clone, Copy)]
 pub struct Search<'a> {
+    pub kind: SearchKind,
     pub params: &'a SearchParams,
     pub part: &'a Part,
 }
@@ -74,7 +84,6 @@ pub struct Search<'a> {
 impl Default for SearchParams {
     fn default() -> Self {
         Self {
-            kind: SearchKind::Probe,
             approach_height_mm: 5.0,
             approach_speed_mm_s: 10.0,
             stiffness: [1000.0, 1000.0, 1000.0, 30.0, 30.0, 30.0],
@@ -125,7 +134,7 @@ pub fn reach_partial_insertion(
     let started = session.time_s();
     let params = search.params;
     let mut probe_report = None;
-    let reached = match params.kind {
+    let reached = match search.kind {
         SearchKind::Spiral => spiral_from_above(session, hole_estimate, params)?,
         SearchKind::Probe => {
             let mut report = probe::ProbeReport::default();

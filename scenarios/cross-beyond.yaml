@@ -1,0 +1,37 @@
+# The cross beyond the paper: the paper's pair (direct, manifold) beside this project's
+# own strategies and the controls, all paired on the same draws. `probe` fits the hole
+# from the part's geometry with its probe search; `manifold-exact` registers to the exact
+# contact boundary (no samples) with point-to-plane from the same blind search;
+# `measured` and `oracle` bound what an estimate adds (docs/strategies.md).
+# Everything else is scenarios/cross.yaml's.
+name: cross-beyond
+seed: 1
+trials: 30
+backend: mujoco
+part:
+  kind: cross
+  clearance_mm: 0.1
+  depth_mm: 15
+hole:
+  position_m: [0.55, 0.0, 0.10]
+  error_xy_mm: 5.0
+  error_rotation_deg: 5.0
+success:
+  depth_tolerance_mm: 0.5
+  time_limit_s: 120
+  jam_force_n: 60
+policies: [direct, manifold, probe, manifold-exact, measured, oracle]
+strategies:
+  manifold-exact:
+    search: spiral
+    estimate: manifold
+    projection: exact
+    solver: point_to_plane
+    insert: align_push
+# The MLP's training: the cross's 0.1 mm clearance wants training inputs
+# nearer the manifold than the default +-0.5 mm, and twice the epochs to fit them
+# (seed 2, 30 draws: translation MAE 0.108 -> 0.020 mm; docs/results.md).
+projection:
+  mlp:
+    offset_mm: 0.25
+    epochs: 30

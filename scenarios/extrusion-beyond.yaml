@@ -1,0 +1,36 @@
+# The extrusion beyond the paper: the paper's pair (direct, manifold) beside this project's
+# own strategies and the controls, all paired on the same draws. `probe` fits the hole
+# from the part's geometry with its probe search; `manifold-exact` registers to the exact
+# contact boundary (no samples) with point-to-plane from the same blind search;
+# `measured` and `oracle` bound what an estimate adds (docs/strategies.md).
+# Everything else is scenarios/extrusion.yaml's.
+name: extrusion-beyond
+seed: 1
+trials: 30
+backend: mujoco
+part:
+  kind: extrusion
+  clearance_mm: 1.0
+  depth_mm: 15
+hole:
+  position_m: [0.55, 0.0, 0.10]
+  error_xy_mm: 5.0
+  error_rotation_deg: 5.0
+success:
+  depth_tolerance_mm: 0.5
+  time_limit_s: 120
+  jam_force_n: 60
+policies: [direct, manifold, probe, manifold-exact, measured, oracle]
+strategies:
+  manifold-exact:
+    search: spiral
+    estimate: manifold
+    projection: exact
+    solver: point_to_plane
+    insert: align_push
+manifold_policy:
+  collect:
+    # Stage 2 swings 10 deg, not 7: 10 mm deep the 1.0 mm clearance leaves about +-6 deg
+    # of tilt, and 7 deg reached both walls in only 56 % of the registered trials (seed 2:
+    # 0.29 deg rotation MAE; 10 deg: 100 %, 0.01 deg). docs/results.md.
+    rotation_amplitude_deg: [3.0, 10.0]
