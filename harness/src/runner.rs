@@ -42,13 +42,10 @@ pub fn tasks(scenario: &Scenario, keep: impl Fn(u32) -> bool) -> Vec<Task> {
     (0..scenario.trials)
         .filter(|&t| keep(t))
         .flat_map(|trial| {
-            scenario
-                .policies
-                .iter()
-                .map(move |policy| Task {
-                    trial,
-                    policy: policy.clone(),
-                })
+            scenario.policies.iter().map(move |policy| Task {
+                trial,
+                policy: policy.clone(),
+            })
         })
         .collect()
 }
@@ -72,7 +69,6 @@ impl<C: TrialCell> TrialRunner<C> {
             .join("mcap")
             .join(format!("trial{:04}-{}.mcap", task.trial, task.policy))
     }
-
 
     /// Runs the task; a log that cannot be written is the only error (the trial's own
     /// failures are outcomes in its record).

@@ -85,12 +85,9 @@ pub fn merge(run_dir: &Path, tasks: &[Task], logs: bool) -> anyhow::Result<Vec<(
     let mut merged = Vec::with_capacity(tasks.len());
     for task in tasks {
         let key = (task.trial, task.policy.clone());
-        let record = records.remove(&key).with_context(|| {
-            format!(
-                "no shard returned trial {} {}",
-                task.trial, task.policy
-            )
-        })?;
+        let record = records
+            .remove(&key)
+            .with_context(|| format!("no shard returned trial {} {}", task.trial, task.policy))?;
         let timing = timings.remove(&key).with_context(|| {
             format!(
                 "a shard returned trial {} {} without its timing.jsonl line",

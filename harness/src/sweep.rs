@@ -257,8 +257,16 @@ fn set(tree: &mut Value, key: &str, value: Value) -> Result<(), String> {
         } else {
             format!("`{}`", walked.join("."))
         };
+        // `strategies` is a map of names the scenario may not have yet: a swept
+        // `strategies.NAME.STAGE` creates its entry (the scenario's own check then
+        // refuses a stage or a choice that does not exist).
+        let in_strategies = walked.is_empty() && segment == "strategies"
+            || walked.first().is_some_and(|first| *first == "strategies");
         node = match node {
             Value::Object(map) => {
+                if in_strategies && !map.contains_key(segment) {
+                    map.insert(segment.to_owned(), Value::Object(Default::default()));
+                }
                 if !map.contains_key(segment) {
                     let known: Vec<&str> = map.keys().map(String::as_str).collect();
                     return Err(unknown_key_message(
@@ -404,6 +412,42 @@ mod tests {
         assert_eq!(labels, ["as given", "a=1", "a=2", "a=3", "b=p", "b=q"]);
         assert!(check_distinct(&axes).is_ok());
         assert!(check_distinct(&[axes[0].clone(), axes[0].clone()]).is_err());
+    }
+
+    #[test]
+    fn a_strategys_stage_can_be_swept_before_the_scenario_names_it() {
+        let scenario = base();
+        let point = apply(
+            &scenario,
+            &[(
+                "strategies.manifold.projection".into(),
+                serde_json::json!("kdtree"),
+            )],
+            Path::new("t.yaml"),
+        )
+        .unwrap();
+        assert_eq!(
+            point.pipeline("manifold").unwrap().projection,
+            policies::projection::ProjectionKind::Kdtree
+        );
+        // A stage or a choice that does not exist is still refused, by name.
+        for (key, value, needle) in [
+            (
+                "strategies.manifold.projectoin",
+                "kdtree",
+                "unknown field `projectoin`",
+            ),
+            ("strategies.manifold.projection", "octree", "octree"),
+        ] {
+            let err = apply(
+                &scenario,
+                &[(key.into(), serde_json::json!(value))],
+                Path::new("t.yaml"),
+            )
+            .unwrap_err()
+            .to_string();
+            assert!(err.contains(needle), "{key}={value}: {err}");
+        }
     }
 
     #[test]

@@ -456,13 +456,7 @@ mod tests {
         let mut cell = StandInCell::new(15.0);
         // The stand-in's walls push back with the commanded lateral stiffness only.
         cell.robot.contact_threshold_n = 0.1;
-        let r = outcome_with(
-            "manifold",
-            &mut cell,
-            "",
-            hole_error,
-            Some(&Identity),
-        );
+        let r = outcome_with("manifold", &mut cell, "", hole_error, Some(&Identity));
         assert!(r.estimated && r.registration_iterations > 0, "{r:?}");
         let from_truth = r.registration_from_truth_error.unwrap_or([f64::NAN; 6]);
         assert!(from_truth.iter().all(|e| e.abs() < 1e-9), "{from_truth:?}");
@@ -472,12 +466,7 @@ mod tests {
             r.estimate_error
         );
         // A policy that registers nothing has nothing to diagnose.
-        let r = outcome_of(
-            "measured",
-            &mut StandInCell::new(15.0),
-            "",
-            hole_error,
-        );
+        let r = outcome_of("measured", &mut StandInCell::new(15.0), "", hole_error);
         assert!(
             r.estimated && r.registration_from_truth_error.is_none(),
             "{r:?}"
@@ -488,12 +477,7 @@ mod tests {
     fn the_controls_insert_along_the_measured_axis_and_the_true_one() {
         let hole_error = [2.0, 0.0, 0.0, 0.0, 0.0, 0.0];
         // The oracle inserts along the truth: its estimate has no error at all.
-        let r = outcome_of(
-            "oracle",
-            &mut StandInCell::new(15.0),
-            "",
-            hole_error,
-        );
+        let r = outcome_of("oracle", &mut StandInCell::new(15.0), "", hole_error);
         assert_eq!(r.outcome, Outcome::Inserted, "{}", r.reason);
         assert!(r.estimated && r.registration_iterations == 0);
         assert!(
@@ -505,12 +489,7 @@ mod tests {
         // of the true axis (it leaves orientation free, so the mean tilt, a degree or two,
         // moves the estimate's mouth point by about depth x tilt more), against the
         // nominal's 2 mm; the push along it goes in.
-        let r = outcome_of(
-            "measured",
-            &mut StandInCell::new(15.0),
-            "",
-            hole_error,
-        );
+        let r = outcome_of("measured", &mut StandInCell::new(15.0), "", hole_error);
         assert_eq!(r.outcome, Outcome::Inserted, "{}", r.reason);
         assert!(r.estimated && r.partial_insertion);
         let across = r.estimate_error[0].hypot(r.estimate_error[1]);
@@ -525,12 +504,7 @@ mod tests {
     fn a_control_that_centres_on_a_registration_needs_the_projection() {
         let extra = "manifold_policy: {collect: {stage2_centre: registered}}\n";
         let on_spiral = [2.0, 0.0, 0.0, 0.0, 0.0, 0.0];
-        let r = outcome_of(
-            "oracle",
-            &mut StandInCell::new(15.0),
-            extra,
-            on_spiral,
-        );
+        let r = outcome_of("oracle", &mut StandInCell::new(15.0), extra, on_spiral);
         assert_eq!(r.outcome, Outcome::Error);
         assert!(
             r.reason
@@ -543,12 +517,7 @@ mod tests {
     #[test]
     fn the_collection_records_how_shallow_the_tip_got_after_the_partial_insertion() {
         let hole_error = [2.0, 0.0, 0.0, 0.0, 0.0, 0.0];
-        let r = outcome_of(
-            "measured",
-            &mut StandInCell::new(15.0),
-            "",
-            hole_error,
-        );
+        let r = outcome_of("measured", &mut StandInCell::new(15.0), "", hole_error);
         assert!(r.partial_insertion, "{r:?}");
         let shallowest = r.collection_min_depth_mm.unwrap_or(f64::NAN);
         let engaged = r.engaged_depth_mm.unwrap_or(f64::NAN);

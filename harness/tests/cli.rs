@@ -1122,7 +1122,10 @@ fn shards_split_a_run_and_the_report_merges_them() {
     assert_eq!(report["groups"][0]["inserted"], inserted);
     assert!(report_dir.join("report.html").is_file() && report_dir.join("success.svg").is_file());
     assert!(
-        text(&o.stdout).contains("| gear | 0.3 | mujoco | direct | 4 |"),
+        text(&o.stdout).contains(
+            "| gear | 0.3 | mujoco | direct | search spiral · estimate none · insert \
+             wiggle_push | 4 |"
+        ),
         "{}",
         text(&o.stdout)
     );
@@ -1511,12 +1514,14 @@ fn a_sweep_runs_every_point_resumes_a_missing_one_and_reports_them_side_by_side(
         "scenarios/smoke.yaml",
         "--set",
         // A setting that leaves the draw's search alone (0.2 N m of joint friction
-        // already stops the probe search on this draw: docs/physics.md).
+        // already stops the probe search on this draw: docs/physics.md). The probe
+        // strategy: the blind spiral misses this draw's hole, and the plot below needs a
+        // partial insertion.
         "success.jam_force_n=60,70.5",
         "--trials",
         "1",
         "--policies",
-        "direct",
+        "probe",
         "--out",
         out,
         "-j",
@@ -1545,11 +1550,11 @@ fn a_sweep_runs_every_point_resumes_a_missing_one_and_reports_them_side_by_side(
     assert_eq!(text(&p00).lines().count(), 1);
     let stdout = text(&o.stdout);
     assert!(
-        stdout.contains("| success.jam_force_n=60 | direct |"),
+        stdout.contains("| success.jam_force_n=60 | probe |"),
         "{stdout}"
     );
     assert!(
-        stdout.contains("| success.jam_force_n=70.5 | direct |"),
+        stdout.contains("| success.jam_force_n=70.5 | probe |"),
         "{stdout}"
     );
 

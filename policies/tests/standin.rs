@@ -171,12 +171,8 @@ fn the_search_finds_an_offset_hole_and_records_when() {
         let hole = hole_at(x, y);
         let mut r = robot(hole.clone());
         let mut s = session(&mut r, limits(60.0, 60.0));
-        let found = search::reach_partial_insertion(
-            &mut s,
-            &nominal(),
-            &spiral_search(&spiral()),
-        )
-        .unwrap();
+        let found =
+            search::reach_partial_insertion(&mut s, &nominal(), &spiral_search(&spiral())).unwrap();
         assert!(found, "hole at ({x}, {y}) mm");
         let at = s.partial_insertion_at_s.unwrap();
         assert_eq!(at, s.time_s());
@@ -190,12 +186,8 @@ fn the_search_gives_up_on_a_hole_beyond_its_radius_within_its_budget() {
     let mut r = robot(hole.clone());
     let mut s = session(&mut r, limits(60.0, 120.0));
     let params = spiral();
-    let found = search::reach_partial_insertion(
-        &mut s,
-        &nominal(),
-        &spiral_search(&params),
-    )
-    .unwrap();
+    let found =
+        search::reach_partial_insertion(&mut s, &nominal(), &spiral_search(&params)).unwrap();
     assert!(!found);
     assert_eq!(s.partial_insertion_at_s, None);
     // Descent (about 0.5 s) plus the spiral's budget.

@@ -236,42 +236,72 @@ pub fn table(records: &[TrialRecord], registration_s: &BTreeMap<String, Vec<f64>
     }
     out.push('\n');
     let rows: [(&str, fn(&PartColumn) -> String, PaperCell); 14] = [
-        ("Clearance [mm]", |c| format!("{:.1}", c.clearance_mm), |p| Some(format!("{:.1}", p.clearance_mm))),
-        ("Paired trials", |c| c.paired_trials.to_string(), |p| Some(p.trials.to_string())),
+        (
+            "Clearance [mm]",
+            |c| format!("{:.1}", c.clearance_mm),
+            |p| Some(format!("{:.1}", p.clearance_mm)),
+        ),
+        (
+            "Paired trials",
+            |c| c.paired_trials.to_string(),
+            |p| Some(p.trials.to_string()),
+        ),
         ("Registered", |c| c.registered.to_string(), |_| None),
-        ("Translation MAE (x, y) [mm]", |c| {
-            format!("{:.3}", c.translation_mae_mm)
-        }, |p| Some(format!("{:.3}", p.translation_mae_mm))),
-        ("Translation std [mm]", |c| {
-            format!("{:.3}", c.translation_std_mm)
-        }, |p| Some(format!("{:.3}", p.translation_std_mm))),
-        ("Rotation MAE [deg]", |c| {
-            format!("{:.3}", c.rotation_mae_deg)
-        }, |p| Some(format!("{:.3}", p.rotation_mae_deg))),
-        ("Rotation std [deg]", |c| {
-            format!("{:.3}", c.rotation_std_deg)
-        }, |p| Some(format!("{:.3}", p.rotation_std_deg))),
-        ("Observed both sides, tilt [%]", |c| {
-            format!("{:.1}", 100.0 * c.both_sides_tilt)
-        }, |_| None),
-        ("Success, direct insertion [%]", |c| {
-            format!("{:.1}", 100.0 * c.success_direct)
-        }, |_| None),
-        ("Success, manifold [%]", |c| {
-            format!("{:.1}", 100.0 * c.success_manifold)
-        }, |_| None),
-        ("Partial insertions (search)", |c| {
-            c.partial_insertions.to_string()
-        }, |_| None),
-        ("  lost in the collection", |c| {
-            c.lost_in_collection.to_string()
-        }, |_| None),
-        ("  from there, direct [%]", |c| {
-            format!("{:.1}", 100.0 * c.success_direct_partial)
-        }, |p| Some(format!("{:.1}", p.success_direct_pct))),
-        ("  from there, manifold [%]", |c| {
-            format!("{:.1}", 100.0 * c.success_manifold_partial)
-        }, |p| Some(format!("{:.1}", p.success_method_pct))),
+        (
+            "Translation MAE (x, y) [mm]",
+            |c| format!("{:.3}", c.translation_mae_mm),
+            |p| Some(format!("{:.3}", p.translation_mae_mm)),
+        ),
+        (
+            "Translation std [mm]",
+            |c| format!("{:.3}", c.translation_std_mm),
+            |p| Some(format!("{:.3}", p.translation_std_mm)),
+        ),
+        (
+            "Rotation MAE [deg]",
+            |c| format!("{:.3}", c.rotation_mae_deg),
+            |p| Some(format!("{:.3}", p.rotation_mae_deg)),
+        ),
+        (
+            "Rotation std [deg]",
+            |c| format!("{:.3}", c.rotation_std_deg),
+            |p| Some(format!("{:.3}", p.rotation_std_deg)),
+        ),
+        (
+            "Observed both sides, tilt [%]",
+            |c| format!("{:.1}", 100.0 * c.both_sides_tilt),
+            |_| None,
+        ),
+        (
+            "Success, direct insertion [%]",
+            |c| format!("{:.1}", 100.0 * c.success_direct),
+            |_| None,
+        ),
+        (
+            "Success, manifold [%]",
+            |c| format!("{:.1}", 100.0 * c.success_manifold),
+            |_| None,
+        ),
+        (
+            "Partial insertions (search)",
+            |c| c.partial_insertions.to_string(),
+            |_| None,
+        ),
+        (
+            "  lost in the collection",
+            |c| c.lost_in_collection.to_string(),
+            |_| None,
+        ),
+        (
+            "  from there, direct [%]",
+            |c| format!("{:.1}", 100.0 * c.success_direct_partial),
+            |p| Some(format!("{:.1}", p.success_direct_pct)),
+        ),
+        (
+            "  from there, manifold [%]",
+            |c| format!("{:.1}", 100.0 * c.success_manifold_partial),
+            |p| Some(format!("{:.1}", p.success_method_pct)),
+        ),
     ];
     for (name, cell, paper) in rows {
         let _ = write!(out, "{name:<34}");

@@ -122,11 +122,7 @@ pub fn execute(
         .cloned()
         .collect();
     run_dir
-        .plan(
-            all.iter()
-                .map(|t| (t.trial, t.policy.clone()))
-                .collect(),
-        )
+        .plan(all.iter().map(|t| (t.trial, t.policy.clone())).collect())
         .map_err(Failure::Runtime)?;
     // clap refuses -j 0; the default is one worker per core.
     let jobs = args.jobs.map_or_else(

@@ -139,7 +139,7 @@ fn default_policies() -> Vec<String> {
 
 /// How the sampled projections are built and measured (which one a strategy uses is
 /// its own choice: `strategies.NAME.projection`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ProjectionSpec {
     /// Per-dimension metric weights on [x, y, z, alpha, beta, gamma] (1 mm = 1 deg).
@@ -147,14 +147,6 @@ pub struct ProjectionSpec {
     pub mlp: MlpConfig,
 }
 
-impl Default for ProjectionSpec {
-    fn default() -> Self {
-        Self {
-            scale: MetricScale::default(),
-            mlp: MlpConfig::default(),
-        }
-    }
-}
 
 /// Where the hole is and how wrong the robot's prior belief about it is.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -363,6 +355,70 @@ mod tests {
         .unwrap();
         assert_eq!(moved.search.pitch_mm, 0.5);
         assert_eq!(moved.search.stiffness, [1.0; 6]);
+    }
+
+    #[test]
+    fn the_kinds_a_strategy_now_chooses_say_where_they_moved() {
+        let base = "name: t\npart: {kind: gear, clearance_mm: 0.3}\n";
+        for (section, moved) in [
+            ("search: {kind: probe}", "each strategy's own search"),
+            (
+                "projection: {kind: exact}",
+                "each strategy's own projection",
+            ),
+            (
+                "manifold_policy: {registration: {solver: mean}}",
+                "each strategy's own solver",
+            ),
+        ] {
+            let err = parse(&format!("{base}{section}\n"))
+                .unwrap_err()
+                .to_string();
+            assert!(
+                err.contains(":3:") && err.contains("has moved") && err.contains(moved),
+                "{err}"
+            );
+        }
+    }
+
+    #[test]
+    fn strategies_name_pipelines_that_policies_and_records_use() {
+        let base = "name: t\npart: {kind: gear, clearance_mm: 0.3}\n";
+        let s = parse(&format!(
+            "{base}policies: [direct, mine]\nstrategies:\n  mine: {{search: probe, \
+             estimate: manifold, projection: exact, solver: point_to_plane, insert: \
+             align_push}}\n"
+        ))
+        .unwrap();
+        assert_eq!(
+            s.describe("mine"),
+            "search probe · estimate manifold (exact, point_to_plane) · insert align_push"
+        );
+        assert_eq!(s.projections_needed(), vec![ProjectionKind::Exact]);
+        // The default pair is the paper's: the MLP, trained once for the run.
+        let paper = parse(&format!("{base}policies: [direct, manifold]\n")).unwrap();
+        assert_eq!(paper.projections_needed(), vec![ProjectionKind::Mlp]);
+        let direct = parse(base).unwrap();
+        assert!(direct.projections_needed().is_empty());
+        // A new name without its stages, a name no file can carry, an unknown name.
+        for (text, needle) in [
+            (
+                "policies: [mine]\nstrategies: {mine: {search: probe}}",
+                "needs `estimate`",
+            ),
+            (
+                "strategies: {\"My Way\": {search: probe, estimate: none, insert: align_push}}",
+                "strategies.My Way",
+            ),
+            ("policies: [dirct]", "did you mean `direct`"),
+            (
+                "strategies: {mine: {search: probe, estimat: none}}",
+                "did you mean `estimate`",
+            ),
+        ] {
+            let err = parse(&format!("{base}{text}\n")).unwrap_err().to_string();
+            assert!(err.contains(needle), "{text}: {err}");
+        }
     }
 
     #[test]

@@ -42,9 +42,7 @@ pub enum StrategyError {
         builtins: String,
         nearest: String,
     },
-    #[error(
-        "`{name}` is not a built-in strategy, so it needs `{stage}` (one of: {choices})"
-    )]
+    #[error("`{name}` is not a built-in strategy, so it needs `{stage}` (one of: {choices})")]
     Missing {
         name: String,
         stage: &'static str,
@@ -134,8 +132,13 @@ mod tests {
             ..partial
         };
         let p = StrategySpec::resolve("mine", Some(&full)).unwrap();
-        assert_eq!((p.projection, p.solver), (ProjectionKind::Mlp, Solver::Mean));
-        let err = StrategySpec::resolve("direkt", None).unwrap_err().to_string();
+        assert_eq!(
+            (p.projection, p.solver),
+            (ProjectionKind::Mlp, Solver::Mean)
+        );
+        let err = StrategySpec::resolve("direkt", None)
+            .unwrap_err()
+            .to_string();
         assert!(
             err.contains("neither a built-in") && err.contains("did you mean `direct`"),
             "{err}"

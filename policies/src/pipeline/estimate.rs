@@ -20,10 +20,8 @@ pub(super) fn from_collection(
 ) -> Result<Option<Isometry3<f64>>, Stop> {
     match policy.pipeline.estimate {
         EstimateKind::Manifold => {
-            let observations = collect::downsample(
-                &collection.contacts,
-                policy.collecting.collect.observations,
-            );
+            let observations =
+                collect::downsample(&collection.contacts, policy.collecting.collect.observations);
             belief.observations = observations.len();
             belief.observed.clone_from(&observations);
             belief.registered_at_s = session.time_s();
@@ -32,8 +30,7 @@ pub(super) fn from_collection(
             }
             let Some(projection) = policy.projection else {
                 return Err(Stop::Robot(crate::robot::RobotError::Backend(
-                    "the manifold estimate needs the manifold's projection (internal error)"
-                        .into(),
+                    "the manifold estimate needs the manifold's projection (internal error)".into(),
                 )));
             };
             // From the frame stage 2 moved about: closer to the hole than the initial

@@ -108,7 +108,11 @@ pub fn builtin(name: &str) -> Option<Pipeline> {
     Some(match name {
         // The paper's baseline: blind search, a 10 s motion primitive, a push along the
         // peg's own z.
-        "direct" => paper(SearchKind::Spiral, EstimateKind::None, InsertKind::WigglePush),
+        "direct" => paper(
+            SearchKind::Spiral,
+            EstimateKind::None,
+            InsertKind::WigglePush,
+        ),
         // The paper's method: the same blind search, two-stage collection, the MLP, the
         // mean, align and insert.
         "manifold" => paper(
