@@ -147,7 +147,11 @@ pub fn execute(
             registration_time_s: done.registration_time_s,
         };
         run_dir.append(&done.record, &timing)?;
-        if let Some(t) = done.registration_time_s {
+        // Table I's registration time is the compared `manifold` strategy's alone (another
+        // strategy may register with a projection a hundred times slower).
+        if let Some(t) = done.registration_time_s
+            && done.record.policy == "manifold"
+        {
             registration_s
                 .entry(done.record.part.clone())
                 .or_default()

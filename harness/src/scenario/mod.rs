@@ -147,7 +147,6 @@ pub struct ProjectionSpec {
     pub mlp: MlpConfig,
 }
 
-
 /// Where the hole is and how wrong the robot's prior belief about it is.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
