@@ -69,7 +69,6 @@ impl StrategySpec {
             stage,
             choices,
         };
-        let paper = pipeline::builtin("manifold");
         Ok(Pipeline {
             search: spec
                 .search
@@ -84,12 +83,12 @@ impl StrategySpec {
                 .ok_or_else(|| missing("insert", "wiggle_push, align_push"))?,
             projection: spec
                 .projection
-                .or(base.or(paper).map(|b| b.projection))
-                .unwrap_or(ProjectionKind::Mlp),
+                .or(base.map(|b| b.projection))
+                .unwrap_or(pipeline::PAPER_PROJECTION),
             solver: spec
                 .solver
-                .or(base.or(paper).map(|b| b.solver))
-                .unwrap_or(Solver::Mean),
+                .or(base.map(|b| b.solver))
+                .unwrap_or(pipeline::PAPER_SOLVER),
         })
     }
 }

@@ -89,9 +89,10 @@ pub struct Pipeline {
     pub solver: Solver,
 }
 
-/// The paper's manifold registration: the candle MLP and Algorithm 1's mean.
-const PAPER_PROJECTION: ProjectionKind = ProjectionKind::Mlp;
-const PAPER_SOLVER: Solver = Solver::Mean;
+/// The paper's manifold registration: the candle MLP and Algorithm 1's mean (also what a
+/// strategy that names no projection or solver registers with).
+pub const PAPER_PROJECTION: ProjectionKind = ProjectionKind::Mlp;
+pub const PAPER_SOLVER: Solver = Solver::Mean;
 
 /// The built-in strategies, in the order tables list them.
 pub const BUILTIN_NAMES: [&str; 5] = ["direct", "manifold", "probe", "measured", "oracle"];
