@@ -78,6 +78,8 @@ pub struct SweepRow {
     /// Exact McNemar p of this policy against `direct` on the same draws from a partial
     /// insertion (none for `direct` itself, or without it).
     pub mcnemar_vs_direct: Option<f64>,
+    /// The strategy's pipeline in one line (its records').
+    pub pipeline: String,
 }
 
 /// The rows: points in order, policies in their order of first appearance.
@@ -124,6 +126,9 @@ pub fn rows(points: &[SweepPoint]) -> Vec<SweepRow> {
                     partial.len(),
                 ),
                 mcnemar_vs_direct: mcnemar,
+                pipeline: mine
+                    .first()
+                    .map_or_else(String::new, |r| r.pipeline.clone()),
             });
         }
     }
@@ -133,19 +138,20 @@ pub fn rows(points: &[SweepPoint]) -> Vec<SweepRow> {
 /// The table as Markdown (also what `harness sweep` prints at the end).
 pub fn markdown(rows: &[SweepRow]) -> String {
     let mut out = String::from(
-        "| point | policy | success, all draws [95 % CI] | from a partial insertion [95 % CI] | McNemar p vs direct |\n\
-         | --- | --- | --- | --- | --- |\n",
+        "| point | policy | success, all draws [95 % CI] | from a partial insertion [95 % CI] | McNemar p vs direct | pipeline |\n\
+         | --- | --- | --- | --- | --- | --- |\n",
     );
     for row in rows {
         let _ = writeln!(
             out,
-            "| {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} |",
             row.point,
             row.policy,
             row.all_draws.cell(),
             row.from_partial.cell(),
             row.mcnemar_vs_direct
-                .map_or("—".into(), |p| format!("{p:.3}"))
+                .map_or("—".into(), |p| format!("{p:.3}")),
+            row.pipeline
         );
     }
     out
@@ -214,19 +220,20 @@ pub fn html(title: &str, rows: &[SweepRow], charts: &[(String, String)]) -> Stri
          table{{border-collapse:collapse;margin:1em 0}}td,th{{border:1px solid #ccc;padding:3px 7px;text-align:right}}\
          th{{background:#f3f3f3}}td:nth-child(-n+2){{text-align:left}}</style></head><body><h1>{t}</h1>\
          <table><tr><th>point</th><th>policy</th><th>success, all draws [95 % CI]</th>\
-         <th>from a partial insertion [95 % CI]</th><th>McNemar p vs direct</th></tr>",
+         <th>from a partial insertion [95 % CI]</th><th>McNemar p vs direct</th><th>pipeline</th></tr>",
         t = escape(title)
     );
     for row in rows {
         let _ = write!(
             out,
-            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
             escape(&row.point),
             escape(&row.policy),
             escape(&row.all_draws.cell()),
             escape(&row.from_partial.cell()),
             row.mcnemar_vs_direct
-                .map_or("—".into(), |p| format!("{p:.3}"))
+                .map_or("—".into(), |p| format!("{p:.3}")),
+            escape(&row.pipeline)
         );
     }
     out.push_str("</table><h2>Plots</h2>");
@@ -319,6 +326,16 @@ mod tests {
         assert!(
             md.contains("| physics.friction.0=0.6 | manifold | 60.0 % (3/5)"),
             "{md}"
+        );
+        // Each row ends with its strategy's pipeline.
+        assert_eq!(manifold.pipeline, "manifold's pipeline");
+        let manifold_line = md
+            .lines()
+            .find(|l| l.contains("| manifold |"))
+            .unwrap_or_default();
+        assert!(
+            manifold_line.ends_with("| manifold's pipeline |"),
+            "{manifold_line}"
         );
     }
 
