@@ -127,7 +127,7 @@ impl RunDir {
         let mut run = Self::open(path)?;
         run.written = latest.keys().cloned().collect();
         let journal = run.path.join(JOURNAL);
-        let text = std::fs::read_to_string(&journal).unwrap_or_default();
+        let text = read_journal(&journal)?;
         for (n, line) in text.lines().enumerate().filter(|(_, l)| !l.is_empty()) {
             let bad = || format!("{}:{}: not a journal line", journal.display(), n + 1);
             let (record_line, timing_line) = line.split_once('\t').with_context(bad)?;
@@ -246,9 +246,24 @@ impl RunDir {
     pub fn finish(mut self, rank: &dyn Fn(u32, &str) -> usize) -> anyhow::Result<PathBuf> {
         self.results.flush()?;
         self.timing.flush()?;
-        let journal = std::fs::read_to_string(self.path.join(JOURNAL)).unwrap_or_default();
-        let (records, timings): (Vec<&str>, Vec<&str>) =
-            journal.lines().filter_map(|l| l.split_once('\t')).unzip();
+        let journal_path = self.path.join(JOURNAL);
+        let journal = read_journal(&journal_path)?;
+        // Every line is folded in or the run refuses to finish: the journal is removed
+        // below, so a line skipped here would be a finished trial lost.
+        let mut records = Vec::new();
+        let mut timings = Vec::new();
+        for (n, line) in journal.lines().enumerate().filter(|(_, l)| !l.is_empty()) {
+            let (record, timing) = line.split_once('\t').with_context(|| {
+                format!(
+                    "{}:{}: not a journal line (a record and its timing, tab-separated); \
+                     the run keeps the journal: repair or remove that line, then resume",
+                    journal_path.display(),
+                    n + 1
+                )
+            })?;
+            records.push(record);
+            timings.push(timing);
+        }
         rewrite_canonical(&self.path.join("results.jsonl"), &records, rank)?;
         rewrite_canonical(&self.path.join("timing.jsonl"), &timings, rank)?;
         std::fs::remove_file(self.path.join(JOURNAL))
@@ -262,6 +277,26 @@ impl RunDir {
             }
         }
         Ok(self.path)
+    }
+}
+
+/// The journal's text: empty when there is none, an error naming the file when it cannot
+/// be read (never an empty default: its lines are finished trials).
+fn read_journal(path: &Path) -> anyhow::Result<String> {
+    match std::fs::read(path) {
+        Ok(bytes) => String::from_utf8(bytes).map_err(|e| {
+            anyhow::anyhow!(
+                "{}: byte {} is not UTF-8, so the finished trials it journals cannot be read; \
+                 repair or remove that line, then resume",
+                path.display(),
+                e.utf8_error().valid_up_to()
+            )
+        }),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(String::new()),
+        Err(e) => Err(anyhow::anyhow!(
+            "{}: cannot read the journal: {e}",
+            path.display()
+        )),
     }
 }
 
@@ -385,6 +420,35 @@ mod tests {
         assert!(!path.join(JOURNAL).exists());
         let timing = std::fs::read_to_string(path.join("timing.jsonl")).unwrap();
         assert_eq!(timing.lines().count(), 4);
+    }
+
+    #[test]
+    fn a_journal_that_cannot_be_read_is_refused_and_kept_never_dropped() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut run = RunDir::create(dir.path(), "r", "", &serde_json::json!({})).unwrap();
+        run.plan(vec![key(0, "direct"), key(1, "direct")]).unwrap();
+        // Trial 1 finishes first: it is in the journal only.
+        append(&mut run, 1, "direct", Outcome::Inserted);
+        let path = run.path.clone();
+        drop(run);
+        let journal = path.join(JOURNAL);
+        let mut bytes = std::fs::read(&journal).unwrap();
+        bytes.insert(10, 0xff);
+        std::fs::write(&journal, &bytes).unwrap();
+        let err = RunDir::reopen(path.clone()).unwrap_err().to_string();
+        assert!(
+            err.contains("journal.jsonl") && err.contains("not UTF-8"),
+            "{err}"
+        );
+        // A line that is no journal line stops the finish, and the journal stays.
+        std::fs::write(&journal, "no tab here\n").unwrap();
+        let run = RunDir::open(path.clone()).unwrap();
+        let err = run.finish(&|t, _| t as usize).unwrap_err().to_string();
+        assert!(
+            err.contains("journal.jsonl:1") && err.contains("not a journal line"),
+            "{err}"
+        );
+        assert!(journal.is_file());
     }
 
     #[test]
