@@ -429,6 +429,11 @@ fn command_line_cases() -> Vec<(&'static str, Vec<&'static str>, &'static str)> 
         ),
         ("zero workers", vec!["run", "SCENARIO", "-j", "0"], "--jobs"),
         (
+            "retry without resume",
+            vec!["run", "SCENARIO", "--retry-errors"],
+            "--retry-errors",
+        ),
+        (
             "negative workers",
             vec!["run", "SCENARIO", "-j", "-2"],
             "--jobs",

@@ -39,6 +39,12 @@ pub fn execute(
     placement: &Placement,
 ) -> Result<std::path::PathBuf, Failure> {
     // Every argument is checked before Python starts.
+    if args.retry_errors && args.resume.is_none() {
+        return Err(Failure::Input(anyhow::anyhow!(
+            "--retry-errors reruns the `error` trials of an interrupted run: use it with \
+             --resume RUN_DIR"
+        )));
+    }
     let requested_shard = match &args.shard {
         Some(text) => Some(Shard::parse(text).ok_or_else(|| {
             Failure::Input(anyhow::anyhow!(
