@@ -280,6 +280,48 @@ impl RunDir {
     }
 }
 
+/// An unfinished run directory (one with a journal: `finish` removes it) as a report
+/// reads it, without writing anything: results.jsonl's trials and the journal's, the
+/// journal's line where both have one (a retried trial). `None` for a finished run.
+pub fn journaled_run(dir: &Path) -> anyhow::Result<Option<reports::report::Run>> {
+    let journal_path = dir.join(JOURNAL);
+    if !journal_path.exists() {
+        return Ok(None);
+    }
+    let journal = read_journal(&journal_path)?;
+    let optional = |name: &str| dir.join(name).is_file().then(|| dir.join(name));
+    let mut records: std::collections::BTreeMap<Key, TrialRecord> = match optional("results.jsonl")
+    {
+        Some(path) => read_records(&path)?,
+        None => Vec::new(),
+    }
+    .into_iter()
+    .map(|r| ((r.trial, r.policy.clone()), r))
+    .collect();
+    let mut timings: std::collections::BTreeMap<Key, reports::report::TrialTiming> =
+        match optional("timing.jsonl") {
+            Some(path) => reports::report::read_jsonl(&path)?,
+            None => Vec::new(),
+        }
+        .into_iter()
+        .map(|t: reports::report::TrialTiming| ((t.trial, t.policy.clone()), t))
+        .collect();
+    for (n, line) in journal.lines().enumerate().filter(|(_, l)| !l.is_empty()) {
+        let bad = || format!("{}:{}: not a journal line", journal_path.display(), n + 1);
+        let (record_line, timing_line) = line.split_once('\t').with_context(bad)?;
+        let record: TrialRecord = serde_json::from_str(record_line).with_context(bad)?;
+        let timing: reports::report::TrialTiming =
+            serde_json::from_str(timing_line).with_context(bad)?;
+        timings.insert((timing.trial, timing.policy.clone()), timing);
+        records.insert((record.trial, record.policy.clone()), record);
+    }
+    Ok(Some(reports::report::Run {
+        dir: dir.to_owned(),
+        records: records.into_values().collect(),
+        timings: timings.into_values().collect(),
+    }))
+}
+
 /// The journal's text: empty when there is none, an error naming the file when it cannot
 /// be read (never an empty default: its lines are finished trials).
 fn read_journal(path: &Path) -> anyhow::Result<String> {
@@ -449,6 +491,27 @@ mod tests {
             "{err}"
         );
         assert!(journal.is_file());
+    }
+
+    #[test]
+    fn an_unfinished_run_reads_with_its_journal_and_a_finished_one_without() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut run = RunDir::create(dir.path(), "r", "", &serde_json::json!({})).unwrap();
+        run.plan(vec![key(0, "direct"), key(1, "direct")]).unwrap();
+        // Trial 1 first: in the journal only, not yet in results.jsonl.
+        append(&mut run, 1, "direct", Outcome::Inserted);
+        let read = journaled_run(&run.path).unwrap().unwrap();
+        assert_eq!(read.records.len(), 1);
+        assert_eq!((read.records[0].trial, read.timings.len()), (1, 1));
+        append(&mut run, 0, "direct", Outcome::Jammed);
+        let read = journaled_run(&run.path).unwrap().unwrap();
+        assert_eq!(
+            read.records.len(),
+            2,
+            "one per trial, results and journal merged"
+        );
+        let path = run.finish(&|t, _| t as usize).unwrap();
+        assert!(journaled_run(&path).unwrap().is_none());
     }
 
     #[test]

@@ -17,6 +17,26 @@ use crate::trial::{splitmix64, trial_spec};
 /// line up with anything else derived from the seed.
 const SHARD_SALT: u64 = 0x5348_4152_445f_4b4e;
 
+/// The shard a run directory was started with (its run.json's `shard`), `None` for a
+/// whole run.
+pub fn recorded(dir: &Path) -> anyhow::Result<Option<Shard>> {
+    let path = dir.join("run.json");
+    let text =
+        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    let info: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
+    match &info["shard"] {
+        serde_json::Value::Null => Ok(None),
+        serde_json::Value::String(text) => Shard::parse(text).map(Some).with_context(|| {
+            format!(
+                "{}: shard {text:?} is not K/N; the run cannot be resumed as a shard",
+                path.display()
+            )
+        }),
+        other => anyhow::bail!("{}: shard {other} is not a K/N string", path.display()),
+    }
+}
+
 /// The trials whose hash of the trial seed falls in part K of N.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Shard {

@@ -789,6 +789,28 @@ fn an_interrupted_run_keeps_finished_logs_and_resume_completes_it() {
         first["result"].is_object(),
         "the finished trial's log is complete"
     );
+    // A report of the interrupted run says it is one, and how far it got.
+    let report = harness(&[
+        "report",
+        dir.to_str().unwrap(),
+        "--out",
+        tmp.path().join("interrupted-report").to_str().unwrap(),
+    ]);
+    assert!(report.status.success(), "{}", text(&report.stderr));
+    let first_line = text(&report.stdout)
+        .lines()
+        .next()
+        .unwrap_or_default()
+        .to_owned();
+    assert_eq!(
+        first_line,
+        format!(
+            "incomplete: {}: 1 of 2 trials finished (journal included); the report covers \
+             those only. Finish it with: harness run --resume {}",
+            dir.display(),
+            dir.display()
+        )
+    );
 
     let resumed = harness_command(&["run", "--resume", dir.to_str().unwrap()])
         .output()

@@ -21,12 +21,17 @@ pub fn run(_ctx: &Ctx, args: &ReportArgs) -> Result<(), Failure> {
             )));
         }
     };
-    let runs = args
-        .runs
-        .iter()
-        .map(|dir| Run::load(dir))
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(|e| Failure::Input(e.into()))?;
+    let mut runs = Vec::new();
+    let mut incomplete = Vec::new();
+    for dir in &args.runs {
+        match harness::rundir::journaled_run(dir).map_err(Failure::Input)? {
+            Some(run) => {
+                incomplete.push(unfinished_line(dir, run.records.len())?);
+                runs.push(run);
+            }
+            None => runs.push(Run::load(dir).map_err(|e| Failure::Input(e.into()))?),
+        }
+    }
     let report = Report::build(&runs);
     let files = render::write_all(&report, &out).map_err(|e| {
         Failure::Runtime(anyhow::anyhow!(
@@ -34,6 +39,11 @@ pub fn run(_ctx: &Ctx, args: &ReportArgs) -> Result<(), Failure> {
             out.display()
         ))
     })?;
+    // An unfinished run is said first, on stdout with the results it qualifies.
+    for line in &incomplete {
+        super::emit(&format!("{line}\n"))?;
+        eprintln!("harness: {line}");
+    }
     super::emit(&render::markdown(&report))?;
     eprintln!(
         "harness: {} files written to {}",
@@ -41,6 +51,24 @@ pub fn run(_ctx: &Ctx, args: &ReportArgs) -> Result<(), Failure> {
         out.display()
     );
     Ok(())
+}
+
+/// "incomplete: DIR: F of P trials finished ..." for a run directory that still has its
+/// journal, P from its own scenario.yaml and shard.
+fn unfinished_line(dir: &std::path::Path, finished: usize) -> Result<String, Failure> {
+    let scenario = harness::scenario::Scenario::load(&dir.join("scenario.yaml"))
+        .map_err(|e| Failure::Input(e.into()))?;
+    let shard = harness::shard::recorded(dir).map_err(Failure::Input)?;
+    let planned = harness::runner::tasks(&scenario, |t| {
+        shard.is_none_or(|s| s.contains(&scenario, t))
+    })
+    .len();
+    Ok(format!(
+        "incomplete: {}: {finished} of {planned} trials finished (journal included); the \
+         report covers those only. Finish it with: harness run --resume {}",
+        dir.display(),
+        dir.display()
+    ))
 }
 
 /// The sweep's table and one line plot per swept key: sweep.md, sweep.json, sweep.html,

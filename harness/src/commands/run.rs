@@ -82,7 +82,7 @@ pub fn execute(
 
     let (mut run_dir, mut records, shard) = match resume {
         Some(dir) => {
-            let shard = resumed_shard(&dir)?;
+            let shard = shard::recorded(&dir).map_err(Failure::Input)?;
             let (run_dir, records) = RunDir::reopen(dir).map_err(Failure::Input)?;
             (run_dir, records, shard)
         }
@@ -249,30 +249,6 @@ pub fn execute(
         finished_dir.display()
     );
     Ok(finished_dir)
-}
-
-/// The shard an interrupted run was started with (its run.json).
-fn resumed_shard(dir: &std::path::Path) -> Result<Option<Shard>, Failure> {
-    let path = dir.join("run.json");
-    let text = std::fs::read_to_string(&path)
-        .with_context(|| format!("reading {}", path.display()))
-        .map_err(Failure::Input)?;
-    let info: serde_json::Value = serde_json::from_str(&text)
-        .with_context(|| format!("{}: not JSON", path.display()))
-        .map_err(Failure::Input)?;
-    match &info["shard"] {
-        serde_json::Value::Null => Ok(None),
-        serde_json::Value::String(text) => Shard::parse(text).map(Some).ok_or_else(|| {
-            Failure::Input(anyhow::anyhow!(
-                "{}: shard {text:?} is not K/N; the run cannot be resumed as a shard",
-                path.display()
-            ))
-        }),
-        other => Err(Failure::Input(anyhow::anyhow!(
-            "{}: shard {other} is not a K/N string",
-            path.display()
-        ))),
-    }
 }
 
 fn apply_overrides(scenario: &mut Scenario, args: &RunArgs) {
