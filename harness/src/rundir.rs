@@ -126,18 +126,11 @@ impl RunDir {
                 .collect();
         let mut run = Self::open(path)?;
         run.written = latest.keys().cloned().collect();
-        let journal = run.path.join(JOURNAL);
-        let text = read_journal(&journal)?;
-        for (n, line) in text.lines().enumerate().filter(|(_, l)| !l.is_empty()) {
-            let bad = || format!("{}:{}: not a journal line", journal.display(), n + 1);
-            let (record_line, timing_line) = line.split_once('\t').with_context(bad)?;
-            let record: TrialRecord = serde_json::from_str(record_line).with_context(bad)?;
-            let key = (record.trial, record.policy.clone());
-            run.pending.insert(
-                key.clone(),
-                (record_line.to_owned(), timing_line.to_owned()),
-            );
-            latest.insert(key, record);
+        for entry in journal_entries(&run.path.join(JOURNAL))? {
+            let key = (entry.record.trial, entry.record.policy.clone());
+            run.pending
+                .insert(key.clone(), (entry.record_line, entry.timing_line));
+            latest.insert(key, entry.record);
         }
         Ok((run, latest.into_values().collect()))
     }
@@ -246,24 +239,11 @@ impl RunDir {
     pub fn finish(mut self, rank: &dyn Fn(u32, &str) -> usize) -> anyhow::Result<PathBuf> {
         self.results.flush()?;
         self.timing.flush()?;
-        let journal_path = self.path.join(JOURNAL);
-        let journal = read_journal(&journal_path)?;
         // Every line is folded in or the run refuses to finish: the journal is removed
         // below, so a line skipped here would be a finished trial lost.
-        let mut records = Vec::new();
-        let mut timings = Vec::new();
-        for (n, line) in journal.lines().enumerate().filter(|(_, l)| !l.is_empty()) {
-            let (record, timing) = line.split_once('\t').with_context(|| {
-                format!(
-                    "{}:{}: not a journal line (a record and its timing, tab-separated); \
-                     the run keeps the journal: repair or remove that line, then resume",
-                    journal_path.display(),
-                    n + 1
-                )
-            })?;
-            records.push(record);
-            timings.push(timing);
-        }
+        let entries = journal_entries(&self.path.join(JOURNAL))?;
+        let records: Vec<&str> = entries.iter().map(|e| e.record_line.as_str()).collect();
+        let timings: Vec<&str> = entries.iter().map(|e| e.timing_line.as_str()).collect();
         rewrite_canonical(&self.path.join("results.jsonl"), &records, rank)?;
         rewrite_canonical(&self.path.join("timing.jsonl"), &timings, rank)?;
         std::fs::remove_file(self.path.join(JOURNAL))
@@ -288,7 +268,6 @@ pub fn journaled_run(dir: &Path) -> anyhow::Result<Option<reports::report::Run>>
     if !journal_path.exists() {
         return Ok(None);
     }
-    let journal = read_journal(&journal_path)?;
     let optional = |name: &str| dir.join(name).is_file().then(|| dir.join(name));
     let mut records: std::collections::BTreeMap<Key, TrialRecord> = match optional("results.jsonl")
     {
@@ -306,20 +285,59 @@ pub fn journaled_run(dir: &Path) -> anyhow::Result<Option<reports::report::Run>>
         .into_iter()
         .map(|t: reports::report::TrialTiming| ((t.trial, t.policy.clone()), t))
         .collect();
-    for (n, line) in journal.lines().enumerate().filter(|(_, l)| !l.is_empty()) {
-        let bad = || format!("{}:{}: not a journal line", journal_path.display(), n + 1);
-        let (record_line, timing_line) = line.split_once('\t').with_context(bad)?;
-        let record: TrialRecord = serde_json::from_str(record_line).with_context(bad)?;
-        let timing: reports::report::TrialTiming =
-            serde_json::from_str(timing_line).with_context(bad)?;
+    for entry in journal_entries(&journal_path)? {
+        let timing: reports::report::TrialTiming = serde_json::from_str(&entry.timing_line)
+            .with_context(|| {
+                format!(
+                    "{}: the timing of trial {} {} is not a timing line",
+                    journal_path.display(),
+                    entry.record.trial,
+                    entry.record.policy
+                )
+            })?;
         timings.insert((timing.trial, timing.policy.clone()), timing);
-        records.insert((record.trial, record.policy.clone()), record);
+        records.insert(
+            (entry.record.trial, entry.record.policy.clone()),
+            entry.record,
+        );
     }
     Ok(Some(reports::report::Run {
         dir: dir.to_owned(),
         records: records.into_values().collect(),
         timings: timings.into_values().collect(),
     }))
+}
+
+/// One line of the journal: a finished trial's results.jsonl and timing.jsonl lines.
+struct JournalEntry {
+    record_line: String,
+    timing_line: String,
+    record: TrialRecord,
+}
+
+/// Every line of the journal at `path` (none when there is no journal); a line that is
+/// not a record and a timing, tab-separated, is an error naming file and line.
+fn journal_entries(path: &Path) -> anyhow::Result<Vec<JournalEntry>> {
+    let text = read_journal(path)?;
+    let mut entries = Vec::new();
+    for (n, line) in text.lines().enumerate().filter(|(_, l)| !l.is_empty()) {
+        let bad = || {
+            format!(
+                "{}:{}: not a journal line (a record and its timing, tab-separated); the \
+                 run keeps the journal: repair or remove that line, then resume",
+                path.display(),
+                n + 1
+            )
+        };
+        let (record_line, timing_line) = line.split_once('\t').with_context(bad)?;
+        let record: TrialRecord = serde_json::from_str(record_line).with_context(bad)?;
+        entries.push(JournalEntry {
+            record_line: record_line.to_owned(),
+            timing_line: timing_line.to_owned(),
+            record,
+        });
+    }
+    Ok(entries)
 }
 
 /// The journal's text: empty when there is none, an error naming the file when it cannot
