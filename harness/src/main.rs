@@ -2,6 +2,7 @@
 
 mod cli;
 mod commands;
+mod interrupt;
 mod progress;
 
 use harness::python;
@@ -17,6 +18,9 @@ fn main() -> ExitCode {
         .map(std::path::PathBuf::from)
         .unwrap_or_else(|| root.join(".cache"));
     let ctx = commands::Ctx { root, cache_dir };
+    if matches!(cli.command, cli::Command::Run(_) | cli::Command::Sweep(_)) {
+        interrupt::install();
+    }
     let result = match &cli.command {
         cli::Command::Run(args) => commands::run::run(&ctx, args),
         cli::Command::Sweep(args) => commands::sweep::run(&ctx, args),

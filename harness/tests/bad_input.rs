@@ -55,6 +55,46 @@ fn scenario_cases() -> Vec<(&'static str, String, &'static str)> {
         ),
         ("unknown backend", with("backend: gazebo"), "did you mean"),
         (
+            "a string for a count",
+            with("trials: abc").replace("trials: 2\n", ""),
+            "`trials` must be a whole number, 0 or more (invalid u32); its range is between 1 and 1000000; the default is 30",
+        ),
+        (
+            "a negative seed",
+            with("seed: -1").replace("seed: 1\n", ""),
+            "`seed` must be a whole number, 0 or more (invalid u64); the default is 0",
+        ),
+        (
+            "a string for a float",
+            with("physics: {timestep_s: fast}"),
+            "`physics.timestep_s` must be a number (invalid floating point); its range is a positive number, at most 0.005; the default is 0.001",
+        ),
+        (
+            "two numbers where three are due",
+            with("physics: {friction: [1, 2]}"),
+            "`physics.friction` must be a list of 3 values",
+        ),
+        (
+            "a word for a flag",
+            with("log: {mcap: 3}"),
+            "`log.mcap` must be true or false (invalid boolean); the default is true",
+        ),
+        (
+            "a deep nesting for a list of names",
+            with(&format!("policies: {}{}", "[".repeat(200), "]".repeat(200))),
+            "`policies[0]` must be a string",
+        ),
+        (
+            "a list for the name",
+            format!("name: [a]\npart: {{kind: gear, clearance_mm: 0.3}}\n"),
+            "`name` must be a string (expected string scalar); it is required",
+        ),
+        (
+            "part: null",
+            "name: t\npart: null\n".into(),
+            "`part` must be a section of `key: value` lines (its keys: block_mm, clearance_mm",
+        ),
+        (
             "unknown policy",
             with("policies: [direkt]"),
             "did you mean `direct`",

@@ -753,10 +753,10 @@ fn an_interrupted_run_keeps_finished_logs_and_resume_completes_it() {
         out.to_str().unwrap(),
     ])
     .stdout(Stdio::null())
-    .stderr(Stdio::null())
+    .stderr(Stdio::piped())
     .spawn()
     .unwrap();
-    // Kill it once the first trial is on disk, while the second runs.
+    // Interrupt it (Ctrl-C) once the first trial is on disk, while the second runs.
     let started = Instant::now();
     let dir = loop {
         let found = std::fs::read_dir(&out)
@@ -775,10 +775,22 @@ fn an_interrupted_run_keeps_finished_logs_and_resume_completes_it() {
         );
         std::thread::sleep(Duration::from_millis(50));
     };
-    child.kill().unwrap();
-    child.wait().unwrap();
+    Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    let interrupted = child.wait_with_output().unwrap();
+    assert_eq!(interrupted.status.code(), Some(130), "{}", text(&interrupted.stderr));
+    assert!(
+        text(&interrupted.stderr).contains(&format!(
+            "interrupted; every finished trial is kept. Go on with: harness run --resume {}",
+            dir.display()
+        )),
+        "{}",
+        text(&interrupted.stderr)
+    );
     let results = std::fs::read_to_string(dir.join("results.jsonl")).unwrap();
-    assert_eq!(results.lines().count(), 1, "killed during the second trial");
+    assert_eq!(results.lines().count(), 1, "interrupted during the second trial");
     assert!(
         !dir.join("mcap/trial0001-direct.mcap").exists(),
         "an unfinished log is not .mcap"

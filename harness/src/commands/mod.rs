@@ -48,14 +48,29 @@ pub struct Ctx {
 #[derive(Debug, thiserror::Error)]
 pub enum Failure {
     /// Exit 2: the scenario or the arguments are wrong.
-    #[error("{0:#}")]
+    #[error("{}", chain(.0))]
     Input(anyhow::Error),
     /// Exit 3: the Python environment is missing or broken.
-    #[error("{0:#}")]
+    #[error("{}", chain(.0))]
     Environment(anyhow::Error),
-    /// Exit 1: anything else.
-    #[error("{0:#}")]
+    /// Exit 1: anything else (a file that cannot be read or written, a run file that no
+    /// longer holds what the run wrote, a scene that fails to build).
+    #[error("{}", chain(.0))]
     Runtime(anyhow::Error),
+}
+
+/// An error and its causes, `: `-separated, each said once: a cause whose text the
+/// message already holds (an OS error quoted by its context) is not repeated.
+fn chain(error: &anyhow::Error) -> String {
+    let mut text = error.to_string();
+    for cause in error.chain().skip(1) {
+        let cause = cause.to_string();
+        if !text.contains(&cause) {
+            text.push_str(": ");
+            text.push_str(&cause);
+        }
+    }
+    text
 }
 
 impl Failure {

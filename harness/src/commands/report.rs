@@ -4,7 +4,7 @@
 use super::{Ctx, Failure};
 use crate::cli::ReportArgs;
 use reports::render;
-use reports::report::{Report, Run};
+use reports::report::{Report, ReportError, Run};
 
 pub fn run(_ctx: &Ctx, args: &ReportArgs) -> Result<(), Failure> {
     if let [dir] = args.runs.as_slice()
@@ -24,12 +24,25 @@ pub fn run(_ctx: &Ctx, args: &ReportArgs) -> Result<(), Failure> {
     let mut runs = Vec::new();
     let mut incomplete = Vec::new();
     for dir in &args.runs {
-        match harness::rundir::journaled_run(dir).map_err(Failure::Input)? {
+        // A run file that cannot be read, or no longer holds what the run wrote, is a
+        // file error (exit 1); a directory that is no run at all is bad input.
+        match harness::rundir::journaled_run(dir).map_err(Failure::Runtime)? {
             Some(run) => {
                 incomplete.push(unfinished_line(dir, run.records.len())?);
                 runs.push(run);
             }
-            None => runs.push(Run::load(dir).map_err(|e| Failure::Input(e.into()))?),
+            None => {
+                harness::rundir::verify_finished(dir).map_err(Failure::Runtime)?;
+                runs.push(Run::load(dir).map_err(|e| match &e {
+                    ReportError::Read { source, .. }
+                        if source.kind() != std::io::ErrorKind::NotFound =>
+                    {
+                        Failure::Runtime(e.into())
+                    }
+                    ReportError::Parse { .. } => Failure::Runtime(e.into()),
+                    _ => Failure::Input(e.into()),
+                })?);
+            }
         }
     }
     let report = Report::build(&runs);
@@ -58,7 +71,7 @@ pub fn run(_ctx: &Ctx, args: &ReportArgs) -> Result<(), Failure> {
 fn unfinished_line(dir: &std::path::Path, finished: usize) -> Result<String, Failure> {
     let scenario = harness::scenario::Scenario::load(&dir.join("scenario.yaml"))
         .map_err(|e| Failure::Input(e.into()))?;
-    let shard = harness::shard::recorded(dir).map_err(Failure::Input)?;
+    let shard = harness::shard::recorded(dir).map_err(Failure::Runtime)?;
     let planned = harness::runner::tasks(&scenario, |t| {
         shard.is_none_or(|s| s.contains(&scenario, t))
     })

@@ -12,7 +12,7 @@ use crate::cli::RunArgs;
 use harness::pool;
 use harness::python::{bootstrap, env::PyEnv};
 use harness::ray::{self, RayError};
-use harness::rundir::{RunDir, TrialTiming, utc_stamp};
+use harness::rundir::{RunDir, TrialTiming, identity, utc_stamp};
 use harness::runner::{self, Finished, Task, TrialRunner, log_versions};
 use harness::scenario::Scenario;
 use harness::scene::scene_config;
@@ -56,6 +56,7 @@ pub fn execute(
     let (scenario, part, resume) = match &args.resume {
         Some(dir) => {
             let (scenario, part) = load(&dir.join("scenario.yaml"))?;
+            check_identity(dir, &scenario)?;
             (scenario, part, Some(dir.clone()))
         }
         None => {
@@ -70,23 +71,32 @@ pub fn execute(
             (scenario, part, None)
         }
     };
+    let config = scene_config(&scenario, &part).to_json();
+    // A resumed directory is this process's (its lock) and checked before Python starts.
+    let reopened = match &resume {
+        Some(dir) => {
+            let shard = shard::recorded(dir).map_err(Failure::Runtime)?;
+            let reopened = RunDir::reopen(dir.clone(), &[("scene.json", config.as_bytes())])
+                .map_err(Failure::Runtime)?;
+            for notice in &reopened.notices {
+                eprintln!("harness: repaired: {notice}");
+            }
+            Some((reopened, shard))
+        }
+        None => None,
+    };
 
     let python = bootstrap::prepare(&ctx.root).map_err(|e| Failure::Environment(e.into()))?;
     // Built (or trained) here even with workers, so they all find it in the cache.
     let projection = projection_if_needed(ctx, &scenario, &part)?;
-    let config = scene_config(&scenario, &part).to_json();
-    let versions = PyEnv::versions().map_err(|e| Failure::Runtime(e.into()))?;
     let effective = serde_saphyr::to_string(&scenario)
         .context("serialising the scenario")
         .map_err(Failure::Runtime)?;
 
-    let (mut run_dir, mut records, shard) = match resume {
-        Some(dir) => {
-            let shard = shard::recorded(&dir).map_err(Failure::Input)?;
-            let (run_dir, records) = RunDir::reopen(dir).map_err(Failure::Input)?;
-            (run_dir, records, shard)
-        }
+    let (mut run_dir, mut records, shard) = match reopened {
+        Some((reopened, shard)) => (reopened.run, reopened.records, shard),
         None => {
+            let versions = PyEnv::versions().map_err(|e| Failure::Runtime(e.into()))?;
             let shard = requested_shard;
             let dir = new_run_dir(
                 args,
@@ -102,6 +112,7 @@ pub fn execute(
         }
     };
     eprintln!("harness: run directory {}", run_dir.path.display());
+    crate::interrupt::resume_with(format!("harness run --resume {}", run_dir.path.display()));
     let retried = if args.retry_errors {
         let before = records.len();
         records.retain(|r| r.outcome != Outcome::Error);
@@ -209,7 +220,7 @@ pub fn execute(
             part,
             projections: projection,
             scenario_text: effective.clone(),
-            versions: log_versions(&versions),
+            versions: log_versions(&PyEnv::versions().map_err(|e| Failure::Runtime(e.into()))?),
             run_dir: run_path,
         };
         for task in todo {
@@ -249,6 +260,29 @@ pub fn execute(
         finished_dir.display()
     );
     Ok(finished_dir)
+}
+
+/// The run directory's scenario.yaml must still be the experiment its run.json records.
+fn check_identity(dir: &std::path::Path, scenario: &Scenario) -> Result<(), Failure> {
+    let path = dir.join("run.json");
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("reading {}", path.display()))
+        .map_err(Failure::Runtime)?;
+    let info: serde_json::Value = serde_json::from_str(&text)
+        .with_context(|| format!("{}: not JSON", path.display()))
+        .map_err(Failure::Runtime)?;
+    match identity::check(&path, &info, scenario) {
+        Ok(true) => Ok(()),
+        Ok(false) => {
+            eprintln!(
+                "harness: {} records no scenario hash (an older harness started the run): \
+                 its scenario.yaml is taken as it is",
+                path.display()
+            );
+            Ok(())
+        }
+        Err(e) => Err(Failure::Input(e.into())),
+    }
 }
 
 fn apply_overrides(scenario: &mut Scenario, args: &RunArgs) {
@@ -297,21 +331,26 @@ fn new_run_dir(
         },
         str::to_owned,
     );
-    let info = json!({
+    let mut info = json!({
         "scenario_file": args.scenario,
         "seed": scenario.seed,
         "trials": scenario.trials,
         "backend": scenario.backend.name(),
         "shard": shard.map(|s| s.to_string()),
-        "harness_version": harness::VERSION,
         "python": python,
         "packages": versions.iter().cloned().collect::<BTreeMap<_, _>>(),
     });
-    let run_dir =
-        RunDir::create(&scenario.out, &name, effective, &info).map_err(Failure::Runtime)?;
-    // The exact scene the engine got: rebuild it in Python with make_env(json.load(f)).
-    std::fs::write(run_dir.path.join("scene.json"), config)
-        .context("writing scene.json")
-        .map_err(Failure::Runtime)?;
+    for (key, value) in identity::fields(scenario).map_err(Failure::Runtime)? {
+        info[key] = value;
+    }
+    let info = serde_json::to_string_pretty(&info).context("run.json").map_err(Failure::Runtime)? + "\n";
+    // scenario.yaml last: a directory that has it is a complete run directory. scene.json
+    // is the exact scene the engine got: rebuild it in Python with make_env(json.load(f)).
+    let files: [(&str, &[u8]); 3] = [
+        ("scene.json", config.as_bytes()),
+        ("run.json", info.as_bytes()),
+        ("scenario.yaml", effective.as_bytes()),
+    ];
+    let run_dir = RunDir::create(&scenario.out, &name, &files).map_err(Failure::Runtime)?;
     Ok(run_dir)
 }

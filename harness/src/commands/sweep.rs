@@ -37,6 +37,7 @@ pub fn run(ctx: &Ctx, args: &SweepArgs) -> Result<(), Failure> {
         ),
         None => create(args)?,
     };
+    crate::interrupt::resume_with(format!("harness sweep --resume {}", dir.display()));
     let scenarios = manifest
         .points
         .iter()

@@ -47,6 +47,44 @@ pub enum BootstrapError {
     },
     #[error("the embedded interpreter failed: {0}")]
     Embedded(String),
+    #[error(
+        "{python} printed {printed:?} when asked its version: it is not a Python interpreter; \
+         point {chosen_by} at one (such as /usr/bin/python3)"
+    )]
+    NotPython {
+        python: PathBuf,
+        printed: String,
+        chosen_by: &'static str,
+    },
+    #[error(
+        "PYTHONHOME={home} holds no Python standard library (no lib/python3.*/encodings \
+         under it), so no interpreter can start; unset PYTHONHOME, or point it at a Python \
+         installation's prefix"
+    )]
+    BadPythonHome { home: String },
+}
+
+/// A `PYTHONHOME` that names no Python installation makes the interpreter abort at start
+/// (a fatal error, not an exception), so it is checked before one starts.
+fn check_python_home() -> Result<(), BootstrapError> {
+    let Some(home) = std::env::var_os("PYTHONHOME") else {
+        return Ok(());
+    };
+    // PYTHONHOME may be PREFIX or PREFIX:EXEC_PREFIX; the library is under PREFIX.
+    let prefix = PathBuf::from(home.to_string_lossy().split(':').next().unwrap_or_default());
+    let has_stdlib = std::fs::read_dir(prefix.join("lib")).is_ok_and(|entries| {
+        entries.flatten().any(|e| {
+            e.file_name().to_string_lossy().starts_with("python3")
+                && e.path().join("encodings").is_dir()
+        })
+    });
+    if has_stdlib {
+        Ok(())
+    } else {
+        Err(BootstrapError::BadPythonHome {
+            home: home.to_string_lossy().into_owned(),
+        })
+    }
 }
 
 /// The project checkout: `HARNESS_ROOT`, else the nearest ancestor of the working
@@ -80,6 +118,7 @@ pub fn prepare(root: &Path) -> Result<PathBuf, BootstrapError> {
     if !envs.join("insertion_envs/__init__.py").is_file() {
         return Err(BootstrapError::NoEnvsPackage(root.to_owned()));
     }
+    check_python_home()?;
     let requirements = envs.join("requirements.txt");
     let source = if let Some(p) = std::env::var_os("HARNESS_PYTHON") {
         Source::User(PathBuf::from(p), "HARNESS_PYTHON")
@@ -97,10 +136,6 @@ pub fn prepare(root: &Path) -> Result<PathBuf, BootstrapError> {
             python.clone()
         }
     };
-    let embedded = Python::attach(|py| {
-        let v = py.version_info();
-        format!("{}.{}", v.major, v.minor)
-    });
     let chosen_by = match &source {
         Source::User(_, variable) => *variable,
         Source::Managed(_) => "the project's .venv",
@@ -125,6 +160,25 @@ pub fn prepare(root: &Path) -> Result<PathBuf, BootstrapError> {
         },
         other => other,
     })?;
+    let is_version = |v: &str| {
+        v.split_once('.')
+            .is_some_and(|(a, b)| [a, b].iter().all(|p| !p.is_empty() && p.bytes().all(|c| c.is_ascii_digit())))
+    };
+    if !is_version(found.trim()) {
+        return Err(BootstrapError::NotPython {
+            python,
+            printed: found.trim().to_owned(),
+            chosen_by: match chosen_by {
+                "the project's .venv" => "HARNESS_PYTHON",
+                variable => variable,
+            },
+        });
+    }
+    // The embedded interpreter starts only now, once nothing can make it abort.
+    let embedded = Python::attach(|py| {
+        let v = py.version_info();
+        format!("{}.{}", v.major, v.minor)
+    });
     if found.trim() != embedded {
         return Err(BootstrapError::VersionMismatch {
             python,

@@ -298,7 +298,16 @@ impl Scenario {
                     .into(),
             });
         }
-        let scenario: Scenario = serde_saphyr::from_str(text).map_err(|e| parse_error(&e, path))?;
+        // The path of the field being read when the YAML library failed, so a value of the
+        // wrong type is refused naming its field (the library's own message names none).
+        let mut field = None;
+        let scenario: Scenario = serde_saphyr::with_deserializer_from_str(text, |yaml| {
+            serde_path_to_error::deserialize(yaml).map_err(|e| {
+                field = Some(e.path().to_string());
+                e.into_inner()
+            })
+        })
+        .map_err(|e| parse_error(&e, path, field.as_deref()))?;
         scenario.validate(path)?;
         Ok(scenario)
     }

@@ -132,6 +132,15 @@ impl Fields {
     }
 }
 
+/// The range of the numeric field at dotted `path` in `s`, if it has one.
+pub(super) fn range_of(s: &Scenario, path: &str) -> Option<Range> {
+    part_fields(s)
+        .into_iter()
+        .chain(setting_fields(s))
+        .find(|f| f.path == path)
+        .map(|f| f.range)
+}
+
 /// The part's numbers: checked first, as everything else is judged against them.
 pub(super) fn part_fields(s: &Scenario) -> Vec<NumericField> {
     let mut f = Fields::default();

@@ -1,11 +1,18 @@
 //! The YAML library's errors as the user needs them: file, line and column, and for an
-//! unknown key or value the nearest valid one (Levenshtein distance).
+//! unknown key or value the nearest valid one (Levenshtein distance); for a value of the
+//! wrong type, its field, the type due, the range and the default.
 
 use std::path::Path;
 
-use super::ScenarioError;
+use super::{Scenario, ScenarioError};
 
-pub(super) fn parse_error(error: &serde_saphyr::Error, path: &Path) -> ScenarioError {
+/// `field` is the dotted path of the field being read when the error happened (`.` or
+/// `None` at the top level).
+pub(super) fn parse_error(
+    error: &serde_saphyr::Error,
+    path: &Path,
+    field: Option<&str>,
+) -> ScenarioError {
     let (line, column) = error
         .location()
         .map(|l| (l.line(), l.column()))
@@ -19,7 +26,23 @@ pub(super) fn parse_error(error: &serde_saphyr::Error, path: &Path) -> ScenarioE
         } => unknown_key_message("value", variant, expected),
         other => {
             let text = strip_location(&first_line(&other.to_string()));
-            parse_unknown_field(&text).unwrap_or_else(|| plain_message(&text))
+            parse_unknown_field(&text).unwrap_or_else(|| {
+                let message = plain_message(&text);
+                match field.filter(|f| *f != "." && !f.is_empty()) {
+                    Some(field) if message == text => wrong_value(field, &text),
+                    Some(field) if text.starts_with("expected mapping start") => format!(
+                        "`{field}` must be a section of `key: value` lines{}",
+                        default_scenario()
+                            .and_then(|d| default_of(&d, field))
+                            .and_then(|d| d.as_object().map(|o| o.keys().cloned().collect::<Vec<_>>()))
+                            .map_or_else(String::new, |keys| format!(
+                                " (its keys: {}; docs/scenario.md describes them)",
+                                keys.join(", ")
+                            ))
+                    ),
+                    _ => message,
+                }
+            })
         }
     };
     ScenarioError::Parse {
@@ -57,6 +80,122 @@ fn plain_message(text: &str) -> String {
         );
     }
     text.to_owned()
+}
+
+/// A value the field cannot hold: the field, what it must be, its range and its default.
+fn wrong_value(field: &str, library: &str) -> String {
+    let defaults = default_scenario();
+    let default = defaults.as_ref().and_then(|d| default_of(d, field));
+    // The library's words where it names a type, else the default's type.
+    let due = expected_type(library).or_else(|| default.as_ref().map(|d| type_of(d).to_owned()));
+    let mut message = format!("`{field}`: {library}");
+    if let Some(due) = due {
+        message = format!("`{field}` must be {due} ({library})");
+    }
+    let plain = field_without_index(field);
+    if let Some(range) = defaults
+        .as_ref()
+        .and_then(|d| super::ranges::range_of(d, &plain))
+    {
+        message.push_str(&format!("; its range is {}", range.describe()));
+    }
+    match default {
+        _ if REQUIRED.contains(&field) => message.push_str("; it is required"),
+        Some(default) => message.push_str(&format!("; the default is {default}")),
+        None => message.push_str("; docs/scenario.md describes it"),
+    }
+    message
+}
+
+/// A JSON value's type, in words.
+fn type_of(value: &serde_json::Value) -> &'static str {
+    match value {
+        serde_json::Value::Bool(_) => "true or false",
+        serde_json::Value::Number(n) if n.is_u64() => "a whole number, 0 or more",
+        serde_json::Value::Number(_) => "a number",
+        serde_json::Value::String(_) => "a string",
+        serde_json::Value::Array(_) => "a list",
+        serde_json::Value::Object(_) => "a section of `key: value` lines",
+        serde_json::Value::Null => "a value",
+    }
+}
+
+/// The type the library expected, in words, from its message.
+fn expected_type(library: &str) -> Option<String> {
+    let words = [
+        ("u8", "a whole number, 0 or more"),
+        ("u16", "a whole number, 0 or more"),
+        ("u32", "a whole number, 0 or more"),
+        ("u64", "a whole number, 0 or more"),
+        ("usize", "a whole number, 0 or more"),
+        ("i32", "a whole number"),
+        ("i64", "a whole number"),
+        ("floating point", "a number"),
+        ("f64", "a number"),
+        ("a boolean", "true or false"),
+        ("boolean", "true or false"),
+        ("bool", "true or false"),
+        ("a string", "a string"),
+    ];
+    if let Some(length) = library
+        .split("expected an array of length ")
+        .nth(1)
+        .and_then(|rest| rest.split(|c: char| !c.is_ascii_digit()).next())
+    {
+        return Some(format!("a list of {length} values"));
+    }
+    let due = library
+        .rsplit("expected ")
+        .next()
+        .filter(|_| library.contains("expected "))
+        .or_else(|| library.strip_prefix("invalid "))?;
+    words
+        .iter()
+        .find(|(name, _)| due.trim() == *name)
+        .map(|(_, words)| (*words).to_owned())
+}
+
+/// `a.b[2].c` as `a.b.c`: the ranges name an array's elements by the array.
+fn field_without_index(field: &str) -> String {
+    let mut plain = String::with_capacity(field.len());
+    let mut depth = 0;
+    for c in field.chars() {
+        match c {
+            '[' => depth += 1,
+            ']' => depth -= 1,
+            _ if depth == 0 => plain.push(c),
+            _ => {}
+        }
+    }
+    plain
+}
+
+/// The smallest scenario, every other field at its default.
+fn default_scenario() -> Option<Scenario> {
+    serde_saphyr::from_str("name: default\npart: {kind: gear, clearance_mm: 0.3}\n").ok()
+}
+
+/// The fields that smallest scenario has to give: they have no default.
+const REQUIRED: [&str; 3] = ["name", "part.kind", "part.clearance_mm"];
+
+/// The default value of `field` (dotted, `[i]` for an element), as JSON.
+fn default_of(defaults: &Scenario, field: &str) -> Option<serde_json::Value> {
+    let mut value = serde_json::to_value(defaults).ok()?;
+    for segment in field.split('.') {
+        let (key, indices) = match segment.find('[') {
+            Some(i) => (&segment[..i], &segment[i..]),
+            None => (segment, ""),
+        };
+        value = value.get(key)?.clone();
+        for index in indices
+            .split(['[', ']'])
+            .filter(|s| !s.is_empty())
+            .map(str::parse::<usize>)
+        {
+            value = value.get(index.ok()?)?.clone();
+        }
+    }
+    (!value.is_null()).then_some(value)
 }
 
 /// "... at line 2, column 1": the location is already in the message's prefix.
