@@ -86,7 +86,7 @@ fn scenario_cases() -> Vec<(&'static str, String, &'static str)> {
         ),
         (
             "a list for the name",
-            format!("name: [a]\npart: {{kind: gear, clearance_mm: 0.3}}\n"),
+            "name: [a]\npart: {kind: gear, clearance_mm: 0.3}\n".into(),
             "`name` must be a string (expected string scalar); it is required",
         ),
         (

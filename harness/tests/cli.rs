@@ -744,7 +744,7 @@ fn every_trial_has_an_mcap_log_that_reads_back_with_its_draw_and_result() {
 fn an_interrupted_run_keeps_finished_logs_and_resume_completes_it() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("killed");
-    let mut child = harness_command(&[
+    let child = harness_command(&[
         "run",
         "scenarios/smoke.yaml",
         "-j",
@@ -780,7 +780,12 @@ fn an_interrupted_run_keeps_finished_logs_and_resume_completes_it() {
         .status()
         .unwrap();
     let interrupted = child.wait_with_output().unwrap();
-    assert_eq!(interrupted.status.code(), Some(130), "{}", text(&interrupted.stderr));
+    assert_eq!(
+        interrupted.status.code(),
+        Some(130),
+        "{}",
+        text(&interrupted.stderr)
+    );
     assert!(
         text(&interrupted.stderr).contains(&format!(
             "interrupted; every finished trial is kept. Go on with: harness run --resume {}",
@@ -790,7 +795,11 @@ fn an_interrupted_run_keeps_finished_logs_and_resume_completes_it() {
         text(&interrupted.stderr)
     );
     let results = std::fs::read_to_string(dir.join("results.jsonl")).unwrap();
-    assert_eq!(results.lines().count(), 1, "interrupted during the second trial");
+    assert_eq!(
+        results.lines().count(),
+        1,
+        "interrupted during the second trial"
+    );
     assert!(
         !dir.join("mcap/trial0001-direct.mcap").exists(),
         "an unfinished log is not .mcap"

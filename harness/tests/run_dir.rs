@@ -116,7 +116,11 @@ fn a_corrupt_results_file_or_a_journal_that_is_a_directory_is_a_file_error() {
     let results = dir.join("results.jsonl");
     let text = std::fs::read_to_string(&results).unwrap();
     std::fs::write(&results, text.replacen("\"error\"", "\"inserted\"", 1)).unwrap();
-    assert_exit(&resume(&dir, &[]), 1, &["results.jsonl:1", "differs from its line in the journal"]);
+    assert_exit(
+        &resume(&dir, &[]),
+        1,
+        &["results.jsonl:1", "differs from its line in the journal"],
+    );
     std::fs::write(&results, text).unwrap();
     let journal = dir.join("journal.jsonl");
     let saved = std::fs::read(&journal).unwrap();
@@ -146,7 +150,11 @@ fn a_resume_of_an_edited_scenario_is_refused_naming_each_changed_key() {
     assert_exit(
         &o,
         2,
-        &["`seed`: 3 → 4", "`trials`: 4 → 2", "`part.clearance_mm`: 0.3 → 0.5"],
+        &[
+            "`seed`: 3 → 4",
+            "`trials`: 4 → 2",
+            "`part.clearance_mm`: 0.3 → 0.5",
+        ],
     );
     let journal = std::fs::read_to_string(dir.join("journal.jsonl")).unwrap();
     assert_eq!(journal.lines().count(), 2, "nothing was written");
@@ -187,7 +195,10 @@ fn a_second_resume_of_a_running_directory_is_refused() {
     let lock = dir.join("run.lock");
     let started = std::time::Instant::now();
     while !lock.exists() {
-        assert!(started.elapsed().as_secs() < 30, "the first resume never took the lock");
+        assert!(
+            started.elapsed().as_secs() < 30,
+            "the first resume never took the lock"
+        );
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
     let second = resume(&dir, &[]);
@@ -196,7 +207,11 @@ fn a_second_resume_of_a_running_directory_is_refused() {
     assert_exit(
         &second,
         1,
-        &[&format!("process {}", first.id()), "run.lock", "one run at a time"],
+        &[
+            &format!("process {}", first.id()),
+            "run.lock",
+            "one run at a time",
+        ],
     );
     // The killed run's lock is stale: the next resume takes it over and says so.
     let third = resume(&dir, &[]);
@@ -209,7 +224,12 @@ fn python_environment_faults_exit_3_with_one_clear_message() {
     let scenario = tmp.path().join("s.yaml");
     std::fs::write(&scenario, SCENARIO).unwrap();
     let out = tmp.path().join("runs");
-    let args = ["run", scenario.to_str().unwrap(), "--out", out.to_str().unwrap()];
+    let args = [
+        "run",
+        scenario.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
     let o = Command::new(env!("CARGO_BIN_EXE_harness"))
         .args(args)
         .env("PYTHONHOME", "/nonexistent")
@@ -221,7 +241,11 @@ fn python_environment_faults_exit_3_with_one_clear_message() {
     assert_exit(&o, 3, &["PYTHONHOME=/nonexistent", "unset PYTHONHOME"]);
     assert!(!stderr(&o).contains("Fatal Python error"), "{}", stderr(&o));
     let o = harness(&args, "/bin/true");
-    assert_exit(&o, 3, &["/bin/true printed \"\"", "not a Python interpreter"]);
+    assert_exit(
+        &o,
+        3,
+        &["/bin/true printed \"\"", "not a Python interpreter"],
+    );
     assert!(!stderr(&o).contains("is Python ,"), "{}", stderr(&o));
     let o = harness(&args, NO_PYTHON);
     assert_exit(&o, 3, &["No such file or directory"]);

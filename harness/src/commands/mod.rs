@@ -115,3 +115,18 @@ pub fn projection_if_needed(
     }
     Ok(projections)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_cause_already_quoted_by_its_context_is_said_once() {
+        let os = std::io::Error::from(std::io::ErrorKind::NotFound);
+        let quoted = anyhow::Error::new(std::io::Error::from(std::io::ErrorKind::NotFound))
+            .context(format!("cannot run /x: {os}"));
+        assert_eq!(chain(&quoted), format!("cannot run /x: {os}"));
+        let unquoted = anyhow::Error::new(os).context("reading run.json");
+        assert_eq!(chain(&unquoted), "reading run.json: entity not found");
+    }
+}

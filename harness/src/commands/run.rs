@@ -343,7 +343,10 @@ fn new_run_dir(
     for (key, value) in identity::fields(scenario).map_err(Failure::Runtime)? {
         info[key] = value;
     }
-    let info = serde_json::to_string_pretty(&info).context("run.json").map_err(Failure::Runtime)? + "\n";
+    let info = serde_json::to_string_pretty(&info)
+        .context("run.json")
+        .map_err(Failure::Runtime)?
+        + "\n";
     // scenario.yaml last: a directory that has it is a complete run directory. scene.json
     // is the exact scene the engine got: rebuild it in Python with make_env(json.load(f)).
     let files: [(&str, &[u8]); 3] = [

@@ -161,8 +161,11 @@ pub fn prepare(root: &Path) -> Result<PathBuf, BootstrapError> {
         other => other,
     })?;
     let is_version = |v: &str| {
-        v.split_once('.')
-            .is_some_and(|(a, b)| [a, b].iter().all(|p| !p.is_empty() && p.bytes().all(|c| c.is_ascii_digit())))
+        v.split_once('.').is_some_and(|(a, b)| {
+            [a, b]
+                .iter()
+                .all(|p| !p.is_empty() && p.bytes().all(|c| c.is_ascii_digit()))
+        })
     };
     if !is_version(found.trim()) {
         return Err(BootstrapError::NotPython {

@@ -107,7 +107,8 @@ fn differences(old: &Value, new: &Value) -> Vec<String> {
     keys.into_iter()
         .filter(|k| before.get(*k) != after.get(*k))
         .map(|k| {
-            let show = |v: Option<&&Value>| v.map_or_else(|| "absent".to_owned(), |v| v.to_string());
+            let show =
+                |v: Option<&&Value>| v.map_or_else(|| "absent".to_owned(), |v| v.to_string());
             format!("`{k}`: {} → {}", show(before.get(k)), show(after.get(k)))
         })
         .collect()
@@ -163,7 +164,11 @@ mod tests {
         let edited =
             scenario("name: s\nseed: 4\ntrials: 2\npart: {kind: gear, clearance_mm: 0.5}\n");
         let err = check(path, &record, &edited).unwrap_err().to_string();
-        for change in ["`seed`: 3 → 4", "`trials`: 4 → 2", "`part.clearance_mm`: 0.3 → 0.5"] {
+        for change in [
+            "`seed`: 3 → 4",
+            "`trials`: 4 → 2",
+            "`part.clearance_mm`: 0.3 → 0.5",
+        ] {
             assert!(err.contains(change), "{change} missing from: {err}");
         }
         assert!(err.starts_with("runs/r/run.json: "), "{err}");

@@ -175,7 +175,9 @@ impl RunDir {
         let io = |what: String| move |e: std::io::Error| anyhow::anyhow!("{what}: {e}");
         for &(name, tail) in &recovered.torn {
             let file = path.join(name);
-            let len = std::fs::metadata(&file).map_err(io(file.display().to_string()))?.len();
+            let len = std::fs::metadata(&file)
+                .map_err(io(file.display().to_string()))?
+                .len();
             writes
                 .truncate(&file, len - tail as u64)
                 .map_err(io(format!("repairing {}", file.display())))?;
@@ -311,15 +313,19 @@ impl RunDir {
         );
         let entries = recovered.journal.unwrap_or_default();
         let records = canonical(
-            recovered.results.iter().map(|(k, l)| (k, l.as_str())).chain(
-                entries.iter().map(|e| (&e.key, e.record_line.as_str())),
-            ),
+            recovered
+                .results
+                .iter()
+                .map(|(k, l)| (k, l.as_str()))
+                .chain(entries.iter().map(|e| (&e.key, e.record_line.as_str()))),
             rank,
         );
         let timings = canonical(
-            recovered.timing.iter().map(|(k, l)| (k, l.as_str())).chain(
-                entries.iter().map(|e| (&e.key, e.timing_line.as_str())),
-            ),
+            recovered
+                .timing
+                .iter()
+                .map(|(k, l)| (k, l.as_str()))
+                .chain(entries.iter().map(|e| (&e.key, e.timing_line.as_str()))),
             rank,
         );
         let dir = self.path.clone();
@@ -328,10 +334,16 @@ impl RunDir {
             move |e: std::io::Error| anyhow::anyhow!("{what}: {e}")
         };
         let writes = &mut self.writes;
-        writes.replace(&dir.join(RESULTS), records.as_bytes()).map_err(io(RESULTS))?;
-        writes.replace(&dir.join(TIMING), timings.as_bytes()).map_err(io(TIMING))?;
+        writes
+            .replace(&dir.join(RESULTS), records.as_bytes())
+            .map_err(io(RESULTS))?;
+        writes
+            .replace(&dir.join(TIMING), timings.as_bytes())
+            .map_err(io(TIMING))?;
         let digest = recover::digest(records.as_bytes(), timings.as_bytes());
-        writes.replace(&dir.join(DIGEST), digest.as_bytes()).map_err(io(DIGEST))?;
+        writes
+            .replace(&dir.join(DIGEST), digest.as_bytes())
+            .map_err(io(DIGEST))?;
         writes.remove(&dir.join(JOURNAL)).map_err(io(JOURNAL))?;
         if let Ok(logs) = std::fs::read_dir(dir.join("mcap")) {
             for log in logs.flatten() {
@@ -378,7 +390,12 @@ pub fn journaled_run(dir: &Path) -> anyhow::Result<Option<reports::report::Run>>
         .iter()
         .flatten()
         .map(|e| (&e.key, e.timing_line.as_str()));
-    for (key, line) in recovered.timing.iter().map(|(k, l)| (k, l.as_str())).chain(entry_timings) {
+    for (key, line) in recovered
+        .timing
+        .iter()
+        .map(|(k, l)| (k, l.as_str()))
+        .chain(entry_timings)
+    {
         let timing = serde_json::from_str(line).with_context(|| {
             format!(
                 "{}: the timing of trial {} {} is not a timing line",
@@ -441,7 +458,6 @@ pub fn utc_stamp(secs: u64) -> String {
         rem % 60
     )
 }
-
 
 #[cfg(test)]
 mod tests;

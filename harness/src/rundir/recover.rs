@@ -41,8 +41,9 @@ impl Recovered {
     pub fn records(&self) -> anyhow::Result<BTreeMap<Key, TrialRecord>> {
         let mut latest = BTreeMap::new();
         for (key, line) in &self.results {
-            let record: TrialRecord = serde_json::from_str(line)
-                .with_context(|| format!("{RESULTS}: trial {} {}: not a trial record", key.0, key.1))?;
+            let record: TrialRecord = serde_json::from_str(line).with_context(|| {
+                format!("{RESULTS}: trial {} {}: not a trial record", key.0, key.1)
+            })?;
             latest.insert(key.clone(), record);
         }
         for entry in self.journal.iter().flatten() {

@@ -115,12 +115,18 @@ fn a_journal_that_cannot_be_read_is_refused_and_kept_never_dropped() {
     let mut bytes = std::fs::read(&journal).unwrap();
     bytes.insert(10, 0xff);
     std::fs::write(&journal, &bytes).unwrap();
-    let err = RunDir::reopen(path.clone(), &FILES).unwrap_err().to_string();
+    let err = RunDir::reopen(path.clone(), &FILES)
+        .unwrap_err()
+        .to_string();
     assert!(
         err.contains("journal.jsonl") && err.contains("not UTF-8"),
         "{err}"
     );
-    assert_eq!(std::fs::read(&journal).unwrap(), bytes, "the journal is kept");
+    assert_eq!(
+        std::fs::read(&journal).unwrap(),
+        bytes,
+        "the journal is kept"
+    );
     std::fs::write(&journal, "no tab here\n").unwrap();
     let err = RunDir::reopen(path, &FILES).unwrap_err().to_string();
     assert!(
@@ -289,7 +295,10 @@ fn go_on(mut run: RunDir, done: &[TrialRecord]) -> anyhow::Result<PathBuf> {
         let log = run.log_path(trial, policy);
         std::fs::write(log.with_extension("mcap.partial"), b"partial")?;
         std::fs::rename(log.with_extension("mcap.partial"), &log)?;
-        run.append(&record(trial, policy, outcome(trial, policy)), &timing(trial, policy))?;
+        run.append(
+            &record(trial, policy, outcome(trial, policy)),
+            &timing(trial, policy),
+        )?;
     }
     run.finish(&rank)
 }
@@ -299,8 +308,13 @@ fn uninterrupted(parent: &Path) -> (Vec<(String, Vec<u8>)>, usize) {
     let run = RunDir::create(parent, "whole", &FILES).unwrap();
     let path = run.path.clone();
     // Count the writes: the same run through a counter that never crashes.
-    let counted = RunDir::create_with(parent, "counted", &FILES, Writes::crashing_at(usize::MAX, 1.0))
-        .unwrap();
+    let counted = RunDir::create_with(
+        parent,
+        "counted",
+        &FILES,
+        Writes::crashing_at(usize::MAX, 1.0),
+    )
+    .unwrap();
     let counted_path = counted.path.clone();
     go_on(run, &[]).unwrap();
     let count = {
@@ -308,8 +322,11 @@ fn uninterrupted(parent: &Path) -> (Vec<(String, Vec<u8>)>, usize) {
         run.plan(plan()).unwrap();
         for (trial, p) in FINISH_ORDER {
             let policy = POLICIES[p];
-            run.append(&record(trial, policy, outcome(trial, policy)), &timing(trial, policy))
-                .unwrap();
+            run.append(
+                &record(trial, policy, outcome(trial, policy)),
+                &timing(trial, policy),
+            )
+            .unwrap();
         }
         // Finish's writes (no partial logs here): 3 files x 2 + the journal's removal.
         run.writes.count() + 7
@@ -322,8 +339,8 @@ fn uninterrupted(parent: &Path) -> (Vec<(String, Vec<u8>)>, usize) {
 /// may crash again at `second_crash`).
 fn resume(path: &Path, second_crash: Option<(usize, f64)>) -> anyhow::Result<PathBuf> {
     let writes = second_crash.map_or_else(Writes::default, |(at, f)| Writes::crashing_at(at, f));
-    let first = RunDir::reopen_with(path.to_owned(), &FILES, writes)
-        .and_then(|r| go_on(r.run, &r.records));
+    let first =
+        RunDir::reopen_with(path.to_owned(), &FILES, writes).and_then(|r| go_on(r.run, &r.records));
     if first.is_ok() {
         return first;
     }
@@ -356,7 +373,9 @@ fn a_run_interrupted_at_any_write_resumes_to_the_uninterrupted_result() {
                 continue;
             }
             // Half the resumes are interrupted again, somewhere.
-            let second = rng.random_bool(0.5).then(|| (rng.random_range(0..writes), 0.5));
+            let second = rng
+                .random_bool(0.5)
+                .then(|| (rng.random_range(0..writes), 0.5));
             let path = resume(&path, second).unwrap_or_else(|e| panic!("{name}: {e:#}"));
             let files = finished_files(&path);
             assert_eq!(
@@ -364,7 +383,10 @@ fn a_run_interrupted_at_any_write_resumes_to_the_uninterrupted_result() {
                 whole.iter().map(|f| &f.0).collect::<Vec<_>>(),
                 "{name}"
             );
-            assert!(files == whole, "{name}: the files differ from the uninterrupted run's");
+            assert!(
+                files == whole,
+                "{name}: the files differ from the uninterrupted run's"
+            );
             let logs = std::fs::read_dir(path.join("mcap")).unwrap().count();
             assert_eq!(logs, 8, "{name}: one finished log per trial, none partial");
             points += 1;
@@ -436,5 +458,8 @@ fn a_corrupted_journal_or_results_file_is_resumed_whole_or_refused_never_lost() 
     }
     eprintln!("corruptions: {resumed} resumed, {refused} refused");
     assert!(resumed + refused >= 100, "{resumed} + {refused}");
-    assert!(resumed > 0 && refused > 0, "{resumed} resumed, {refused} refused");
+    assert!(
+        resumed > 0 && refused > 0,
+        "{resumed} resumed, {refused} refused"
+    );
 }

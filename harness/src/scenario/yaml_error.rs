@@ -34,7 +34,9 @@ pub(super) fn parse_error(
                         "`{field}` must be a section of `key: value` lines{}",
                         default_scenario()
                             .and_then(|d| default_of(&d, field))
-                            .and_then(|d| d.as_object().map(|o| o.keys().cloned().collect::<Vec<_>>()))
+                            .and_then(|d| d
+                                .as_object()
+                                .map(|o| o.keys().cloned().collect::<Vec<_>>()))
                             .map_or_else(String::new, |keys| format!(
                                 " (its keys: {}; docs/scenario.md describes them)",
                                 keys.join(", ")
