@@ -12,6 +12,8 @@ The impedance law runs as a compiled kernel (:mod:`insertion_envs.impedance`);
 :meth:`Controller.reference_impedance` is the same law in numpy, kept as its reference.
 """
 
+import copy
+
 import numpy as np
 
 from .errors import ConfigError
@@ -74,6 +76,14 @@ class Controller:
         self._posture = pack_posture(
             self._null_posture, self.null_stiffness, self.null_damping_ratio, self.torque_limits
         )
+
+    def snapshot(self):
+        """The command and posture state (copies), for :meth:`restore`; the adapter and
+        the scratch workspace are shared."""
+        return {k: copy.copy(v) for k, v in vars(self).items() if k not in ("adapter", "_workspace")}
+
+    def restore(self, snapshot):
+        vars(self).update({k: copy.copy(v) for k, v in snapshot.items()})
 
     def law_inputs(self):
         """``(command, posture, workspace)`` of the impedance law, for an adapter that runs

@@ -18,6 +18,7 @@ reports contacts (``in_contact``, also ``apply_torque_and_step``'s answer, ``pen
   contacts with margins), to see whether a result survives a change of engine.
 """
 
+import copy
 import math
 import time
 
@@ -65,11 +66,14 @@ class Env:
         self._state_views = getattr(adapter, "state_views", None)
         self._state_vector = state_buffer(adapter.dof)
         self._finite = True
+        self._snapshots, self._snapshot_ids = {}, 0
 
     def reset(self, seed, hole_pose, peg_pose):
         """Places the hole block at ``hole_pose`` and the robot so that the peg tip is at
         ``peg_pose`` (both base frame), at rest; holds that pose under impedance."""
         self._seed_noise(seed)
+        for snapshot_id in list(self._snapshots):
+            self.forget(snapshot_id)  # a trial's saved states are of that trial only
         self._prepared = False
         self.adapter.set_hole_pose(*pose_to_pos_mat(hole_pose))
         q = self.inverse_kinematics(peg_pose)
@@ -202,6 +206,37 @@ class Env:
         row = self._noise_rows[self._noise_row]
         self._noise_row += 1
         return row
+
+    # --- branching: one search, several strategies from where it ended ----------
+    def save(self):
+        """Saves the whole trial state (engine, controller, sensor noise stream) and
+        returns its id: :meth:`restore` goes back to it, so several strategies can go on
+        from one search's end, each as if it alone had run."""
+        self._snapshot_ids += 1
+        self._snapshots[self._snapshot_ids] = {
+            "adapter": self.adapter.snapshot(),
+            "controller": self.controller.snapshot(),
+            "rng": copy.deepcopy(self.rng.bit_generator.state),
+            "noise": (self._noise_rows.copy(), self._noise_row),
+            "counters": (self.physics_steps, self._prepared, self._finite),
+        }
+        return self._snapshot_ids
+
+    def restore(self, snapshot_id):
+        """Back to the state saved as ``snapshot_id`` (it stays saved)."""
+        saved = self._snapshots[snapshot_id]
+        self.adapter.restore(saved["adapter"])
+        self.controller.restore(saved["controller"])
+        self.rng.bit_generator.state = copy.deepcopy(saved["rng"])
+        rows, self._noise_row = saved["noise"]
+        self._noise_rows = rows.copy()
+        self.physics_steps, self._prepared, self._finite = saved["counters"]
+
+    def forget(self, snapshot_id):
+        """Frees a saved state."""
+        saved = self._snapshots.pop(snapshot_id, None)
+        if saved is not None:
+            self.adapter.forget(saved["adapter"])
 
     def close(self):
         self.adapter.close()

@@ -12,6 +12,7 @@ Physics choices for sub-millimetre clearance (values come from the scenario's
   begins exactly at touch.
 """
 
+import copy
 import ctypes
 
 import mujoco
@@ -185,6 +186,19 @@ class MujocoAdapter:
         self.data.qpos[self.qadr] = q
         mujoco.mj_forward(self.model, self.data)
         self.warnings()
+
+    def snapshot(self):
+        """The whole engine state (every mjData field: state, warm starts, derived
+        quantities), to go back to with :meth:`restore`."""
+        return copy.copy(self.data)  # MjData's copy is a deep one
+
+    def restore(self, snapshot):
+        """Back to ``snapshot``: copied into the live buffers, so every view of them
+        (the compiled loop's, the state's) stays valid."""
+        mujoco.mj_copyData(self.data, self.model, snapshot)
+
+    def forget(self, snapshot):
+        pass  # garbage-collected
 
     def set_kinematic_state(self, q, qd=None):
         """Joint angles (and velocities, zero unless given) with the kinematics at them;

@@ -204,6 +204,20 @@ class PybulletAdapter:
         self._time = 0.0
         self._contacts = ()
 
+    def snapshot(self):
+        """The engine state (bodies, joints, contact caches: ``saveState``) and what this
+        adapter reads back from it, to go back to with :meth:`restore`."""
+        state = pybullet.saveState(physicsClientId=self.client)
+        return (state, self._time, self._q.copy(), self._qd.copy(), self._contacts)
+
+    def restore(self, snapshot):
+        state, self._time, q, qd, self._contacts = snapshot
+        pybullet.restoreState(state, physicsClientId=self.client)
+        self._q, self._qd = q.copy(), qd.copy()
+
+    def forget(self, snapshot):
+        pybullet.removeState(snapshot[0], physicsClientId=self.client)
+
     def set_kinematic_state(self, q, qd=None):
         """Joint angles (and velocities, zero unless given); ``prepare`` reads them back."""
         qd = [0.0] * self.dof if qd is None else qd

@@ -319,3 +319,41 @@ def test_the_compiled_step_loop_gives_the_per_step_path_to_the_bit():
     for a, b in zip(compiled, per_step):
         for key in ("q", "peg_pose", "wrench", "penetration", "physics_steps"):
             assert a[key] == b[key], (key, a["time"])
+
+
+def _wiggle(env, state, periods, dx):
+    """A pressed, tilting wiggle in the hole's mouth: contact changing every period."""
+    states = []
+    for k in range(periods):
+        tip = state["peg_pose"][2] - HOLE[2]
+        target = above_hole(max(tip - 0.004, -0.012), dx * np.sin(0.05 * k))
+        state = env.step("cartesian_impedance", target, SOFT, 1.0, 0.004)
+        states.append(state)
+    return state, states
+
+
+def test_a_restored_state_goes_on_exactly_as_the_run_that_saved_it(backend):
+    # One strategy saves its state mid-contact, runs on, and a second goes back to the
+    # saved state: the second must see the same states, bit for bit, as the first did
+    # (noise stream, controller, engine warm starts and contact caches included).
+    config = square_scene(backend, clearance=0.3e-3)
+    config["sensor"] = dict(config["sensor"], force_noise_std=0.2, torque_noise_std=0.01)
+    env = make_env(config)
+    state = env.reset(4, HOLE, above_hole(0.002, 0.0))
+    state, states = _wiggle(env, state, 150, 4e-3)
+    assert 10 < sum(s["contact"] for s in states[-50:]) < 50, "saved while in and out of contact"
+    saved = env.save()
+    _, first = _wiggle(env, state, 120, 5e-3)
+    env.restore(saved)
+    _, again = _wiggle(env, state, 120, 5e-3)
+    strip = lambda states: [{k: v for k, v in s.items() if k != "step_wall_s"} for s in states]
+    assert strip(again) == strip(first)
+    # And equal to a run that never saved: saving changes nothing.
+    fresh = make_env(config)
+    state = fresh.reset(4, HOLE, above_hole(0.002, 0.0))
+    state, _ = _wiggle(fresh, state, 150, 4e-3)
+    _, unbranched = _wiggle(fresh, state, 120, 5e-3)
+    assert strip(unbranched) == strip(first)
+    env.forget(saved)
+    with pytest.raises(KeyError):
+        env.restore(saved)

@@ -1,18 +1,23 @@
 //! `harness run -j N`: N worker processes (`harness worker RUN_DIR`), each with its own
-//! interpreter and engine, fed one task at a time so a slow trial never holds up the
-//! rest. Protocol, one JSON line each way: the parent writes a [`Task`] to the worker's
-//! stdin; the worker answers on stdout with a line starting [`RESULT_PREFIX`] (anything
-//! else on stdout, such as an engine's banner, is ignored).
+//! interpreter and engine, fed one trial at a time (all of that trial's strategies, so
+//! those with one search share it: `TrialRunner::run_trial`) so a slow trial never holds
+//! up the rest. Protocol, JSON lines: the parent writes the trial's [`Task`]s as one JSON
+//! array to the worker's stdin; the worker answers each task as it finishes, on stdout,
+//! with a line starting [`RESULT_PREFIX`] holding an [`Answer`] (anything else on stdout,
+//! such as an engine's banner, is ignored).
 //!
-//! A worker that dies takes only its current trial with it: that trial is recorded as
-//! `error` with the exit status, a fresh worker takes its place, and the run goes on. A
-//! worker that answers with a failure (its trial log could not be written, an answer
-//! that does not parse) loses that trial the same way and takes the next task.
+//! A worker that dies takes only its current trial's unfinished tasks with it: they are
+//! recorded as `error` with the exit status, a fresh worker takes its place, and the run
+//! goes on. A worker that answers with a failure (a trial log could not be written, an
+//! answer that does not parse) loses its trial's unfinished tasks the same way and takes
+//! the next trial.
 
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, Command, Stdio};
 use std::sync::mpsc;
+
+use serde::{Deserialize, Serialize};
 
 use crate::runner::{Finished, Task};
 use crate::scenario::Scenario;
@@ -31,8 +36,15 @@ pub enum PoolError {
     AllFailed(String),
 }
 
+/// A worker's answer for one finished task.
+#[derive(Debug, Serialize, Deserialize)]
+pub struct Answer {
+    pub task: Task,
+    pub finished: Finished,
+}
+
 enum Event {
-    Done(usize, Box<Finished>),
+    Done(usize, Box<Answer>),
     Failed(usize, String),
     Exited(usize, String),
 }
@@ -40,7 +52,8 @@ enum Event {
 struct Worker {
     child: Child,
     stdin: ChildStdin,
-    busy: Option<usize>,
+    /// The tasks (indices) of its trial not yet answered.
+    busy: Vec<usize>,
 }
 
 fn spawn(
@@ -90,7 +103,7 @@ fn spawn(
             let Some(json) = line.strip_prefix(RESULT_PREFIX) else {
                 continue;
             };
-            let event = match serde_json::from_str::<Result<Finished, String>>(json) {
+            let event = match serde_json::from_str::<Result<Answer, String>>(json) {
                 Ok(Ok(done)) => Event::Done(id, Box::new(done)),
                 Ok(Err(message)) => Event::Failed(id, message),
                 Err(e) => Event::Failed(id, format!("unreadable worker answer: {e}")),
@@ -104,7 +117,7 @@ fn spawn(
     Ok(Worker {
         child,
         stdin,
-        busy: None,
+        busy: Vec::new(),
     })
 }
 
@@ -132,18 +145,27 @@ pub fn run(
     mut done: impl FnMut(Task, Finished) -> anyhow::Result<()>,
 ) -> anyhow::Result<()> {
     let (tx, rx) = mpsc::channel();
+    // One unit of work per trial: its tasks, consecutive in `tasks` (canonical order).
+    let mut units: Vec<Vec<usize>> = Vec::new();
+    for (i, task) in tasks.iter().enumerate() {
+        match units.last_mut() {
+            Some(unit) if tasks[unit[0]].trial == task.trial => unit.push(i),
+            _ => units.push(vec![i]),
+        }
+    }
     let mut workers: Vec<Option<Worker>> = Vec::new();
-    for id in 0..jobs.min(tasks.len()).max(1) {
+    for id in 0..jobs.min(units.len()).max(1) {
         workers.push(Some(spawn(exe, run_dir, id, &tx)?));
     }
-    let mut next = 0; // next task to hand out
+    let mut next = 0; // next unit to hand out
     let mut flushed = 0; // tasks passed to `done`
     let mut consecutive_deaths = 0;
     let assign = |worker: &mut Worker, next: &mut usize| -> bool {
-        if *next >= tasks.len() {
+        let Some(unit) = units.get(*next) else {
             return false;
-        }
-        let line = match serde_json::to_string(&tasks[*next]) {
+        };
+        let unit_tasks: Vec<&Task> = unit.iter().map(|&i| &tasks[i]).collect();
+        let line = match serde_json::to_string(&unit_tasks) {
             Ok(line) => line,
             Err(_) => return false,
         };
@@ -153,7 +175,7 @@ pub fn run(
         {
             return false;
         }
-        worker.busy = Some(*next);
+        worker.busy.clone_from(unit);
         *next += 1;
         true
     };
@@ -162,53 +184,64 @@ pub fn run(
     }
     while flushed < tasks.len() {
         let event = rx.recv()?;
-        let (id, finished) = match event {
-            Event::Done(id, finished) => {
+        match event {
+            Event::Done(id, answer) => {
                 consecutive_deaths = 0;
-                (id, Some(*finished))
-            }
-            // The worker lives on; only its trial is lost (recorded, not dropped).
-            Event::Failed(id, message) => {
-                let Some(task) = workers[id].as_mut().and_then(|w| w.busy) else {
-                    anyhow::bail!("worker {id}: {message}");
+                let Some(worker) = workers[id].as_mut() else {
+                    continue;
                 };
-                (
-                    id,
-                    Some(lost_trial(
-                        scenario,
-                        &tasks[task],
-                        format!("worker {id} could not report the trial: {message}"),
-                    )),
-                )
+                let Some(at) = worker.busy.iter().position(|&i| tasks[i] == answer.task) else {
+                    anyhow::bail!(
+                        "worker {id} answered trial {} {}, which it was not running",
+                        answer.task.trial,
+                        answer.task.policy
+                    );
+                };
+                let task = worker.busy.remove(at);
+                done(tasks[task].clone(), answer.finished)?;
+                flushed += 1;
+                if worker.busy.is_empty() {
+                    assign(worker, &mut next);
+                }
+            }
+            // The worker lives on; only its trial's unanswered tasks are lost (recorded,
+            // not dropped).
+            Event::Failed(id, message) => {
+                let Some(worker) = workers[id].as_mut() else {
+                    continue;
+                };
+                if worker.busy.is_empty() {
+                    anyhow::bail!("worker {id}: {message}");
+                }
+                for task in std::mem::take(&mut worker.busy) {
+                    let why = format!("worker {id} could not report the trial: {message}");
+                    done(tasks[task].clone(), lost_trial(scenario, &tasks[task], why))?;
+                    flushed += 1;
+                }
+                assign(worker, &mut next);
             }
             Event::Exited(id, why) => {
                 let Some(mut dead) = workers[id].take() else {
                     continue;
                 };
                 let status = dead.child.wait().map(|s| s.to_string()).unwrap_or(why);
-                if let Some(task) = dead.busy {
-                    let why = format!("worker process died during the trial: {status}");
-                    done(tasks[task].clone(), lost_trial(scenario, &tasks[task], why))?;
-                    flushed += 1;
+                if !dead.busy.is_empty() {
+                    for task in std::mem::take(&mut dead.busy) {
+                        let why = format!("worker process died during the trial: {status}");
+                        done(tasks[task].clone(), lost_trial(scenario, &tasks[task], why))?;
+                        flushed += 1;
+                    }
                     consecutive_deaths += 1;
                     if consecutive_deaths > 2 * jobs {
                         return Err(PoolError::AllFailed(status).into());
                     }
                 }
-                if next < tasks.len() {
+                if next < units.len() {
                     let mut fresh = spawn(exe, run_dir, id, &tx)?;
                     assign(&mut fresh, &mut next);
                     workers[id] = Some(fresh);
                 }
-                (id, None)
             }
-        };
-        if let (Some(finished), Some(worker)) = (finished, workers[id].as_mut()) {
-            if let Some(task) = worker.busy.take() {
-                done(tasks[task].clone(), finished)?;
-                flushed += 1;
-            }
-            assign(worker, &mut next);
         }
     }
     // Closing stdin ends each worker's loop.

@@ -14,7 +14,11 @@ use serde::{Deserialize, Serialize};
 
 use crate::log::{LogError, LogMeta, LoggedCell, TrialLog};
 use crate::scenario::{ProjectionKind, Scenario};
-use crate::trial::{TrialCell, TrialResult, nominal_hole, run_trial, trial_spec};
+use crate::trial::{
+    Prepared, TrialCell, TrialResult, branch_phase, nominal_hole, prepare, search_phase, trial_spec,
+};
+use policies::robot::RobotError;
+use policies::search::SearchKind;
 
 /// One unit of work.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -73,74 +77,193 @@ impl<C: TrialCell> TrialRunner<C> {
     /// Runs the task; a log that cannot be written is the only error (the trial's own
     /// failures are outcomes in its record).
     pub fn run(&mut self, task: &Task) -> Result<Finished, LogError> {
-        let started = Instant::now();
-        let spec = trial_spec(&self.scenario, task.trial);
-        let projection = projection_for(&self.scenario, &self.projections, &task.policy);
-        let result = if self.scenario.log.mcap {
-            let meta = LogMeta {
-                scenario_text: self.scenario_text.clone(),
-                scenario_name: self.scenario.name.clone(),
-                trial: task.trial,
-                seed: spec.seed,
-                policy: task.policy.clone(),
-                backend: self.scenario.backend.name().into(),
-                versions: self.versions.clone(),
-            };
-            let log_cfg = &self.scenario.log;
-            let mut log = TrialLog::create(
-                &self.log_path(task),
-                &meta,
-                log_cfg.rate_hz,
-                log_cfg.compression,
-            )?;
-            log.scene(
-                &self.part,
-                &(nominal_hole(&self.scenario) * spec.hole_error.to_isometry()),
-            );
-            let result = {
-                let mut cell = LoggedCell {
-                    inner: &mut self.cell,
-                    log: &mut log,
-                };
-                run_trial(
-                    &mut cell,
-                    &self.scenario,
-                    &self.part,
-                    &spec,
-                    &task.policy,
-                    projection,
-                )
-            };
-            let belief = &result.belief;
-            if !belief.observed.is_empty() {
-                log.observations(belief.registered_at_s, &belief.observed);
-            }
-            if let Some(registration) = &belief.registration {
-                log.registration(belief.registered_at_s, registration);
-            }
-            log.finish(result.record.sim_time_s, &result.record)?;
-            result
-        } else {
-            run_trial(
-                &mut self.cell,
-                &self.scenario,
-                &self.part,
-                &spec,
-                &task.policy,
-                projection,
-            )
-        };
-        let TrialResult {
-            record,
-            registration_time_s,
-            ..
-        } = result;
-        Ok(Finished {
-            record,
-            wall_time_s: started.elapsed().as_secs_f64(),
-            registration_time_s,
+        let mut finished = None;
+        self.run_trial(task.trial, std::slice::from_ref(&task.policy), &mut |_, done| {
+            finished = Some(done);
+        })?;
+        // run_trial reports every strategy it is given.
+        finished.ok_or_else(|| LogError::Io {
+            path: self.log_path(task),
+            source: std::io::Error::other("the trial reported no result (internal error)"),
         })
     }
+
+    /// Runs strategies `policies` on trial `trial`; `done` gets each as it finishes.
+    /// Strategies with the same search share it: it runs once, the cell's state at its
+    /// end is saved, and each strategy goes on from that state, so paired strategies start
+    /// from the identical partial insertion by construction. Each log holds the shared
+    /// search. Each task's wall time is its own part plus an equal share of the search.
+    pub fn run_trial(
+        &mut self,
+        trial: u32,
+        policies: &[String],
+        done: &mut dyn FnMut(Task, Finished),
+    ) -> Result<(), LogError> {
+        // Strategies in order, grouped by their search; one that does not resolve runs
+        // alone (its record says why).
+        let mut groups: Vec<(Option<SearchKind>, Vec<String>)> = Vec::new();
+        for policy in policies {
+            let kind = self.scenario.pipeline(policy).ok().map(|p| p.search);
+            match groups.iter_mut().find(|(k, _)| k.is_some() && *k == kind) {
+                Some((_, members)) => members.push(policy.clone()),
+                None => groups.push((kind, vec![policy.clone()])),
+            }
+        }
+        for (_, members) in groups {
+            self.run_sharing_search(trial, &members, done)?;
+        }
+        Ok(())
+    }
+
+    fn run_sharing_search(
+        &mut self,
+        trial: u32,
+        members: &[String],
+        done: &mut dyn FnMut(Task, Finished),
+    ) -> Result<(), LogError> {
+        let search_started = Instant::now();
+        let spec = trial_spec(&self.scenario, trial);
+        let paths: Vec<PathBuf> = members
+            .iter()
+            .map(|policy| {
+                self.log_path(&Task {
+                    trial,
+                    policy: policy.clone(),
+                })
+            })
+            .collect();
+        let TrialRunner {
+            cell,
+            scenario,
+            part,
+            projections,
+            ..
+        } = self;
+        let mut logs = Vec::new();
+        if scenario.log.mcap {
+            for (policy, path) in members.iter().zip(&paths) {
+                let meta = LogMeta {
+                    scenario_text: self.scenario_text.clone(),
+                    scenario_name: scenario.name.clone(),
+                    trial,
+                    seed: spec.seed,
+                    policy: policy.clone(),
+                    backend: scenario.backend.name().into(),
+                    versions: self.versions.clone(),
+                };
+                let mut log =
+                    TrialLog::create(path, &meta, scenario.log.rate_hz, scenario.log.compression)?;
+                log.scene(part, &(nominal_hole(scenario) * spec.hole_error.to_isometry()));
+                logs.push(log);
+            }
+        }
+        let prepared: Vec<Result<Prepared<'_>, TrialResult>> = members
+            .iter()
+            .map(|policy| {
+                let projection = projection_for(scenario, projections, policy);
+                prepare(scenario, part, &spec, policy, projection)
+            })
+            .collect();
+        let runnable: Vec<usize> = (0..members.len()).filter(|&i| prepared[i].is_ok()).collect();
+        let end = match runnable.first().and_then(|&i| prepared[i].as_ref().ok()) {
+            Some(first) => {
+                let save = runnable.len() > 1;
+                let end = if logs.is_empty() {
+                    search_phase(cell, scenario, &spec, first, save)
+                } else {
+                    let mut logged = LoggedCell {
+                        inner: cell,
+                        logs: logs
+                            .iter_mut()
+                            .enumerate()
+                            .filter(|(i, _)| runnable.contains(i))
+                            .map(|(_, log)| log)
+                            .collect(),
+                    };
+                    search_phase(&mut logged, scenario, &spec, first, save)
+                };
+                Some(end)
+            }
+            None => None,
+        };
+        let search_share_s = search_started.elapsed().as_secs_f64() / runnable.len().max(1) as f64;
+        let mut logs: Vec<Option<TrialLog>> = logs.into_iter().map(Some).collect();
+        for (i, (policy, prepared)) in members.iter().zip(prepared).enumerate() {
+            let started = Instant::now();
+            let result = match (prepared, &end) {
+                (Err(finished), _) => finished,
+                (Ok(prepared), Some(end)) => {
+                    // The first goes on from where the search left the cell; the others
+                    // from its saved state.
+                    let restored = match end.snapshot {
+                        Some(id) if runnable.first() != Some(&i) => cell.restore(id),
+                        _ => Ok(()),
+                    };
+                    match restored {
+                        Err(e) => failed_branch(prepared, &e),
+                        Ok(()) => match logs.get_mut(i).and_then(Option::as_mut) {
+                            Some(log) => {
+                                let mut logged = LoggedCell {
+                                    inner: cell,
+                                    logs: vec![log],
+                                };
+                                branch_phase(&mut logged, scenario, part, prepared, end)
+                            }
+                            None => branch_phase(cell, scenario, part, prepared, end),
+                        },
+                    }
+                }
+                // A runnable strategy always has a search end: the first one made it.
+                (Ok(prepared), None) => failed_branch(
+                    prepared,
+                    &RobotError::Backend("the search did not run (internal error)".into()),
+                ),
+            };
+            if let Some(log) = logs.get_mut(i).and_then(Option::take) {
+                finish_log(log, &result)?;
+            }
+            let task = Task {
+                trial,
+                policy: policy.clone(),
+            };
+            let own_s = started.elapsed().as_secs_f64();
+            let prepared_ok = runnable.contains(&i);
+            done(
+                task,
+                Finished {
+                    wall_time_s: own_s + if prepared_ok { search_share_s } else { 0.0 },
+                    registration_time_s: result.registration_time_s,
+                    record: result.record,
+                },
+            );
+        }
+        Ok(())
+    }
+}
+
+/// The record of a strategy whose branch could not start (the cell did not restore).
+fn failed_branch(prepared: Prepared<'_>, error: &RobotError) -> TrialResult {
+    let mut record = prepared.record;
+    record.outcome = reports::Outcome::Error;
+    record.reason = format!("going on from the search's end failed: {error}");
+    TrialResult {
+        record,
+        registration_time_s: None,
+        belief: policies::policy::Belief::default(),
+    }
+}
+
+/// The trial's observations, registration and result into its log, and the log closed.
+fn finish_log(mut log: TrialLog, result: &TrialResult) -> Result<(), LogError> {
+    let belief = &result.belief;
+    if !belief.observed.is_empty() {
+        log.observations(belief.registered_at_s, &belief.observed);
+    }
+    if let Some(registration) = &belief.registration {
+        log.registration(belief.registered_at_s, registration);
+    }
+    log.finish(result.record.sim_time_s, &result.record)?;
+    Ok(())
 }
 
 /// The projection the strategy `name` registers with, if it has one.
@@ -211,6 +334,59 @@ mod tests {
         assert!(r.partial_insertion);
         assert!(runner.log_path(&task).is_file());
         assert!(done.wall_time_s > 0.0);
+    }
+
+    #[test]
+    fn strategies_sharing_a_search_branch_from_it_and_equal_each_run_alone() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut runner = runner(StandInCell::new(15.0), dir.path());
+        // A hole error, so the estimates differ; `probe` has its own search.
+        runner.scenario.hole.error_xy_mm = 0.5;
+        let policies: Vec<String> = ["direct", "measured", "probe", "oracle"]
+            .map(String::from)
+            .to_vec();
+        let (mut spiral_reached, mut every_trial) = (Vec::new(), Vec::new());
+        for trial in 0..2 {
+            let mut branched = Vec::new();
+            runner
+                .run_trial(trial, &policies, &mut |task, done| {
+                    branched.push((task.policy, done.record));
+                })
+                .unwrap();
+            // Reported per search: the spiral's three, then the probe.
+            let order: Vec<&str> = branched.iter().map(|(p, _)| p.as_str()).collect();
+            assert_eq!(order, ["direct", "measured", "oracle", "probe"]);
+            for (policy, record) in &branched {
+                let alone = runner
+                    .run(&Task {
+                        trial,
+                        policy: policy.clone(),
+                    })
+                    .unwrap();
+                assert_eq!(
+                    serde_json::to_string(&alone.record).unwrap(),
+                    serde_json::to_string(record).unwrap(),
+                    "trial {trial} {policy}: branched differs from alone"
+                );
+            }
+            spiral_reached.push(branched[0].1.partial_insertion);
+            let log = |policy: &str| {
+                std::fs::read(runner.log_path(&Task {
+                    trial,
+                    policy: policy.into(),
+                }))
+                .unwrap()
+            };
+            assert!(!log("oracle").is_empty() && !log("direct").is_empty());
+            every_trial.push(branched);
+        }
+        // One trial branched from a partial insertion, one shared a failed search.
+        assert_eq!(spiral_reached, [true, false]);
+        let (measured, oracle) = (&every_trial[0][1].1, &every_trial[0][2].1);
+        assert_ne!(
+            measured.estimate_error, oracle.estimate_error,
+            "the strategies went their own ways from the search"
+        );
     }
 
     #[test]

@@ -3,12 +3,12 @@
 use nalgebra::{Isometry3, Translation3};
 use policies::part::Part;
 use policies::pipeline::{EstimateKind, PipelinePolicy};
-use policies::policy::{Belief, Finish, Policy};
+use policies::policy::{Belief, Finish};
 use policies::pose::{PoseVec, uniform_symmetric};
 use policies::projection::Projection;
 use policies::registration;
 use policies::robot::{Robot, RobotError};
-use policies::session::{Limits, Session, Stop};
+use policies::session::{Checkpoint, Limits, Session, Stop};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use reports::{Outcome, TrialIdentity, TrialRecord};
@@ -69,6 +69,14 @@ pub trait TrialCell: Robot {
         hole: &Isometry3<f64>,
         peg_start: &Isometry3<f64>,
     ) -> Result<policies::robot::RobotState, RobotError>;
+
+    /// Saves the cell's whole state (engine, controller, sensor noise) and returns its
+    /// id, so several strategies go on from one search's end, each as if it alone had
+    /// run. A trial's saved states end with the next `reset`.
+    fn save(&mut self) -> Result<u64, RobotError>;
+
+    /// Back to the state saved as `id` (it stays saved).
+    fn restore(&mut self, id: u64) -> Result<(), RobotError>;
 }
 
 /// A trial's record and the wall time its registration took (not reproducible, so
@@ -130,40 +138,95 @@ pub fn policy_for<'a>(
     })
 }
 
-/// Runs one strategy on one trial. `projection` is the one its pipeline registers with,
-/// if it does.
-pub fn run_trial(
-    cell: &mut dyn TrialCell,
-    scenario: &Scenario,
-    part: &Part,
+/// One strategy of a trial, ready to run: its record so far and its policy, or (`Err`)
+/// the finished record of a strategy that cannot run (its name does not resolve, or it
+/// registers and has no projection).
+pub struct Prepared<'a> {
+    pub record: TrialRecord,
+    pub runner: PipelinePolicy<'a>,
+    pub projection: Option<&'a dyn Projection>,
+    true_hole: Isometry3<f64>,
+    estimate: Isometry3<f64>,
+}
+
+impl std::fmt::Debug for Prepared<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Prepared")
+            .field("policy", &self.record.policy)
+            .finish_non_exhaustive()
+    }
+}
+
+/// Strategy `policy` on trial `spec`.
+pub fn prepare<'a>(
+    scenario: &'a Scenario,
+    part: &'a Part,
     spec: &TrialSpec,
     policy: &str,
-    projection: Option<&dyn Projection>,
-) -> TrialResult {
+    projection: Option<&'a dyn Projection>,
+) -> Result<Prepared<'a>, TrialResult> {
     let nominal = nominal_hole(scenario);
     let true_hole = nominal * spec.hole_error.to_isometry();
-    let estimate = nominal;
     let mut record = unfinished_record(scenario, spec, policy);
-    let start = scenario.search.start_pose(&estimate);
-    let runner = match policy_for(policy, scenario, projection, part, true_hole) {
-        Ok(runner) => runner,
+    match policy_for(policy, scenario, projection, part, true_hole) {
+        Ok(runner) => Ok(Prepared {
+            record,
+            runner,
+            projection,
+            true_hole,
+            estimate: nominal,
+        }),
         Err(reason) => {
             record.reason = reason;
-            return TrialResult {
+            Err(TrialResult {
                 record,
                 registration_time_s: None,
                 belief: Belief::default(),
-            };
+            })
         }
-    };
-    let initial = match cell.reset(spec.seed, &true_hole, &start) {
+    }
+}
+
+/// Where a trial's search ended: what every strategy with that search goes on from.
+#[derive(Debug, Clone)]
+pub struct SearchEnd {
+    /// Reached a partial insertion, found none, or stopped (a limit, the robot); `Err`
+    /// of the reset when the trial could not start.
+    result: Result<Result<bool, Stop>, RobotError>,
+    session: Option<Checkpoint>,
+    depths_mm: Vec<(f64, f64)>,
+    /// The cell's own saved state at the search's end, when another strategy follows
+    /// from there ([`TrialCell::save`]).
+    pub snapshot: Option<u64>,
+}
+
+impl SearchEnd {
+    /// Whether a strategy goes on from here (the search reached a partial insertion), so
+    /// the cell must be at this point for it.
+    pub fn goes_on(&self) -> bool {
+        matches!(self.result, Ok(Ok(true)))
+    }
+}
+
+/// Resets the cell for the trial and runs `first`'s search; with `save`, and a search that
+/// reached a partial insertion, the cell's state there is saved for the strategies that
+/// follow.
+pub fn search_phase(
+    cell: &mut dyn TrialCell,
+    scenario: &Scenario,
+    spec: &TrialSpec,
+    first: &Prepared<'_>,
+    save: bool,
+) -> SearchEnd {
+    let start = scenario.search.start_pose(&first.estimate);
+    let initial = match cell.reset(spec.seed, &first.true_hole, &start) {
         Ok(state) => state,
         Err(e) => {
-            (record.outcome, record.reason) = robot_failure(&e);
-            return TrialResult {
-                record,
-                registration_time_s: None,
-                belief: Belief::default(),
+            return SearchEnd {
+                result: Err(e),
+                session: None,
+                depths_mm: Vec::new(),
+                snapshot: None,
             };
         }
     };
@@ -174,7 +237,7 @@ pub fn run_trial(
     };
     let mut tracked = DepthTrack {
         inner: cell,
-        true_hole,
+        true_hole: first.true_hole,
         depths_mm: Vec::new(),
     };
     let mut session = Session::new(
@@ -184,8 +247,85 @@ pub fn run_trial(
         scenario.control.damping_ratio,
         initial,
     );
+    let result = first.runner.search_stage(&mut session, &first.estimate);
+    let checkpoint = session.checkpoint();
+    drop(session);
+    let mut end = SearchEnd {
+        result: Ok(result),
+        session: Some(checkpoint),
+        depths_mm: tracked.depths_mm,
+        snapshot: None,
+    };
+    if save && end.goes_on() {
+        match cell.save() {
+            Ok(id) => end.snapshot = Some(id),
+            Err(e) => end.result = Err(e),
+        }
+    }
+    end
+}
+
+/// Runs one strategy on one trial. `projection` is the one its pipeline registers with,
+/// if it does.
+pub fn run_trial(
+    cell: &mut dyn TrialCell,
+    scenario: &Scenario,
+    part: &Part,
+    spec: &TrialSpec,
+    policy: &str,
+    projection: Option<&dyn Projection>,
+) -> TrialResult {
+    let prepared = match prepare(scenario, part, spec, policy, projection) {
+        Ok(prepared) => prepared,
+        Err(finished) => return finished,
+    };
+    let end = search_phase(cell, scenario, spec, &prepared, false);
+    branch_phase(cell, scenario, part, prepared, &end)
+}
+
+/// Goes on from `end` with one strategy (the cell must be at `end`: just after the
+/// search, or restored to its snapshot) and makes its record.
+pub fn branch_phase(
+    cell: &mut dyn TrialCell,
+    scenario: &Scenario,
+    part: &Part,
+    prepared: Prepared<'_>,
+    end: &SearchEnd,
+) -> TrialResult {
+    let Prepared {
+        mut record,
+        runner,
+        projection,
+        true_hole,
+        estimate,
+    } = prepared;
+    let (search, checkpoint) = match (&end.result, &end.session) {
+        (Ok(search), Some(checkpoint)) => (search.clone(), checkpoint),
+        (Err(_), _) | (Ok(_), None) => {
+            let e = match &end.result {
+                Err(e) => e.clone(),
+                Ok(_) => RobotError::Backend("the search left no session (internal error)".into()),
+            };
+            (record.outcome, record.reason) = robot_failure(&e);
+            return TrialResult {
+                record,
+                registration_time_s: None,
+                belief: Belief::default(),
+            };
+        }
+    };
+    let mut tracked = DepthTrack {
+        inner: cell,
+        true_hole,
+        depths_mm: end.depths_mm.clone(),
+    };
+    let mut session = Session::resume(&mut tracked, checkpoint);
     let mut belief = Belief::default();
-    let result = runner.run(&mut session, &estimate, &mut belief);
+    let result = match search {
+        Ok(true) => runner.after_search(&mut session, &estimate, &mut belief),
+        Ok(false) => Ok(Finish::SearchFailed),
+        Err(stop) => Err(stop),
+    };
     if let Some(estimate) = &belief.estimate {
         record.estimate_error = PoseVec::from_isometry(&(true_hole.inverse() * estimate)).0;
         record.estimated = true;
@@ -351,6 +491,7 @@ pub(crate) mod standin_cell {
         pub depth_mm: f64,
         /// `reset` fails with this backend error.
         pub fail_reset: Option<String>,
+        saved: Vec<StandInRobot>,
     }
 
     impl StandInCell {
@@ -365,6 +506,7 @@ pub(crate) mod standin_cell {
                 robot: StandInRobot::new(hole, Isometry3::identity()),
                 depth_mm,
                 fail_reset: None,
+                saved: Vec::new(),
             }
         }
     }
@@ -387,7 +529,21 @@ pub(crate) mod standin_cell {
             }
             self.robot.hole.pose = *hole;
             self.robot.hole.depth_mm = self.depth_mm;
+            self.saved.clear();
             Ok(self.robot.reset(*peg_start))
+        }
+
+        fn save(&mut self) -> Result<u64, RobotError> {
+            self.saved.push(self.robot.clone());
+            Ok(self.saved.len() as u64 - 1)
+        }
+
+        fn restore(&mut self, id: u64) -> Result<(), RobotError> {
+            let saved = usize::try_from(id).ok().and_then(|i| self.saved.get(i));
+            self.robot = saved
+                .ok_or_else(|| RobotError::Backend(format!("no saved state {id}")))?
+                .clone();
+            Ok(())
         }
     }
 }

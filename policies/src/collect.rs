@@ -252,20 +252,16 @@ pub fn register_timed(
     Ok(registered)
 }
 
-/// The start every collecting policy shares: the search, then the collection from the
-/// partial insertion it reached. `None` when the search found none.
-pub fn search_then_collect(
+/// The observation collection from the partial insertion a search reached, in the frame
+/// [`CollectParams::frame`] names; records when it ended.
+pub fn collect_after_search(
     session: &mut Session<'_>,
     hole_estimate: &Isometry3<f64>,
-    search: &crate::search::Search<'_>,
     params: &CollectParams,
     projection: Option<&dyn Projection>,
     registration_params: &RegistrationParams,
     registration_time_s: &mut f64,
-) -> Result<Option<Collection>, Stop> {
-    if !crate::search::reach_partial_insertion(session, hole_estimate, search)? {
-        return Ok(None);
-    }
+) -> Result<Collection, Stop> {
     let frame = collection_frame(params.frame, session.search.as_ref(), hole_estimate);
     let collection = collect_observations(
         session,
@@ -276,7 +272,7 @@ pub fn search_then_collect(
         registration_time_s,
     )?;
     session.collection_ended_at_s = Some(session.time_s());
-    Ok(Some(collection))
+    Ok(collection)
 }
 
 /// What a collection gathered.

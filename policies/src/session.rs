@@ -66,6 +66,23 @@ pub struct Session<'r> {
     filtered_force_n: f64,
 }
 
+/// A [`Session`] without its robot ([`Session::checkpoint`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Checkpoint {
+    limits: Limits,
+    control_period_s: f64,
+    damping_ratio: f64,
+    state: RobotState,
+    target: Isometry3<f64>,
+    peak_force_n: f64,
+    peak_penetration_m: f64,
+    stage_peak_penetration_m: f64,
+    partial_insertion_at_s: Option<f64>,
+    collection_ended_at_s: Option<f64>,
+    search: Option<crate::search::SearchOutcome>,
+    filtered_force_n: f64,
+}
+
 impl std::fmt::Debug for Session<'_> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Session")
@@ -97,6 +114,45 @@ impl<'r> Session<'r> {
             search: None,
             filtered_force_n: initial.force_norm(),
             state: initial,
+        }
+    }
+
+    /// Everything the session holds but its robot: where another branch of the trial
+    /// goes on from (with the robot's own state, saved beside it).
+    pub fn checkpoint(&self) -> Checkpoint {
+        Checkpoint {
+            limits: self.limits,
+            control_period_s: self.control_period_s,
+            damping_ratio: self.damping_ratio,
+            state: self.state.clone(),
+            target: self.target,
+            peak_force_n: self.peak_force_n,
+            peak_penetration_m: self.peak_penetration_m,
+            stage_peak_penetration_m: self.stage_peak_penetration_m,
+            partial_insertion_at_s: self.partial_insertion_at_s,
+            collection_ended_at_s: self.collection_ended_at_s,
+            search: self.search.clone(),
+            filtered_force_n: self.filtered_force_n,
+        }
+    }
+
+    /// A session that goes on from `checkpoint` on `robot` (restored to the same point).
+    pub fn resume(robot: &'r mut dyn Robot, checkpoint: &Checkpoint) -> Self {
+        let c = checkpoint.clone();
+        Self {
+            robot,
+            limits: c.limits,
+            control_period_s: c.control_period_s,
+            damping_ratio: c.damping_ratio,
+            state: c.state,
+            target: c.target,
+            peak_force_n: c.peak_force_n,
+            peak_penetration_m: c.peak_penetration_m,
+            stage_peak_penetration_m: c.stage_peak_penetration_m,
+            partial_insertion_at_s: c.partial_insertion_at_s,
+            collection_ended_at_s: c.collection_ended_at_s,
+            search: c.search,
+            filtered_force_n: c.filtered_force_n,
         }
     }
 
@@ -200,5 +256,35 @@ mod tests {
         assert_eq!(stage(&mut session, 2), 9e-6);
         assert_eq!(stage(&mut session, 1), 0.0);
         assert_eq!(session.peak_penetration_m, 9e-6);
+    }
+
+    #[test]
+    fn a_resumed_session_goes_on_exactly_as_the_one_checkpointed() {
+        let penetrations_m = vec![1e-6, 4e-6, 2e-6, 8e-6, 3e-6];
+        let limits = Limits::unlimited();
+        let stiffness = [1000.0, 1000.0, 1000.0, 10.0, 10.0, 10.0];
+        let mut robot = Scripted {
+            penetrations_m: penetrations_m.clone(),
+            time_s: 0.0,
+        };
+        let mut session = Session::new(&mut robot, limits, 0.004, 1.0, at_rest());
+        session.impedance(Isometry3::identity(), stiffness).unwrap();
+        session.impedance(Isometry3::identity(), stiffness).unwrap();
+        session.partial_insertion_at_s = Some(0.008);
+        let checkpoint = session.checkpoint();
+        session.impedance(Isometry3::identity(), stiffness).unwrap();
+        let went_on = session.checkpoint();
+        drop(session);
+        // The robot restored to the same point (here: the same script from there).
+        let mut restored = Scripted {
+            penetrations_m: penetrations_m[2..].to_vec(),
+            time_s: 0.008,
+        };
+        let mut resumed = Session::resume(&mut restored, &checkpoint);
+        assert_eq!(resumed.checkpoint(), checkpoint);
+        resumed.impedance(Isometry3::identity(), stiffness).unwrap();
+        assert_eq!(resumed.checkpoint(), went_on);
+        assert_eq!(resumed.peak_penetration_m, 4e-6);
+        assert_eq!(resumed.end_stage(), 4e-6);
     }
 }

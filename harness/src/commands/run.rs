@@ -223,11 +223,18 @@ pub fn execute(
             versions: log_versions(&PyEnv::versions().map_err(|e| Failure::Runtime(e.into()))?),
             run_dir: run_path,
         };
-        for task in todo {
-            let done = runner
-                .run(&task)
+        // A trial's strategies together, so those with one search share it.
+        for trial_tasks in todo.chunk_by(|a, b| a.trial == b.trial) {
+            let policies: Vec<String> = trial_tasks.iter().map(|t| t.policy.clone()).collect();
+            let mut journaled = Ok(());
+            runner
+                .run_trial(trial_tasks[0].trial, &policies, &mut |task, done| {
+                    if journaled.is_ok() {
+                        journaled = finish(task, done);
+                    }
+                })
                 .map_err(|e| Failure::Runtime(anyhow::anyhow!("trial log: {e}")))?;
-            finish(task, done).map_err(Failure::Runtime)?;
+            journaled.map_err(Failure::Runtime)?;
         }
     } else {
         drop(projection);

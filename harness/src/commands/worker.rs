@@ -5,9 +5,9 @@ use std::io::{BufRead, Write};
 
 use super::{Ctx, Failure, load, projection_if_needed};
 use crate::cli::WorkerArgs;
-use harness::pool::RESULT_PREFIX;
+use harness::pool::{Answer, RESULT_PREFIX};
 use harness::python::{bootstrap, env::PyEnv};
-use harness::runner::{Finished, Task, TrialRunner, log_versions};
+use harness::runner::{Task, TrialRunner, log_versions};
 use harness::scene::scene_config;
 
 pub fn run(ctx: &Ctx, args: &WorkerArgs) -> Result<(), Failure> {
@@ -42,15 +42,41 @@ pub fn run(ctx: &Ctx, args: &WorkerArgs) -> Result<(), Failure> {
         std::process::exit(0);
     });
     let mut stdout = std::io::stdout();
-    for line in incoming {
-        let answer: Result<Finished, String> = match serde_json::from_str::<Task>(&line) {
-            Ok(task) => runner.run(&task).map_err(|e| format!("trial log: {e}")),
-            Err(e) => Err(format!("bad task line {line:?}: {e}")),
-        };
+    let mut answer = |answer: Result<Answer, String>| -> Result<(), Failure> {
         let json = serde_json::to_string(&answer).map_err(|e| Failure::Runtime(e.into()))?;
         writeln!(stdout, "{RESULT_PREFIX}{json}")
             .and_then(|()| stdout.flush())
-            .map_err(|e| Failure::Runtime(e.into()))?;
+            .map_err(|e| Failure::Runtime(e.into()))
+    };
+    for line in incoming {
+        let tasks = match serde_json::from_str::<Vec<Task>>(&line) {
+            Ok(tasks) if !tasks.is_empty() => tasks,
+            Ok(_) => {
+                answer(Err("an empty trial line".into()))?;
+                continue;
+            }
+            Err(e) => {
+                answer(Err(format!("bad task line {line:?}: {e}")))?;
+                continue;
+            }
+        };
+        let policies: Vec<String> = tasks.iter().map(|t| t.policy.clone()).collect();
+        // Each task is answered as it finishes; the first answer that cannot be written
+        // ends the worker (its parent is gone).
+        let mut write_failure = None;
+        let ran = runner.run_trial(tasks[0].trial, &policies, &mut |task, finished| {
+            if write_failure.is_none()
+                && let Err(e) = answer(Ok(Answer { task, finished }))
+            {
+                write_failure = Some(e);
+            }
+        });
+        if let Some(failure) = write_failure {
+            return Err(failure);
+        }
+        if let Err(e) = ran {
+            answer(Err(format!("trial log: {e}")))?;
+        }
     }
     Ok(())
 }

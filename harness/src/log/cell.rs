@@ -1,4 +1,5 @@
-//! A trial cell that logs every command and the state it led to.
+//! A trial cell that logs every command and the state it led to, into every log of the
+//! strategies that share this part of the trial (a search is in each strategy's log).
 
 use nalgebra::Isometry3;
 use policies::robot::{Command, Robot, RobotError, RobotState};
@@ -9,13 +10,15 @@ use crate::trial::TrialCell;
 #[derive(Debug)]
 pub struct LoggedCell<'a, C: TrialCell + ?Sized> {
     pub inner: &'a mut C,
-    pub log: &'a mut TrialLog,
+    pub logs: Vec<&'a mut TrialLog>,
 }
 
 impl<C: TrialCell + ?Sized> Robot for LoggedCell<'_, C> {
     fn command(&mut self, command: &Command) -> Result<RobotState, RobotError> {
         let state = self.inner.command(command)?;
-        self.log.step(command, &state);
+        for log in &mut self.logs {
+            log.step(command, &state);
+        }
         Ok(state)
     }
 }
@@ -28,7 +31,17 @@ impl<C: TrialCell + ?Sized> TrialCell for LoggedCell<'_, C> {
         peg_start: &Isometry3<f64>,
     ) -> Result<RobotState, RobotError> {
         let state = self.inner.reset(seed, hole, peg_start)?;
-        self.log.state(&state);
+        for log in &mut self.logs {
+            log.state(&state);
+        }
         Ok(state)
+    }
+
+    fn save(&mut self) -> Result<u64, RobotError> {
+        self.inner.save()
+    }
+
+    fn restore(&mut self, id: u64) -> Result<(), RobotError> {
+        self.inner.restore(id)
     }
 }

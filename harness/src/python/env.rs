@@ -31,6 +31,8 @@ pub struct PyEnv {
     unstable: Py<PyAny>,
     pub stats: StepStats,
     steps_since_reset: u64,
+    /// `steps_since_reset` at each saved state, so the step count stays right.
+    saved_steps: std::collections::BTreeMap<u64, u64>,
 }
 
 impl PyEnv {
@@ -51,6 +53,7 @@ impl PyEnv {
                     unstable,
                     stats: StepStats::default(),
                     steps_since_reset: 0,
+                    saved_steps: Default::default(),
                 })
                 .map_err(|e| EnvError::Build(describe(py, &e)))
         })
@@ -64,6 +67,7 @@ impl PyEnv {
         peg_start: &Isometry3<f64>,
     ) -> Result<RobotState, RobotError> {
         self.steps_since_reset = 0;
+        self.saved_steps.clear();
         Python::attach(|py| {
             let result = self.env.bind(py).call_method1(
                 "reset",
@@ -74,6 +78,35 @@ impl PyEnv {
     }
 
     /// Engine and package versions, for the run's metadata.
+    /// Saves the env's whole state ([`crate::trial::TrialCell::save`]).
+    pub fn save(&mut self) -> Result<u64, RobotError> {
+        Python::attach(|py| {
+            self.env
+                .bind(py)
+                .call_method0("save")
+                .and_then(|id| id.extract::<u64>())
+                .map_err(|e| RobotError::Backend(describe(py, &e)))
+        })
+        .inspect(|id| {
+            self.saved_steps.insert(*id, self.steps_since_reset);
+        })
+    }
+
+    /// Back to a saved state ([`crate::trial::TrialCell::restore`]).
+    pub fn restore(&mut self, id: u64) -> Result<(), RobotError> {
+        Python::attach(|py| {
+            self.env
+                .bind(py)
+                .call_method1("restore", (id,))
+                .map(|_| ())
+                .map_err(|e| RobotError::Backend(describe(py, &e)))
+        })?;
+        if let Some(steps) = self.saved_steps.get(&id) {
+            self.steps_since_reset = *steps;
+        }
+        Ok(())
+    }
+
     pub fn versions() -> Result<Vec<(String, String)>, EnvError> {
         Python::attach(|py| {
             let get = || -> PyResult<Vec<(String, String)>> {
@@ -177,6 +210,14 @@ impl crate::trial::TrialCell for PyEnv {
         peg_start: &Isometry3<f64>,
     ) -> Result<RobotState, RobotError> {
         PyEnv::reset(self, seed, hole, peg_start)
+    }
+
+    fn save(&mut self) -> Result<u64, RobotError> {
+        PyEnv::save(self)
+    }
+
+    fn restore(&mut self, id: u64) -> Result<(), RobotError> {
+        PyEnv::restore(self, id)
     }
 }
 

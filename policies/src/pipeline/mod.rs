@@ -210,6 +210,54 @@ impl PipelinePolicy<'_> {
     }
 }
 
+impl PipelinePolicy<'_> {
+    /// The search stage: `Ok(true)` once it reached a partial insertion. Every strategy
+    /// with the same search kind does exactly this, so a trial runs it once and each of
+    /// them goes on from where it ended ([`Self::after_search`]).
+    pub fn search_stage(
+        &self,
+        session: &mut Session<'_>,
+        hole_estimate: &Isometry3<f64>,
+    ) -> Result<bool, Stop> {
+        let search = Search {
+            kind: self.pipeline.search,
+            params: self.search,
+            part: self.part,
+        };
+        search::reach_partial_insertion(session, hole_estimate, &search)
+    }
+
+    /// Everything after a search that reached a partial insertion: the collection where
+    /// the estimate needs one, the estimate, the insertion.
+    pub fn after_search(
+        &self,
+        session: &mut Session<'_>,
+        hole_estimate: &Isometry3<f64>,
+        belief: &mut Belief,
+    ) -> Result<Finish, Stop> {
+        let registration = self.registration();
+        let estimate = if self.pipeline.estimate.collects() {
+            let collection = crate::collect::collect_after_search(
+                session,
+                hole_estimate,
+                &self.collecting.collect,
+                self.projection,
+                &registration,
+                &mut belief.registration_time_s,
+            )?;
+            match estimate::from_collection(self, &registration, &collection, session, belief)? {
+                Some(estimate) => Some(estimate),
+                None => return Ok(Finish::NoObservations),
+            }
+        } else {
+            estimate::without_collection(self.pipeline.estimate, session)
+        };
+        belief.estimate = estimate;
+        let advanced_m = insert::insert(self, session, hole_estimate, estimate.as_ref())?;
+        Ok(Finish::Pushed { advanced_m })
+    }
+}
+
 impl Policy for PipelinePolicy<'_> {
     fn run(
         &self,
@@ -217,38 +265,10 @@ impl Policy for PipelinePolicy<'_> {
         hole_estimate: &Isometry3<f64>,
         belief: &mut Belief,
     ) -> Result<Finish, Stop> {
-        let search = Search {
-            kind: self.pipeline.search,
-            params: self.search,
-            part: self.part,
-        };
-        let registration = self.registration();
-        let estimate = if self.pipeline.estimate.collects() {
-            let Some(collection) = crate::collect::search_then_collect(
-                session,
-                hole_estimate,
-                &search,
-                &self.collecting.collect,
-                self.projection,
-                &registration,
-                &mut belief.registration_time_s,
-            )?
-            else {
-                return Ok(Finish::SearchFailed);
-            };
-            match estimate::from_collection(self, &registration, &collection, session, belief)? {
-                Some(estimate) => Some(estimate),
-                None => return Ok(Finish::NoObservations),
-            }
-        } else {
-            if !search::reach_partial_insertion(session, hole_estimate, &search)? {
-                return Ok(Finish::SearchFailed);
-            }
-            estimate::without_collection(self.pipeline.estimate, session)
-        };
-        belief.estimate = estimate;
-        let advanced_m = insert::insert(self, session, hole_estimate, estimate.as_ref())?;
-        Ok(Finish::Pushed { advanced_m })
+        if !self.search_stage(session, hole_estimate)? {
+            return Ok(Finish::SearchFailed);
+        }
+        self.after_search(session, hole_estimate, belief)
     }
 }
 
