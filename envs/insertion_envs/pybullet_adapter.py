@@ -43,6 +43,11 @@ def _chunks(items, size=16):
 
 
 
+def _contact_order(point):
+    """A contact point's place in a fixed order: body B, link A, link B, position on A."""
+    return (point[2], point[3], point[4], point[5])
+
+
 def _xyzw(r):
     w, x, y, z = mat_to_quat(r)
     return [float(x), float(y), float(z), float(w)]
@@ -211,8 +216,18 @@ class PybulletAdapter:
         return (state, self._time, self._q.copy(), self._qd.copy(), self._contacts)
 
     def restore(self, snapshot):
+        """Back to ``snapshot``, the same whatever ran since. Bullet's saved state holds
+        the bodies and the contact points of the contact caches it had, but neither the
+        caches made since nor their order, which its solver's sums depend on (measured:
+        a strategy going on from a restored gear state left the run that saved it by
+        1e-6 rad after 1,085 control periods). So the caches are emptied first (the
+        initial state, with the peg far from the block, and a collision pass), and every
+        strategy, the only one or one of several, goes on from the restored state."""
         state, self._time, q, qd, self._contacts = snapshot
-        pybullet.restoreState(state, physicsClientId=self.client)
+        c = self.client
+        pybullet.restoreState(self._initial, physicsClientId=c)
+        pybullet.performCollisionDetection(physicsClientId=c)
+        pybullet.restoreState(state, physicsClientId=c)
         self._q, self._qd = q.copy(), qd.copy()
 
     def forget(self, snapshot):
@@ -285,7 +300,13 @@ class PybulletAdapter:
         self._time += self.dt
         # Only peg links carry shapes on the robot and only the block's bodies can touch
         # them, so every contact of the robot is a peg/hole contact: one call for all.
-        self._contacts = pybullet.getContactPoints(bodyA=self.body, physicsClientId=c)
+        # In a fixed order (body, links, position), not Bullet's manifold order: that
+        # order is not part of a saved state, and sums over the points depend on it in
+        # the last bit, so a restored state would sense differently from the run it was
+        # saved in.
+        self._contacts = sorted(
+            pybullet.getContactPoints(bodyA=self.body, physicsClientId=c), key=_contact_order
+        )
         self._read_joints()
         return len(self._contacts) > 0
 

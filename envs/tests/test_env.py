@@ -332,28 +332,50 @@ def _wiggle(env, state, periods, dx):
     return state, states
 
 
-def test_a_restored_state_goes_on_exactly_as_the_run_that_saved_it(backend):
-    # One strategy saves its state mid-contact, runs on, and a second goes back to the
-    # saved state: the second must see the same states, bit for bit, as the first did
-    # (noise stream, controller, engine warm starts and contact caches included).
-    config = square_scene(backend, clearance=0.3e-3)
-    config["sensor"] = dict(config["sensor"], force_noise_std=0.2, torque_noise_std=0.01)
+def _branch_point(config):
+    """A fresh env driven through a pressed wiggle, in and out of contact, and saved."""
     env = make_env(config)
     state = env.reset(4, HOLE, above_hole(0.002, 0.0))
     state, states = _wiggle(env, state, 150, 4e-3)
     assert 10 < sum(s["contact"] for s in states[-50:]) < 50, "saved while in and out of contact"
-    saved = env.save()
+    return env, state, env.save()
+
+
+def _strip(states):
+    return [{k: v for k, v in s.items() if k != "step_wall_s"} for s in states]
+
+
+def test_a_restored_state_goes_on_the_same_whatever_ran_before(backend):
+    # Several strategies go on from one saved state, one after another: each must see
+    # the same states, bit for bit, whatever the one before it did (noise stream,
+    # controller, engine state and contact caches included), and the same as a strategy
+    # that was the only one to go on from it.
+    config = square_scene(backend, clearance=0.3e-3)
+    config["sensor"] = dict(config["sensor"], force_noise_std=0.2, torque_noise_std=0.01)
+    env, state, saved = _branch_point(config)
+    env.restore(saved)
     _, first = _wiggle(env, state, 120, 5e-3)
     env.restore(saved)
+    _wiggle(env, state, 200, -3e-3)  # another strategy, elsewhere in the hole
+    env.restore(saved)
     _, again = _wiggle(env, state, 120, 5e-3)
-    strip = lambda states: [{k: v for k, v in s.items() if k != "step_wall_s"} for s in states]
-    assert strip(again) == strip(first)
-    # And equal to a run that never saved: saving changes nothing.
-    fresh = make_env(config)
-    state = fresh.reset(4, HOLE, above_hole(0.002, 0.0))
-    state, _ = _wiggle(fresh, state, 150, 4e-3)
-    _, unbranched = _wiggle(fresh, state, 120, 5e-3)
-    assert strip(unbranched) == strip(first)
+    assert _strip(again) == _strip(first)
+    alone_env, state, alone_saved = _branch_point(config)
+    alone_env.restore(alone_saved)
+    _, alone = _wiggle(alone_env, state, 120, 5e-3)
+    assert _strip(alone) == _strip(first)
     env.forget(saved)
     with pytest.raises(KeyError):
         env.restore(saved)
+
+
+def test_mujoco_restores_exactly_the_state_it_saved():
+    # MuJoCo's saved state is all of mjData: going on from a restored state is going on
+    # as if nothing had been saved. (Bullet's saved state leaves out the order of its
+    # contact cache, so on PyBullet every strategy goes on from the restored state.)
+    config = square_scene("mujoco", clearance=0.3e-3)
+    env, state, saved = _branch_point(config)
+    _, live = _wiggle(env, state, 120, 5e-3)
+    env.restore(saved)
+    _, restored = _wiggle(env, state, 120, 5e-3)
+    assert _strip(restored) == _strip(live)

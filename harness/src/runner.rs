@@ -166,23 +166,18 @@ impl<C: TrialCell> TrialRunner<C> {
             .collect();
         let runnable: Vec<usize> = (0..members.len()).filter(|&i| prepared[i].is_ok()).collect();
         let end = match runnable.first().and_then(|&i| prepared[i].as_ref().ok()) {
+            Some(first) if logs.is_empty() => Some(search_phase(cell, scenario, &spec, first)),
             Some(first) => {
-                let save = runnable.len() > 1;
-                let end = if logs.is_empty() {
-                    search_phase(cell, scenario, &spec, first, save)
-                } else {
-                    let mut logged = LoggedCell {
-                        inner: cell,
-                        logs: logs
-                            .iter_mut()
-                            .enumerate()
-                            .filter(|(i, _)| runnable.contains(i))
-                            .map(|(_, log)| log)
-                            .collect(),
-                    };
-                    search_phase(&mut logged, scenario, &spec, first, save)
+                let mut logged = LoggedCell {
+                    inner: cell,
+                    logs: logs
+                        .iter_mut()
+                        .enumerate()
+                        .filter(|(i, _)| runnable.contains(i))
+                        .map(|(_, log)| log)
+                        .collect(),
                 };
-                Some(end)
+                Some(search_phase(&mut logged, scenario, &spec, first))
             }
             None => None,
         };
@@ -192,27 +187,17 @@ impl<C: TrialCell> TrialRunner<C> {
             let started = Instant::now();
             let result = match (prepared, &end) {
                 (Err(finished), _) => finished,
-                (Ok(prepared), Some(end)) => {
-                    // The first goes on from where the search left the cell; the others
-                    // from its saved state.
-                    let restored = match end.snapshot {
-                        Some(id) if runnable.first() != Some(&i) => cell.restore(id),
-                        _ => Ok(()),
-                    };
-                    match restored {
-                        Err(e) => failed_branch(prepared, &e),
-                        Ok(()) => match logs.get_mut(i).and_then(Option::as_mut) {
-                            Some(log) => {
-                                let mut logged = LoggedCell {
-                                    inner: cell,
-                                    logs: vec![log],
-                                };
-                                branch_phase(&mut logged, scenario, part, prepared, end)
-                            }
-                            None => branch_phase(cell, scenario, part, prepared, end),
-                        },
+                // Each from the search's saved end state (branch_phase restores it).
+                (Ok(prepared), Some(end)) => match logs.get_mut(i).and_then(Option::as_mut) {
+                    Some(log) => {
+                        let mut logged = LoggedCell {
+                            inner: cell,
+                            logs: vec![log],
+                        };
+                        branch_phase(&mut logged, scenario, part, prepared, end)
                     }
-                }
+                    None => branch_phase(cell, scenario, part, prepared, end),
+                },
                 // A runnable strategy always has a search end: the first one made it.
                 (Ok(prepared), None) => failed_branch(
                     prepared,
@@ -245,7 +230,7 @@ impl<C: TrialCell> TrialRunner<C> {
 fn failed_branch(prepared: Prepared<'_>, error: &RobotError) -> TrialResult {
     let mut record = prepared.record;
     record.outcome = reports::Outcome::Error;
-    record.reason = format!("going on from the search's end failed: {error}");
+    record.reason = format!("the trial could not go on from its search: {error}");
     TrialResult {
         record,
         registration_time_s: None,

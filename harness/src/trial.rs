@@ -208,15 +208,15 @@ impl SearchEnd {
     }
 }
 
-/// Resets the cell for the trial and runs `first`'s search; with `save`, and a search that
-/// reached a partial insertion, the cell's state there is saved for the strategies that
-/// follow.
+/// Resets the cell for the trial and runs `first`'s search; when it reached a partial
+/// insertion, the cell's state there is saved: every strategy goes on from that saved
+/// state ([`branch_phase`]), the only one or one of several alike, so a strategy's
+/// result does not depend on which others share its search.
 pub fn search_phase(
     cell: &mut dyn TrialCell,
     scenario: &Scenario,
     spec: &TrialSpec,
     first: &Prepared<'_>,
-    save: bool,
 ) -> SearchEnd {
     let start = scenario.search.start_pose(&first.estimate);
     let initial = match cell.reset(spec.seed, &first.true_hole, &start) {
@@ -256,7 +256,7 @@ pub fn search_phase(
         depths_mm: tracked.depths_mm,
         snapshot: None,
     };
-    if save && end.goes_on() {
+    if end.goes_on() {
         match cell.save() {
             Ok(id) => end.snapshot = Some(id),
             Err(e) => end.result = Err(e),
@@ -279,12 +279,12 @@ pub fn run_trial(
         Ok(prepared) => prepared,
         Err(finished) => return finished,
     };
-    let end = search_phase(cell, scenario, spec, &prepared, false);
+    let end = search_phase(cell, scenario, spec, &prepared);
     branch_phase(cell, scenario, part, prepared, &end)
 }
 
-/// Goes on from `end` with one strategy (the cell must be at `end`: just after the
-/// search, or restored to its snapshot) and makes its record.
+/// Goes on from `end` with one strategy (the cell restored to the search's saved end
+/// state first) and makes its record.
 pub fn branch_phase(
     cell: &mut dyn TrialCell,
     scenario: &Scenario,
@@ -314,6 +314,17 @@ pub fn branch_phase(
             };
         }
     };
+    if let Some(id) = end.snapshot
+        && let Err(e) = cell.restore(id)
+    {
+        record.outcome = Outcome::Error;
+        record.reason = format!("going on from the search's end failed: {e}");
+        return TrialResult {
+            record,
+            registration_time_s: None,
+            belief: Belief::default(),
+        };
+    }
     let mut tracked = DepthTrack {
         inner: cell,
         true_hole,

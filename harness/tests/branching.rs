@@ -1,0 +1,85 @@
+//! Strategies that share a search branch from one run of it (`TrialRunner::run_trial`):
+//! on each engine, a branched trial's records and logs equal each strategy run alone,
+//! to the bit, so paired strategies start from the identical partial insertion.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+mod common;
+
+use std::path::Path;
+
+use harness::python::env::PyEnv;
+use harness::runner::{Projections, Task, TrialRunner, log_versions};
+use harness::scenario::{Backend, Scenario};
+use harness::scene::scene_config;
+use policies::part::Part;
+
+fn runner(backend: Backend, run_dir: &Path) -> TrialRunner<PyEnv> {
+    common::python();
+    let path = common::root().join("scenarios/smoke.yaml");
+    let mut scenario = Scenario::load(&path).unwrap();
+    scenario.backend = backend;
+    scenario.validate(&path).unwrap();
+    let part = Part::build(&scenario.part).unwrap();
+    let env = PyEnv::new(&scene_config(&scenario, &part).to_json()).unwrap();
+    TrialRunner {
+        cell: env,
+        scenario_text: serde_saphyr::to_string(&scenario).unwrap(),
+        scenario,
+        part,
+        projections: Projections::new(),
+        versions: log_versions(&[]),
+        run_dir: run_dir.to_owned(),
+    }
+}
+
+#[test]
+fn a_branched_trial_equals_each_strategy_run_alone_on_each_engine() {
+    // The second goes on after the first has run from the same saved state.
+    let policies: Vec<String> = ["direct", "oracle"].map(String::from).to_vec();
+    // Trial 1 of the smoke scenario: the spiral reaches a partial insertion early.
+    let trial = 1;
+    for backend in Backend::ALL {
+        let branched_dir = tempfile::tempdir().unwrap();
+        let mut branched_runner = runner(backend, branched_dir.path());
+        let mut branched = Vec::new();
+        branched_runner
+            .run_trial(trial, &policies, &mut |task, done| branched.push((task, done.record)))
+            .unwrap();
+        let alone_dir = tempfile::tempdir().unwrap();
+        let mut alone_runner = runner(backend, alone_dir.path());
+        for (task, record) in &branched {
+            let alone = alone_runner.run(task).unwrap();
+            assert_eq!(
+                serde_json::to_string(&alone.record).unwrap(),
+                serde_json::to_string(record).unwrap(),
+                "{backend:?} {}: branched differs from alone",
+                task.policy
+            );
+            let log = |runner: &TrialRunner<PyEnv>, task: &Task| {
+                std::fs::read(runner.log_path(task)).unwrap()
+            };
+            assert!(
+                log(&branched_runner, task) == log(&alone_runner, task),
+                "{backend:?} {}: the logs differ",
+                task.policy
+            );
+        }
+        let records: Vec<_> = branched.iter().map(|(_, r)| r).collect();
+        assert!(
+            records.iter().all(|r| r.partial_insertion),
+            "{backend:?}: the search reached a partial insertion"
+        );
+        // From there each went its own way: no estimate, then the truth.
+        assert!(!records[0].estimated && records[1].estimated, "{backend:?}");
+        assert_ne!(records[0].sim_time_s, records[1].sim_time_s, "{backend:?}");
+        eprintln!(
+            "{backend:?}: {}",
+            records
+                .iter()
+                .map(|r| format!("{} {} {:.3} s", r.policy, r.outcome.name(), r.sim_time_s))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+}
