@@ -70,6 +70,8 @@ pub enum BenchSection {
     Projection,
     /// Commanded against measured tilt: free and in the hole, per stiffness and frequency.
     Tilt,
+    /// One search branched to four strategies against each run alone.
+    SharedSearch,
 }
 
 #[derive(Debug, Args)]

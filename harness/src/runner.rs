@@ -78,9 +78,13 @@ impl<C: TrialCell> TrialRunner<C> {
     /// failures are outcomes in its record).
     pub fn run(&mut self, task: &Task) -> Result<Finished, LogError> {
         let mut finished = None;
-        self.run_trial(task.trial, std::slice::from_ref(&task.policy), &mut |_, done| {
-            finished = Some(done);
-        })?;
+        self.run_trial(
+            task.trial,
+            std::slice::from_ref(&task.policy),
+            &mut |_, done| {
+                finished = Some(done);
+            },
+        )?;
         // run_trial reports every strategy it is given.
         finished.ok_or_else(|| LogError::Io {
             path: self.log_path(task),
@@ -153,7 +157,10 @@ impl<C: TrialCell> TrialRunner<C> {
                 };
                 let mut log =
                     TrialLog::create(path, &meta, scenario.log.rate_hz, scenario.log.compression)?;
-                log.scene(part, &(nominal_hole(scenario) * spec.hole_error.to_isometry()));
+                log.scene(
+                    part,
+                    &(nominal_hole(scenario) * spec.hole_error.to_isometry()),
+                );
                 logs.push(log);
             }
         }
@@ -164,7 +171,9 @@ impl<C: TrialCell> TrialRunner<C> {
                 prepare(scenario, part, &spec, policy, projection)
             })
             .collect();
-        let runnable: Vec<usize> = (0..members.len()).filter(|&i| prepared[i].is_ok()).collect();
+        let runnable: Vec<usize> = (0..members.len())
+            .filter(|&i| prepared[i].is_ok())
+            .collect();
         let end = match runnable.first().and_then(|&i| prepared[i].as_ref().ok()) {
             Some(first) if logs.is_empty() => Some(search_phase(cell, scenario, &spec, first)),
             Some(first) => {

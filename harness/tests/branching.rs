@@ -44,7 +44,9 @@ fn a_branched_trial_equals_each_strategy_run_alone_on_each_engine() {
         let mut branched_runner = runner(backend, branched_dir.path());
         let mut branched = Vec::new();
         branched_runner
-            .run_trial(trial, &policies, &mut |task, done| branched.push((task, done.record)))
+            .run_trial(trial, &policies, &mut |task, done| {
+                branched.push((task, done.record))
+            })
             .unwrap();
         let alone_dir = tempfile::tempdir().unwrap();
         let mut alone_runner = runner(backend, alone_dir.path());

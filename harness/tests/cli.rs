@@ -1255,6 +1255,15 @@ fn bench_prints_every_figure_as_a_ratio() {
         within(numbers(jobs)[0], 0.1, 10_000.0, "trials per minute");
     }
     within(numbers("ratio -j 2 / -j 1:")[0], 0.2, 4.0, "-j 2 / -j 1");
+    // One search for four strategies: not slower than four searches (beyond timing
+    // noise), and the same records.
+    within(
+        numbers("ratio alone / branched:")[0],
+        0.9,
+        4.5,
+        "alone / branched",
+    );
+    assert!(out.contains("records identical"), "{out}");
     for backend in ["mujoco", "pybullet"] {
         let backend = label(backend);
         for state in [

@@ -14,6 +14,10 @@
 //!    scenario's iterations, and with its convergence stop) with the kd-tree over the
 //!    scenario's manifold and with the MLP at the scenario's size (both with the paper's
 //!    mean solver), and with the exact projection (point-to-plane).
+//! 5. Shared search: four strategies of one search (`direct`, `manifold`, `measured`,
+//!    `oracle`) on the same N trials, each trial's search run once and branched from
+//!    (`TrialRunner::run_trial`), against each strategy run alone; wall time and ratio,
+//!    on the scenario's engine, in this process, back to back.
 //! 4. Tilt response, per engine: the setpoint turned about x in a sinusoid, the peg's
 //!    measured tilt's gain, lag and range, free and aligned in the hole, over a grid of
 //!    rotational stiffness and frequency. A collection or search oscillation faster than
@@ -72,6 +76,9 @@ pub fn run(ctx: &Ctx, args: &BenchArgs) -> Result<(), Failure> {
     }
     if wanted(BenchSection::Tilt) {
         tilt(&args.scenario, &scenario, &part)?;
+    }
+    if wanted(BenchSection::SharedSearch) {
+        shared_search(ctx, args, &scenario, &part, &tmp)?;
     }
     let _ = std::fs::remove_dir_all(&tmp);
     Ok(())
@@ -283,6 +290,77 @@ fn throughput(args: &BenchArgs, scenario: &Scenario, tmp: &Path) -> Result<(), F
         "ratio -j 2 / -j 1: {:.2} (cores: {})",
         per_minute[1] / per_minute[0],
         std::thread::available_parallelism().map_or(1, |n| n.get())
+    );
+    Ok(())
+}
+
+/// Section 5: one search branched to four strategies against each run alone.
+fn shared_search(
+    ctx: &Ctx,
+    args: &BenchArgs,
+    scenario: &Scenario,
+    part: &policies::part::Part,
+    tmp: &Path,
+) -> Result<(), Failure> {
+    let policies: Vec<String> = ["direct", "manifold", "measured", "oracle"]
+        .map(String::from)
+        .to_vec();
+    let mut scenario = scenario.clone();
+    scenario.policies.clone_from(&policies);
+    scenario.log.mcap = false;
+    outln!(
+        "\n5. shared search ({} trials x {} strategies, {}, logs off)",
+        args.trials,
+        policies.len(),
+        scenario.backend.name()
+    );
+    let projections = super::projection_if_needed(ctx, &scenario, part)?;
+    let env = PyEnv::new(&scene_config(&scenario, part).to_json())
+        .map_err(|e| Failure::Runtime(e.into()))?;
+    let mut runner = TrialRunner {
+        cell: env,
+        scenario: scenario.clone(),
+        part: part.clone(),
+        projections,
+        scenario_text: String::new(),
+        versions: log_versions(&[]),
+        run_dir: tmp.join("shared-search"),
+    };
+    let log_error = |e: harness::log::LogError| Failure::Runtime(e.into());
+    let started = Instant::now();
+    let mut branched = Vec::new();
+    for trial in 0..args.trials {
+        runner
+            .run_trial(trial, &policies, &mut |_, done| branched.push(done.record))
+            .map_err(log_error)?;
+    }
+    let branched_s = started.elapsed().as_secs_f64();
+    let started = Instant::now();
+    let mut alone = Vec::new();
+    for trial in 0..args.trials {
+        for policy in &policies {
+            let task = Task {
+                trial,
+                policy: policy.clone(),
+            };
+            alone.push(runner.run(&task).map_err(log_error)?.record);
+        }
+    }
+    let alone_s = started.elapsed().as_secs_f64();
+    let same = branched.len() == alone.len()
+        && branched
+            .iter()
+            .zip(&alone)
+            .all(|(b, a)| serde_json::to_string(b).ok() == serde_json::to_string(a).ok());
+    let searched = branched.iter().filter(|r| r.partial_insertion).count();
+    outln!("each strategy alone: {alone_s:.1} s");
+    outln!("one search, branched: {branched_s:.1} s");
+    outln!(
+        "ratio alone / branched: {:.2} ({searched} of {} records from a partial insertion; \
+         records {})",
+        alone_s / branched_s,
+        branched.len(),
+        if same { "identical" } else { "DIFFER" }
     );
     Ok(())
 }
