@@ -120,11 +120,10 @@ pub struct ManifoldArgs {
     pub queries: usize,
 }
 
-#[derive(Debug, Args)]
-pub struct RunArgs {
-    /// The scenario file (YAML).
-    #[arg(required_unless_present = "resume")]
-    pub scenario: Option<PathBuf>,
+/// The scenario keys `harness run` and `harness sweep` take from the command line: one
+/// definition, so the two cannot drift apart.
+#[derive(Debug, Clone, Default, Args)]
+pub struct Overrides {
     /// Number of trials (overrides `trials`).
     #[arg(long, allow_negative_numbers = true)]
     pub trials: Option<u32>,
@@ -138,9 +137,39 @@ pub struct RunArgs {
     /// measured, oracle) or the scenario's `strategies` (overrides `policies`).
     #[arg(long, value_delimiter = ',')]
     pub policies: Option<Vec<String>>,
-    /// Parent directory of the run directory (overrides `out`).
+    /// Parent directory of the run (or sweep) directory (overrides `out`).
     #[arg(long)]
     pub out: Option<PathBuf>,
+}
+
+impl Overrides {
+    /// Sets each given key on `scenario`.
+    pub fn apply(&self, scenario: &mut harness::scenario::Scenario) {
+        if let Some(n) = self.trials {
+            scenario.trials = n;
+        }
+        if let Some(seed) = self.seed {
+            scenario.seed = seed;
+        }
+        if let Some(backend) = self.backend {
+            scenario.backend = backend;
+        }
+        if let Some(policies) = &self.policies {
+            scenario.policies.clone_from(policies);
+        }
+        if let Some(out) = &self.out {
+            scenario.out = out.clone();
+        }
+    }
+}
+
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// The scenario file (YAML).
+    #[arg(required_unless_present = "resume")]
+    pub scenario: Option<PathBuf>,
+    #[command(flatten)]
+    pub overrides: Overrides,
     /// Worker processes, each with its own interpreter and engine (default: the
     /// number of cores). Results are identical to -j 1.
     #[arg(short = 'j', long, allow_negative_numbers = true,
@@ -186,24 +215,13 @@ pub struct SweepArgs {
     /// instead of every combination.
     #[arg(long)]
     pub one_at_a_time: bool,
-    /// Trials per point (overrides `trials`).
-    #[arg(long)]
-    pub trials: Option<u32>,
-    /// Run seed (overrides `seed`): every point runs the same draws.
-    #[arg(long)]
-    pub seed: Option<u64>,
-    /// Physics engine (overrides `backend`).
-    #[arg(long, value_enum)]
-    pub backend: Option<Backend>,
-    /// Strategies to run, comma-separated: built-in names (direct, manifold, probe,
-    /// measured, oracle) or the scenario's `strategies` (overrides `policies`).
-    #[arg(long, value_delimiter = ',')]
-    pub policies: Option<Vec<String>>,
-    /// Parent directory of the sweep directory (overrides `out`).
-    #[arg(long)]
-    pub out: Option<PathBuf>,
+    /// The scenario's keys set from the command line, for every point (all of them run
+    /// the same draws).
+    #[command(flatten)]
+    pub overrides: Overrides,
     /// Worker processes per point (default: the number of cores).
-    #[arg(short = 'j', long, value_parser = clap::value_parser!(u32).range(1..))]
+    #[arg(short = 'j', long, allow_negative_numbers = true,
+          value_parser = clap::value_parser!(u32).range(1..))]
     pub jobs: Option<u32>,
     /// Finish an interrupted sweep: finished points are kept, an interrupted one resumes.
     #[arg(long, value_name = "SWEEP_DIR",

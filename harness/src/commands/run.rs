@@ -64,7 +64,7 @@ pub fn execute(
                 Failure::Input(anyhow::anyhow!("name a scenario file, or --resume RUN_DIR"))
             })?;
             let (mut scenario, part) = load(path)?;
-            apply_overrides(&mut scenario, args);
+            args.overrides.apply(&mut scenario);
             scenario
                 .validate(path)
                 .map_err(|e| Failure::Input(e.into()))?;
@@ -289,24 +289,6 @@ fn check_identity(dir: &std::path::Path, scenario: &Scenario) -> Result<(), Fail
             Ok(())
         }
         Err(e) => Err(Failure::Input(e.into())),
-    }
-}
-
-fn apply_overrides(scenario: &mut Scenario, args: &RunArgs) {
-    if let Some(n) = args.trials {
-        scenario.trials = n;
-    }
-    if let Some(seed) = args.seed {
-        scenario.seed = seed;
-    }
-    if let Some(backend) = args.backend {
-        scenario.backend = backend;
-    }
-    if let Some(policies) = &args.policies {
-        scenario.policies.clone_from(policies);
-    }
-    if let Some(out) = &args.out {
-        scenario.out = out.clone();
     }
 }
 

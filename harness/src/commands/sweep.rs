@@ -136,11 +136,10 @@ fn point_args(dir: &Path, point: &Point, run_dir: &Path, jobs: Option<u32>) -> R
         scenario: resume
             .is_none()
             .then(|| dir.join("points").join(format!("{}.yaml", point.dir))),
-        trials: None,
-        seed: None,
-        backend: None,
-        policies: None,
-        out: resume.is_none().then(|| dir.to_owned()),
+        overrides: crate::cli::Overrides {
+            out: resume.is_none().then(|| dir.to_owned()),
+            ..Default::default()
+        },
         jobs,
         shard: None,
         ray: None,
@@ -159,21 +158,7 @@ fn create(args: &SweepArgs) -> Result<(PathBuf, Manifest), Failure> {
         ))
     })?;
     let (mut base, _) = load(path)?;
-    if let Some(n) = args.trials {
-        base.trials = n;
-    }
-    if let Some(seed) = args.seed {
-        base.seed = seed;
-    }
-    if let Some(backend) = args.backend {
-        base.backend = backend;
-    }
-    if let Some(policies) = &args.policies {
-        base.policies.clone_from(policies);
-    }
-    if let Some(out) = &args.out {
-        base.out = out.clone();
-    }
+    args.overrides.apply(&mut base);
     base.validate(path).map_err(|e| Failure::Input(e.into()))?;
     let axes = args
         .set
