@@ -164,7 +164,7 @@ impl<C: TrialCell> TrialRunner<C> {
                 logs.push(log);
             }
         }
-        let prepared: Vec<Result<Prepared<'_>, TrialResult>> = members
+        let prepared: Vec<Result<Prepared<'_>, Box<TrialResult>>> = members
             .iter()
             .map(|policy| {
                 let projection = projection_for(scenario, projections, policy);
@@ -195,7 +195,7 @@ impl<C: TrialCell> TrialRunner<C> {
         for (i, (policy, prepared)) in members.iter().zip(prepared).enumerate() {
             let started = Instant::now();
             let result = match (prepared, &end) {
-                (Err(finished), _) => finished,
+                (Err(finished), _) => *finished,
                 // Each from the search's saved end state (branch_phase restores it).
                 (Ok(prepared), Some(end)) => match logs.get_mut(i).and_then(Option::as_mut) {
                     Some(log) => {

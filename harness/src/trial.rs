@@ -8,6 +8,7 @@ use policies::pose::{PoseVec, uniform_symmetric};
 use policies::projection::Projection;
 use policies::registration;
 use policies::robot::{Robot, RobotError};
+use policies::search::SearchOutcome;
 use policies::session::{Checkpoint, Limits, Session, Stop};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -164,7 +165,7 @@ pub fn prepare<'a>(
     spec: &TrialSpec,
     policy: &str,
     projection: Option<&'a dyn Projection>,
-) -> Result<Prepared<'a>, TrialResult> {
+) -> Result<Prepared<'a>, Box<TrialResult>> {
     let nominal = nominal_hole(scenario);
     let true_hole = nominal * spec.hole_error.to_isometry();
     let mut record = unfinished_record(scenario, spec, policy);
@@ -178,11 +179,11 @@ pub fn prepare<'a>(
         }),
         Err(reason) => {
             record.reason = reason;
-            Err(TrialResult {
+            Err(Box::new(TrialResult {
                 record,
                 registration_time_s: None,
                 belief: Belief::default(),
-            })
+            }))
         }
     }
 }
@@ -190,9 +191,9 @@ pub fn prepare<'a>(
 /// Where a trial's search ended: what every strategy with that search goes on from.
 #[derive(Debug, Clone)]
 pub struct SearchEnd {
-    /// Reached a partial insertion, found none, or stopped (a limit, the robot); `Err`
-    /// of the reset when the trial could not start.
-    result: Result<Result<bool, Stop>, RobotError>,
+    /// How the search went (reached a partial insertion or not), or why it stopped (a
+    /// limit, the robot); `Err` of the reset when the trial could not start.
+    result: Result<Result<SearchOutcome, Stop>, RobotError>,
     session: Option<Checkpoint>,
     depths_mm: Vec<(f64, f64)>,
     /// The cell's own saved state at the search's end, when another strategy follows
@@ -204,7 +205,7 @@ impl SearchEnd {
     /// Whether a strategy goes on from here (the search reached a partial insertion), so
     /// the cell must be at this point for it.
     pub fn goes_on(&self) -> bool {
-        matches!(self.result, Ok(Ok(true)))
+        matches!(&self.result, Ok(Ok(outcome)) if outcome.reached())
     }
 }
 
@@ -249,7 +250,6 @@ pub fn search_phase(
     );
     let result = first.runner.search_stage(&mut session, &first.estimate);
     let checkpoint = session.checkpoint();
-    drop(session);
     let mut end = SearchEnd {
         result: Ok(result),
         session: Some(checkpoint),
@@ -277,7 +277,7 @@ pub fn run_trial(
 ) -> TrialResult {
     let prepared = match prepare(scenario, part, spec, policy, projection) {
         Ok(prepared) => prepared,
-        Err(finished) => return finished,
+        Err(finished) => return *finished,
     };
     let end = search_phase(cell, scenario, spec, &prepared);
     branch_phase(cell, scenario, part, prepared, &end)
@@ -332,11 +332,14 @@ pub fn branch_phase(
     };
     let mut session = Session::resume(&mut tracked, checkpoint);
     let mut belief = Belief::default();
-    let result = match search {
-        Ok(true) => runner.after_search(&mut session, &estimate, &mut belief),
-        Ok(false) => Ok(Finish::SearchFailed),
-        Err(stop) => Err(stop),
+    let result = match &search {
+        Ok(outcome) if outcome.reached() => {
+            runner.after_search(&mut session, &estimate, outcome, &mut belief)
+        }
+        Ok(_) => Ok(Finish::SearchFailed),
+        Err(stop) => Err(stop.clone()),
     };
+    let search = search.ok();
     if let Some(estimate) = &belief.estimate {
         record.estimate_error = PoseVec::from_isometry(&(true_hole.inverse() * estimate)).0;
         record.estimated = true;
@@ -362,8 +365,12 @@ pub fn branch_phase(
         .ok()
         .map(|from_truth| PoseVec::from_isometry(&(true_hole.inverse() * from_truth.estimate)).0);
     }
-    record.partial_insertion = session.partial_insertion_at_s.is_some();
-    if let Some(outcome) = &session.search {
+    let partial_insertion_at_s = search
+        .as_ref()
+        .filter(|outcome| outcome.reached())
+        .map(|outcome| outcome.ended_at_s);
+    record.partial_insertion = partial_insertion_at_s.is_some();
+    if let Some(outcome) = &search {
         record.search_time_s = Some(outcome.duration_s);
         record.search_max_penetration_mm = Some(outcome.max_penetration_m * 1e3);
         if let Some(tip) = &outcome.engaged_at {
@@ -395,10 +402,7 @@ pub fn branch_phase(
     record.peak_force_n = session.peak_force_n;
     record.max_penetration_mm = session.peak_penetration_m * 1e3;
     record.sim_time_s = session.time_s();
-    let collection_window = session
-        .partial_insertion_at_s
-        .zip(session.collection_ended_at_s);
-    drop(session);
+    let collection_window = partial_insertion_at_s.zip(belief.collection_ended_at_s);
     record.collection_min_depth_mm =
         collection_window.and_then(|(from, to)| tracked.shallowest_mm(from, to));
     (record.outcome, record.reason) = match result {

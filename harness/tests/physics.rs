@@ -154,8 +154,9 @@ fn the_probe_search_traces_the_mouth_without_sinking_into_its_walls() {
             params: &scenario.search,
             part: &part,
         };
-        let reached = search::reach_partial_insertion(&mut session, &nominal, &search).unwrap();
-        let probe = session.search.clone().unwrap().probe.unwrap();
+        let outcome = search::reach_partial_insertion(&mut session, &nominal, &search).unwrap();
+        let reached = outcome.reached();
+        let probe = outcome.probe.unwrap();
         let stages = probe.penetration;
         eprintln!(
             "gear/{}: {stages:?}, {} wall contacts",

@@ -256,14 +256,15 @@ pub fn register_timed(
 /// [`CollectParams::frame`] names; records when it ended.
 pub fn collect_after_search(
     session: &mut Session<'_>,
+    search: &crate::search::SearchOutcome,
     hole_estimate: &Isometry3<f64>,
     params: &CollectParams,
     projection: Option<&dyn Projection>,
     registration_params: &RegistrationParams,
     registration_time_s: &mut f64,
 ) -> Result<Collection, Stop> {
-    let frame = collection_frame(params.frame, session.search.as_ref(), hole_estimate);
-    let collection = collect_observations(
+    let frame = collection_frame(params.frame, Some(search), hole_estimate);
+    let mut collection = collect_observations(
         session,
         &frame,
         params,
@@ -271,7 +272,7 @@ pub fn collect_after_search(
         registration_params,
         registration_time_s,
     )?;
-    session.collection_ended_at_s = Some(session.time_s());
+    collection.ended_at_s = session.time_s();
     Ok(collection)
 }
 
@@ -286,6 +287,9 @@ pub struct Collection {
     /// x, y at the hole's known mouth height (see [`measured_frame`]). The estimate the
     /// `measured` policy inserts along, with no manifold.
     pub measured: Isometry3<f64>,
+    /// Sim time at the collection's end: with the search's end, the window in which it
+    /// must keep the tip in the hole.
+    pub ended_at_s: f64,
 }
 
 /// The frame with the orientation and x, y (across its own axis) of the mean of `late`
@@ -380,6 +384,7 @@ pub fn collect_observations(
         contacts,
         centre,
         measured,
+        ended_at_s: session.time_s(),
     })
 }
 
@@ -395,6 +400,7 @@ mod tests {
             engaged_at: Some(Isometry3::identity()),
             probe,
             max_penetration_m: 0.0,
+            ended_at_s: 30.0,
         }
     }
 

@@ -1,5 +1,6 @@
 //! A trial's supervised link to the robot: every command passes the jam-force and time
-//! limits, and the peaks a trial is judged by are tracked in one place.
+//! limits, and the peaks a trial is judged by are tracked in one place. It only
+//! supervises: what the stages find (the search's outcome, the collection) they return.
 
 use nalgebra::Isometry3;
 
@@ -54,15 +55,6 @@ pub struct Session<'r> {
     /// Peak penetration since the last [`Session::end_stage`], m: which part of a
     /// search pushed hardest.
     stage_peak_penetration_m: f64,
-    /// Sim time at which the search reached a partial insertion, if it did: the state
-    /// the paper's comparison starts from.
-    pub partial_insertion_at_s: Option<f64>,
-    /// Sim time at which the observation collection ended, if one ran to its end: with
-    /// [`Self::partial_insertion_at_s`] the window in which it must keep the tip in the
-    /// hole.
-    pub collection_ended_at_s: Option<f64>,
-    /// How the search went, once it has run.
-    pub search: Option<crate::search::SearchOutcome>,
     filtered_force_n: f64,
 }
 
@@ -77,9 +69,6 @@ pub struct Checkpoint {
     peak_force_n: f64,
     peak_penetration_m: f64,
     stage_peak_penetration_m: f64,
-    partial_insertion_at_s: Option<f64>,
-    collection_ended_at_s: Option<f64>,
-    search: Option<crate::search::SearchOutcome>,
     filtered_force_n: f64,
 }
 
@@ -109,9 +98,6 @@ impl<'r> Session<'r> {
             peak_force_n: 0.0,
             peak_penetration_m: initial.penetration_m,
             stage_peak_penetration_m: initial.penetration_m,
-            partial_insertion_at_s: None,
-            collection_ended_at_s: None,
-            search: None,
             filtered_force_n: initial.force_norm(),
             state: initial,
         }
@@ -129,9 +115,6 @@ impl<'r> Session<'r> {
             peak_force_n: self.peak_force_n,
             peak_penetration_m: self.peak_penetration_m,
             stage_peak_penetration_m: self.stage_peak_penetration_m,
-            partial_insertion_at_s: self.partial_insertion_at_s,
-            collection_ended_at_s: self.collection_ended_at_s,
-            search: self.search.clone(),
             filtered_force_n: self.filtered_force_n,
         }
     }
@@ -149,9 +132,6 @@ impl<'r> Session<'r> {
             peak_force_n: c.peak_force_n,
             peak_penetration_m: c.peak_penetration_m,
             stage_peak_penetration_m: c.stage_peak_penetration_m,
-            partial_insertion_at_s: c.partial_insertion_at_s,
-            collection_ended_at_s: c.collection_ended_at_s,
-            search: c.search,
             filtered_force_n: c.filtered_force_n,
         }
     }
@@ -270,11 +250,9 @@ mod tests {
         let mut session = Session::new(&mut robot, limits, 0.004, 1.0, at_rest());
         session.impedance(Isometry3::identity(), stiffness).unwrap();
         session.impedance(Isometry3::identity(), stiffness).unwrap();
-        session.partial_insertion_at_s = Some(0.008);
         let checkpoint = session.checkpoint();
         session.impedance(Isometry3::identity(), stiffness).unwrap();
         let went_on = session.checkpoint();
-        drop(session);
         // The robot restored to the same point (here: the same script from there).
         let mut restored = Scripted {
             penetrations_m: penetrations_m[2..].to_vec(),

@@ -45,12 +45,11 @@ fn run(part: &Part, error: &PoseVec) -> Outcome {
         params: &params,
         part,
     };
-    let reached = search::reach_partial_insertion(&mut session, &nominal(), &search).unwrap();
+    let outcome = search::reach_partial_insertion(&mut session, &nominal(), &search).unwrap();
     let depth_mm = -(hole.inverse() * session.state.peg).translation.z * 1e3;
-    let outcome = session.search.clone().unwrap();
     let probe = outcome.probe.clone().unwrap();
     Outcome {
-        reached,
+        reached: outcome.reached(),
         depth_mm,
         fit_error: probe
             .hole_estimate

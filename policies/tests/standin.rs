@@ -173,9 +173,8 @@ fn the_search_finds_an_offset_hole_and_records_when() {
         let mut s = session(&mut r, limits(60.0, 60.0));
         let found =
             search::reach_partial_insertion(&mut s, &nominal(), &spiral_search(&spiral())).unwrap();
-        assert!(found, "hole at ({x}, {y}) mm");
-        let at = s.partial_insertion_at_s.unwrap();
-        assert_eq!(at, s.time_s());
+        assert!(found.reached(), "hole at ({x}, {y}) mm");
+        assert_eq!(found.ended_at_s, s.time_s());
         assert!(depth_mm(&s, &hole) > 1.0, "{}", depth_mm(&s, &hole));
     }
 }
@@ -188,8 +187,8 @@ fn the_search_gives_up_on_a_hole_beyond_its_radius_within_its_budget() {
     let params = spiral();
     let found =
         search::reach_partial_insertion(&mut s, &nominal(), &spiral_search(&params)).unwrap();
-    assert!(!found);
-    assert_eq!(s.partial_insertion_at_s, None);
+    assert!(!found.reached());
+    assert_eq!(found.engaged_at, None);
     // Descent (about 0.5 s) plus the spiral's budget.
     assert!(s.time_s() > params.max_time_s && s.time_s() < params.max_time_s + 1.5);
     assert!(depth_mm(&s, &hole) <= 0.0);
@@ -264,8 +263,18 @@ fn run_manifold(
     let policy = strategy("manifold", &search, &wiggle, &params, Some(&Identity));
     let mut s = session(&mut robot, limits(60.0, 60.0));
     let mut belief = Belief::default();
-    let finish = policy.run(&mut s, &nominal(), &mut belief);
-    (finish, belief, s.partial_insertion_at_s, depth_mm(&s, hole))
+    let outcome = policy.search_stage(&mut s, &nominal());
+    let reached_at = outcome
+        .as_ref()
+        .ok()
+        .filter(|o| o.reached())
+        .map(|o| o.ended_at_s);
+    let finish = match &outcome {
+        Ok(o) if o.reached() => policy.after_search(&mut s, &nominal(), o, &mut belief),
+        Ok(_) => Ok(Finish::SearchFailed),
+        Err(stop) => Err(stop.clone()),
+    };
+    (finish, belief, reached_at, depth_mm(&s, hole))
 }
 
 #[test]

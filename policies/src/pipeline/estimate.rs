@@ -57,13 +57,12 @@ pub(super) fn from_collection(
 /// The estimate of a pipeline that does not collect.
 pub(super) fn without_collection(
     estimate: EstimateKind,
-    session: &Session<'_>,
+    search: &crate::search::SearchOutcome,
 ) -> Option<Isometry3<f64>> {
     match estimate {
-        EstimateKind::ProbeFit => session
-            .search
+        EstimateKind::ProbeFit => search
+            .probe
             .as_ref()
-            .and_then(|outcome| outcome.probe.as_ref())
             .filter(|report| report.trusted)
             .and_then(|report| report.hole_estimate),
         _ => None,

@@ -36,7 +36,7 @@ use crate::part::Part;
 use crate::policy::{Belief, Finish, Policy};
 use crate::projection::{Projection, ProjectionKind};
 use crate::registration::Solver;
-use crate::search::{self, Search, SearchKind, SearchParams};
+use crate::search::{self, Search, SearchKind, SearchOutcome, SearchParams};
 use crate::session::{Session, Stop};
 
 /// What a strategy estimates the hole from, after its search.
@@ -211,14 +211,14 @@ impl PipelinePolicy<'_> {
 }
 
 impl PipelinePolicy<'_> {
-    /// The search stage: `Ok(true)` once it reached a partial insertion. Every strategy
-    /// with the same search kind does exactly this, so a trial runs it once and each of
-    /// them goes on from where it ended ([`Self::after_search`]).
+    /// The search stage and how it went ([`SearchOutcome::reached`]). Every strategy with
+    /// the same search kind does exactly this, so a trial runs it once and each of them
+    /// goes on from where it ended ([`Self::after_search`]).
     pub fn search_stage(
         &self,
         session: &mut Session<'_>,
         hole_estimate: &Isometry3<f64>,
-    ) -> Result<bool, Stop> {
+    ) -> Result<SearchOutcome, Stop> {
         let search = Search {
             kind: self.pipeline.search,
             params: self.search,
@@ -233,24 +233,27 @@ impl PipelinePolicy<'_> {
         &self,
         session: &mut Session<'_>,
         hole_estimate: &Isometry3<f64>,
+        search: &SearchOutcome,
         belief: &mut Belief,
     ) -> Result<Finish, Stop> {
         let registration = self.registration();
         let estimate = if self.pipeline.estimate.collects() {
             let collection = crate::collect::collect_after_search(
                 session,
+                search,
                 hole_estimate,
                 &self.collecting.collect,
                 self.projection,
                 &registration,
                 &mut belief.registration_time_s,
             )?;
+            belief.collection_ended_at_s = Some(collection.ended_at_s);
             match estimate::from_collection(self, &registration, &collection, session, belief)? {
                 Some(estimate) => Some(estimate),
                 None => return Ok(Finish::NoObservations),
             }
         } else {
-            estimate::without_collection(self.pipeline.estimate, session)
+            estimate::without_collection(self.pipeline.estimate, search)
         };
         belief.estimate = estimate;
         let advanced_m = insert::insert(self, session, hole_estimate, estimate.as_ref())?;
@@ -265,10 +268,11 @@ impl Policy for PipelinePolicy<'_> {
         hole_estimate: &Isometry3<f64>,
         belief: &mut Belief,
     ) -> Result<Finish, Stop> {
-        if !self.search_stage(session, hole_estimate)? {
+        let search = self.search_stage(session, hole_estimate)?;
+        if !search.reached() {
             return Ok(Finish::SearchFailed);
         }
-        self.after_search(session, hole_estimate, belief)
+        self.after_search(session, hole_estimate, &search, belief)
     }
 }
 

@@ -1,24 +1,23 @@
-//! The search for a partial insertion, shared by every policy: start above the estimated
-//! mouth, descend until contact, then spiral in x, y with oscillation in alpha, beta,
-//! gamma while pressing, until the tip sinks `engage_depth_mm` below the estimated mouth
-//! (the paper's "partial insertion state", from which its Table I compares policies).
+//! The search for a partial insertion (the paper's "partial insertion state", from which
+//! its Table I compares policies): which one a strategy runs ([`SearchKind`]), their
+//! settings, and the dispatch. One module per search: [`spiral`] (the paper's blind
+//! oscillatory search) and [`probe`] (this project's probe of the face and mouth, with its
+//! own helpers [`dips`] and [`mouth`]).
 //!
 //! The policy knows only its measured pose and wrench, so "partial insertion" is judged in
 //! the estimate's frame; whether it was a real one is for the trial to classify against
 //! the true hole.
 
-use std::f64::consts::TAU;
-
 pub mod dips;
 pub mod mouth;
 pub mod probe;
+pub mod spiral;
 
 use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};
 
 use crate::part::Part;
 use crate::pose::local_translation;
-use crate::primitives::{self, measured_rel};
 use crate::session::{Session, Stop};
 
 /// Scenario section `search`: the approach, the spiral and the probe, one set for every
@@ -121,21 +120,31 @@ pub struct SearchOutcome {
     /// Deepest peg/hole interpenetration from the trial's start to the search's end, m
     /// (the search is a trial's first phase).
     pub max_penetration_m: f64,
+    /// Sim time at the search's end: when it reached the partial insertion, if it did.
+    pub ended_at_s: f64,
 }
 
-/// Approach and search for a partial insertion; records how it went in `session.search`
-/// and when it was reached in `session.partial_insertion_at_s`. Every policy starts with
-/// this and continues from the state it leaves.
+impl SearchOutcome {
+    /// Whether the search reached a partial insertion (the state the paper's comparison
+    /// starts from).
+    pub fn reached(&self) -> bool {
+        self.engaged_at.is_some()
+    }
+}
+
+/// Approach and search for a partial insertion; returns how it went (whether it reached
+/// one: [`SearchOutcome::reached`]). Every policy starts with this and continues from the
+/// state it leaves.
 pub fn reach_partial_insertion(
     session: &mut Session<'_>,
     hole_estimate: &Isometry3<f64>,
     search: &Search<'_>,
-) -> Result<bool, Stop> {
+) -> Result<SearchOutcome, Stop> {
     let started = session.time_s();
     let params = search.params;
     let mut probe_report = None;
     let reached = match search.kind {
-        SearchKind::Spiral => spiral_from_above(session, hole_estimate, params)?,
+        SearchKind::Spiral => spiral::spiral_from_above(session, hole_estimate, params)?,
         SearchKind::Probe => {
             let mut report = probe::ProbeReport::default();
             let reached =
@@ -144,116 +153,11 @@ pub fn reach_partial_insertion(
             reached?
         }
     };
-    session.search = Some(SearchOutcome {
+    Ok(SearchOutcome {
         duration_s: session.time_s() - started,
         engaged_at: reached.then_some(session.state.peg),
         probe: probe_report,
         max_penetration_m: session.peak_penetration_m,
-    });
-    if reached {
-        session.partial_insertion_at_s = Some(session.time_s());
-    }
-    Ok(reached)
-}
-
-/// Descends onto the estimated mouth, then spirals (the `spiral` search).
-fn spiral_from_above(
-    session: &mut Session<'_>,
-    hole_estimate: &Isometry3<f64>,
-    params: &SearchParams,
-) -> Result<bool, Stop> {
-    let start_rel = local_translation(0.0, 0.0, params.approach_height_mm * 1e-3);
-    let engage = params.engage_depth_mm * 1e-3;
-    // Past the mouth by the engage depth: an aligned peg slides in without touching.
-    let travel = (params.approach_height_mm + params.engage_depth_mm) * 1e-3 + 2e-3;
-    let touched = primitives::descend_until_contact(
-        session,
-        hole_estimate,
-        &start_rel,
-        params.approach_speed_mm_s * 1e-3,
-        travel,
-        params.stiffness,
-    )?;
-    if measured_rel(session, hole_estimate).translation.z < -engage {
-        return Ok(true);
-    }
-    if !touched {
-        return Ok(false);
-    }
-    spiral_search(session, hole_estimate, params)
-}
-
-/// The spiral's radius after `unrolled` of outward growth: out to `max_radius`, back in to
-/// the centre, out again. A pass over the hole finds it only if the oscillating yaw and
-/// tilt line up as the tip crosses it, so later passes (at other phases) are new chances
-/// within the same time budget.
-fn spiral_radius(unrolled: f64, max_radius: f64) -> f64 {
-    if max_radius <= 0.0 {
-        return 0.0;
-    }
-    let r = unrolled.rem_euclid(2.0 * max_radius);
-    if r > max_radius {
-        2.0 * max_radius - r
-    } else {
-        r
-    }
-}
-
-/// Spiral in x, y (out and back, see [`spiral_radius`]) with oscillation in alpha, beta,
-/// gamma, pressing along -z, until the tip sinks below the engage depth or `max_time_s`
-/// passes. Returns whether a partial insertion was reached.
-fn spiral_search(
-    session: &mut Session<'_>,
-    frame: &Isometry3<f64>,
-    params: &SearchParams,
-) -> Result<bool, Stop> {
-    let stiffness = params.stiffness;
-    let surface_z = measured_rel(session, frame).translation.z;
-    let press_z = surface_z - params.press_force_n / stiffness[2].max(1e-9);
-    let pitch = params.pitch_mm * 1e-3;
-    let speed = params.speed_mm_s * 1e-3;
-    let amplitude = params.tilt_amplitude_deg.map(f64::to_radians);
-    let t0 = session.time_s();
-    let mut theta: f64 = 0.0;
-    loop {
-        let t = session.time_s() - t0;
-        if t > params.max_time_s {
-            return Ok(false);
-        }
-        let radius = spiral_radius(pitch * theta / TAU, params.max_radius_mm * 1e-3);
-        // Constant speed along the spiral; near the centre limit the angular rate.
-        theta += speed * session.control_period_s / radius.max(pitch / 2.0);
-        let rel = primitives::setpoint(
-            [radius * theta.cos(), radius * theta.sin(), press_z],
-            primitives::oscillation(amplitude, params.tilt_frequency_hz, t),
-        );
-        session.impedance(frame * rel, stiffness)?;
-        if measured_rel(session, frame).translation.z < -params.engage_depth_mm * 1e-3 {
-            return Ok(true);
-        }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::spiral_radius;
-
-    #[test]
-    fn the_spiral_goes_out_and_back() {
-        let max = 8.0;
-        for (unrolled, radius) in [
-            (0.0, 0.0),
-            (3.0, 3.0),
-            (8.0, 8.0),
-            (11.0, 5.0),
-            (16.0, 0.0),
-            (19.0, 3.0),
-        ] {
-            assert!(
-                (spiral_radius(unrolled, max) - radius).abs() < 1e-12,
-                "{unrolled}"
-            );
-        }
-        assert_eq!(spiral_radius(5.0, 0.0), 0.0);
-    }
+        ended_at_s: session.time_s(),
+    })
 }

@@ -32,9 +32,10 @@ use nalgebra::{
 };
 use serde::{Deserialize, Serialize};
 
+use super::SearchParams;
 use super::dips::DipPlanner;
 use super::mouth::{MouthFit, MouthModel, MouthObservation, stylus, trace_directions};
-use super::{SearchParams, spiral_search};
+use super::spiral::spiral_search;
 use crate::part::Part;
 use crate::part::profile::Point2;
 use crate::pose::local_translation;
@@ -1010,7 +1011,7 @@ impl Prober<'_> {
             max_time_s: self.deadline_s - session.time_s(),
             ..self.search.clone()
         };
-        super::spiral_from_above(session, hole_estimate, &rest)
+        super::spiral::spiral_from_above(session, hole_estimate, &rest)
     }
 }
 
