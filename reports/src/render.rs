@@ -135,10 +135,11 @@ fn paired_table(report: &Report) -> Vec<Vec<String>> {
         [
             "part",
             "backend",
+            "strategy",
             "pairs",
             "both inserted",
             "direct only",
-            "manifold only",
+            "strategy only",
             "neither",
             "McNemar p (exact)",
         ]
@@ -149,10 +150,11 @@ fn paired_table(report: &Report) -> Vec<Vec<String>> {
         rows.push(vec![
             p.part.clone(),
             p.backend.clone(),
+            p.strategy.clone(),
             p.pairs.to_string(),
             p.both.to_string(),
             p.direct_only.to_string(),
-            p.manifold_only.to_string(),
+            p.strategy_only.to_string(),
             p.neither.to_string(),
             format!("{:.3}", p.mcnemar_p),
         ]);
@@ -183,7 +185,7 @@ pub fn markdown(report: &Report) -> String {
     let _ = writeln!(out, "{ABOUT}\n\n## Success per part, backend and policy\n");
     markdown_table(&mut out, &group_table(report));
     if !report.paired.is_empty() {
-        out.push_str("\n## Paired outcomes (direct vs manifold)\n\n");
+        out.push_str("\n## Paired outcomes (each strategy vs direct)\n\n");
         markdown_table(&mut out, &paired_table(report));
     }
     out.push_str("\n## Plots\n\n");
@@ -267,7 +269,7 @@ pub fn html(report: &Report) -> String {
     );
     html_table(&mut out, &group_table(report));
     if !report.paired.is_empty() {
-        out.push_str("<h2>Paired outcomes (direct vs manifold)</h2>");
+        out.push_str("<h2>Paired outcomes (each strategy vs direct)</h2>");
         html_table(&mut out, &paired_table(report));
     }
     out.push_str("<h2>Plots</h2>");

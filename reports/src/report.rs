@@ -1,7 +1,7 @@
 //! A success-rate report over one or more run directories (say, one per backend): per
 //! part, backend and policy the success rate with its 95 % Wilson interval, outcome
-//! counts, pose errors and times; per part and backend the paired direct/manifold
-//! outcome table with McNemar's exact test.
+//! counts, pose errors and times; per part, backend and strategy the outcomes paired
+//! with `direct`'s on the same draws, with McNemar's exact test.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -133,15 +133,19 @@ pub struct GroupRow {
     pub observed_both_sides_tilt: Option<f64>,
 }
 
-/// Direct and manifold outcomes on the same trials.
+/// A strategy's outcomes against `direct`'s on the same trials (the paper's baseline is
+/// what every strategy is compared with).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PairedRow {
     pub part: String,
     pub backend: String,
+    /// The strategy compared with `direct`.
+    pub strategy: String,
     pub pairs: usize,
     pub both: usize,
     pub direct_only: usize,
-    pub manifold_only: usize,
+    /// Inserted by the strategy only.
+    pub strategy_only: usize,
     pub neither: usize,
     pub mcnemar_p: f64,
 }
@@ -261,48 +265,64 @@ fn group_row(key: GroupKey, trials: &[(&TrialRecord, Option<&TrialTiming>)]) -> 
 }
 
 fn paired_rows(runs: &[Run]) -> Vec<PairedRow> {
-    // Pairs only within a run: the same trial index in another run is another draw.
-    let mut rows: BTreeMap<(String, String), PairedRow> = BTreeMap::new();
+    // Pairs only within a run: the same trial index in another run is another draw. Rows
+    // by part, backend and strategy, in the order strategies first appear.
+    let mut rows: BTreeMap<(String, String, usize), PairedRow> = BTreeMap::new();
+    let mut strategies: Vec<String> = Vec::new();
     for run in runs {
-        let mut by_trial: BTreeMap<(&str, &str, u32), [Option<bool>; 2]> = BTreeMap::new();
-        for r in &run.records {
-            let slot = match r.policy.as_str() {
-                "direct" => 0,
-                "manifold" => 1,
-                _ => continue,
-            };
-            by_trial
-                .entry((r.part.as_str(), r.backend.as_str(), r.trial))
-                .or_default()[slot] = Some(r.outcome == Outcome::Inserted);
-        }
-        for ((part, backend, _), outcome) in by_trial {
-            let [Some(direct), Some(manifold)] = outcome else {
+        let inserted: BTreeMap<(&str, &str, u32, &str), bool> = run
+            .records
+            .iter()
+            .map(|r| {
+                (
+                    (
+                        r.part.as_str(),
+                        r.backend.as_str(),
+                        r.trial,
+                        r.policy.as_str(),
+                    ),
+                    r.outcome == Outcome::Inserted,
+                )
+            })
+            .collect();
+        for r in run.records.iter().filter(|r| r.policy != "direct") {
+            let Some(&direct) =
+                inserted.get(&(r.part.as_str(), r.backend.as_str(), r.trial, "direct"))
+            else {
                 continue;
             };
+            let rank = match strategies.iter().position(|s| *s == r.policy) {
+                Some(rank) => rank,
+                None => {
+                    strategies.push(r.policy.clone());
+                    strategies.len() - 1
+                }
+            };
             let row = rows
-                .entry((part.to_owned(), backend.to_owned()))
+                .entry((r.part.clone(), r.backend.clone(), rank))
                 .or_insert_with(|| PairedRow {
-                    part: part.to_owned(),
-                    backend: backend.to_owned(),
+                    part: r.part.clone(),
+                    backend: r.backend.clone(),
+                    strategy: r.policy.clone(),
                     pairs: 0,
                     both: 0,
                     direct_only: 0,
-                    manifold_only: 0,
+                    strategy_only: 0,
                     neither: 0,
                     mcnemar_p: 1.0,
                 });
             row.pairs += 1;
-            match (direct, manifold) {
+            match (direct, r.outcome == Outcome::Inserted) {
                 (true, true) => row.both += 1,
                 (true, false) => row.direct_only += 1,
-                (false, true) => row.manifold_only += 1,
+                (false, true) => row.strategy_only += 1,
                 (false, false) => row.neither += 1,
             }
         }
     }
     rows.into_values()
         .map(|mut row| {
-            row.mcnemar_p = mcnemar_exact(row.direct_only, row.manifold_only);
+            row.mcnemar_p = mcnemar_exact(row.direct_only, row.strategy_only);
             row
         })
         .collect()
@@ -394,8 +414,9 @@ mod tests {
         let other = run(vec![TrialRecord::for_test(0, "direct", Outcome::Inserted)]);
         let report = Report::build(&[run(records), other]);
         let p = &report.paired[0];
+        assert_eq!(p.strategy, "manifold");
         assert_eq!(
-            (p.pairs, p.both, p.direct_only, p.manifold_only, p.neither),
+            (p.pairs, p.both, p.direct_only, p.strategy_only, p.neither),
             (10, 2, 1, 5, 2)
         );
         assert!((p.mcnemar_p - mcnemar_exact(1, 5)).abs() < 1e-15);
