@@ -130,6 +130,16 @@ fn group_table(report: &Report) -> Vec<Vec<String>> {
     rows
 }
 
+/// A p-value with three decimals, or in scientific notation below 0.001 (where three
+/// decimals would read as zero).
+fn p_value(p: f64) -> String {
+    if p < 1e-3 {
+        format!("{p:.1e}")
+    } else {
+        format!("{p:.3}")
+    }
+}
+
 fn paired_table(report: &Report) -> Vec<Vec<String>> {
     let mut rows = vec![
         [
@@ -156,7 +166,7 @@ fn paired_table(report: &Report) -> Vec<Vec<String>> {
             p.direct_only.to_string(),
             p.strategy_only.to_string(),
             p.neither.to_string(),
-            format!("{:.3}", p.mcnemar_p),
+            p_value(p.mcnemar_p),
         ]);
     }
     rows
@@ -298,4 +308,14 @@ pub fn write_all(report: &Report, dir: &Path) -> std::io::Result<Vec<PathBuf>> {
         written.push(path);
     }
     Ok(written)
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn a_small_p_value_is_not_printed_as_zero() {
+        assert_eq!(super::p_value(0.774_2), "0.774");
+        assert_eq!(super::p_value(1.2e-7), "1.2e-7");
+        assert_eq!(super::p_value(1.0), "1.000");
+    }
 }
