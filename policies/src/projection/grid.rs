@@ -13,7 +13,7 @@
 //!   skipping a column's run whose box (its cells, and the range of its samples' thin
 //!   coordinates) is farther than the n-th best ([`SampleGrid::nearest_n`]).
 //!
-//! Both are exact. Measured on the three parts' 80,000 samples (docs/throughput.md):
+//! Both are exact. Measured on the three parts' 80,000 samples (docs/results.md, 2026-12-21):
 //! the bounded scan 6-9x faster than the tree's eight nearest, and the cross's
 //! registrations twice as fast again once the shells skip runs.
 

@@ -34,7 +34,7 @@ use crate::manifold::Pose6;
 /// 50-60 deg from the kd-tree's planes), so taking them again within this bought no
 /// accuracy on sixteen synthetic registrations per part and cost a pass per query each
 /// time (0.05 took 2,300-2,600 network rows a registration where 0.2 takes 2,100-2,600,
-/// docs/throughput.md).
+/// docs/results.md, 2026-12-21).
 pub const NORMAL_REUSE_MM_DEG: f64 = 0.2;
 
 /// The least cosine between a normal guess `n` and one power step from it, `(I - J) n`,
