@@ -17,7 +17,6 @@ use crate::scenario::{ProjectionKind, Scenario};
 use crate::trial::{
     Prepared, TrialCell, TrialResult, branch_phase, nominal_hole, prepare, search_phase, trial_spec,
 };
-use policies::robot::RobotError;
 use policies::search::SearchKind;
 
 /// One unit of work.
@@ -208,10 +207,11 @@ impl<C: TrialCell> TrialRunner<C> {
                     None => branch_phase(cell, scenario, part, prepared, end),
                 },
                 // A runnable strategy always has a search end: the first one made it.
-                (Ok(prepared), None) => failed_branch(
-                    prepared,
-                    &RobotError::Backend("the search did not run (internal error)".into()),
-                ),
+                (Ok(prepared), None) => {
+                    let mut record = prepared.record;
+                    record.reason = "the search did not run (internal error)".into();
+                    TrialResult::unrun(record)
+                }
             };
             if let Some(log) = logs.get_mut(i).and_then(Option::take) {
                 finish_log(log, &result)?;
@@ -232,18 +232,6 @@ impl<C: TrialCell> TrialRunner<C> {
             );
         }
         Ok(())
-    }
-}
-
-/// The record of a strategy whose branch could not start (the cell did not restore).
-fn failed_branch(prepared: Prepared<'_>, error: &RobotError) -> TrialResult {
-    let mut record = prepared.record;
-    record.outcome = reports::Outcome::Error;
-    record.reason = format!("the trial could not go on from its search: {error}");
-    TrialResult {
-        record,
-        registration_time_s: None,
-        belief: policies::policy::Belief::default(),
     }
 }
 

@@ -52,6 +52,18 @@ pub struct TrialResult {
     pub belief: Belief,
 }
 
+impl TrialResult {
+    /// The result of a strategy that ran nothing (or stopped before its first command):
+    /// `record` says why.
+    pub fn unrun(record: TrialRecord) -> Self {
+        Self {
+            record,
+            registration_time_s: None,
+            belief: Belief::default(),
+        }
+    }
+}
+
 /// The strategy `name` with the scenario's settings: the one place a strategy's name
 /// becomes code. `Err` with the reason when its name does not resolve or it registers and
 /// has no projection.
@@ -122,11 +134,7 @@ pub fn prepare<'a>(
         }),
         Err(reason) => {
             record.reason = reason;
-            Err(Box::new(TrialResult {
-                record,
-                registration_time_s: None,
-                belief: Belief::default(),
-            }))
+            Err(Box::new(TrialResult::unrun(record)))
         }
     }
 }
@@ -134,10 +142,10 @@ pub fn prepare<'a>(
 /// Where a trial's search ended: what every strategy with that search goes on from.
 #[derive(Debug, Clone)]
 pub struct SearchEnd {
-    /// How the search went (reached a partial insertion or not), or why it stopped (a
-    /// limit, the robot); `Err` of the reset when the trial could not start.
-    result: Result<Result<SearchOutcome, Stop>, RobotError>,
-    session: Option<Checkpoint>,
+    /// How the search went (reached a partial insertion or not, or why it stopped: a
+    /// limit, the robot) and the session where it ended; `Err` when the trial could not
+    /// start (the reset failed) or go on (the cell could not save its state).
+    result: Result<(Result<SearchOutcome, Stop>, Checkpoint), RobotError>,
     depths_mm: Vec<(f64, f64)>,
     /// The cell's own saved state at the search's end, when another strategy follows
     /// from there ([`TrialCell::save`]).
@@ -148,7 +156,7 @@ impl SearchEnd {
     /// Whether a strategy goes on from here (the search reached a partial insertion), so
     /// the cell must be at this point for it.
     pub fn goes_on(&self) -> bool {
-        matches!(&self.result, Ok(Ok(outcome)) if outcome.reached())
+        matches!(&self.result, Ok((Ok(outcome), _)) if outcome.reached())
     }
 }
 
@@ -168,7 +176,6 @@ pub fn search_phase(
         Err(e) => {
             return SearchEnd {
                 result: Err(e),
-                session: None,
                 depths_mm: Vec::new(),
                 snapshot: None,
             };
@@ -194,8 +201,7 @@ pub fn search_phase(
     let result = first.runner.search_stage(&mut session, &first.estimate);
     let checkpoint = session.checkpoint();
     let mut end = SearchEnd {
-        result: Ok(result),
-        session: Some(checkpoint),
+        result: Ok((result, checkpoint)),
         depths_mm: tracked.depths_mm,
         snapshot: None,
     };
@@ -242,19 +248,11 @@ pub fn branch_phase(
         true_hole,
         estimate,
     } = prepared;
-    let (search, checkpoint) = match (&end.result, &end.session) {
-        (Ok(search), Some(checkpoint)) => (search.clone(), checkpoint),
-        (Err(_), _) | (Ok(_), None) => {
-            let e = match &end.result {
-                Err(e) => e.clone(),
-                Ok(_) => RobotError::Backend("the search left no session (internal error)".into()),
-            };
-            (record.outcome, record.reason) = robot_failure(&e);
-            return TrialResult {
-                record,
-                registration_time_s: None,
-                belief: Belief::default(),
-            };
+    let (search, checkpoint) = match &end.result {
+        Ok((search, checkpoint)) => (search.clone(), checkpoint),
+        Err(e) => {
+            (record.outcome, record.reason) = robot_failure(e);
+            return TrialResult::unrun(record);
         }
     };
     if let Some(id) = end.snapshot
@@ -262,11 +260,7 @@ pub fn branch_phase(
     {
         record.outcome = Outcome::Error;
         record.reason = format!("going on from the search's end failed: {e}");
-        return TrialResult {
-            record,
-            registration_time_s: None,
-            belief: Belief::default(),
-        };
+        return TrialResult::unrun(record);
     }
     let mut tracked = DepthTrack {
         inner: cell,
