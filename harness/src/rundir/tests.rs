@@ -430,6 +430,7 @@ fn a_corrupted_journal_or_results_file_is_resumed_whole_or_refused_never_lost() 
             bytes[at] ^= 1 << rng.random_range(0..8);
         }
         std::fs::write(&target, &bytes).unwrap();
+        let journal_before = path.join(JOURNAL).exists();
         match RunDir::reopen(path.clone(), &FILES) {
             Ok(reopened) => {
                 let done = go_on(reopened.run, &reopened.records)
@@ -449,9 +450,11 @@ fn a_corrupted_journal_or_results_file_is_resumed_whole_or_refused_never_lost() 
                     bytes,
                     "{name}: a refused run is left as it was"
                 );
-                if target.ends_with("results.jsonl") && path.join(JOURNAL).exists() {
-                    assert!(path.join(JOURNAL).exists());
-                }
+                assert_eq!(
+                    path.join(JOURNAL).exists(),
+                    journal_before,
+                    "{name}: a refused run keeps its journal"
+                );
                 refused += 1;
             }
         }
