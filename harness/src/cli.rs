@@ -57,6 +57,18 @@ pub struct BenchArgs {
     /// Run only these sections (repeat or comma-separate); all by default.
     #[arg(long, value_enum, value_delimiter = ',')]
     pub only: Vec<BenchSection>,
+    /// The tilt section's grid: every stiffness and frequency, or only the collection's own.
+    #[arg(long, value_enum, default_value_t = TiltGrid::Full)]
+    pub tilt_grid: TiltGrid,
+}
+
+/// Which points the tilt section measures.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum TiltGrid {
+    /// Every stiffness and frequency of the grid, plus the collection's own.
+    Full,
+    /// Only the collection's own stage-2 stiffness and frequency (a quick check).
+    Own,
 }
 
 /// The sections of `harness bench`.

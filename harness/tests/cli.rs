@@ -1182,6 +1182,60 @@ fn report_refuses_a_directory_without_results() {
 }
 
 #[test]
+fn bench_tilt_measures_the_collections_own_point_on_both_engines() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scenario = write_scenario(
+        tmp.path(),
+        "name: t\nseed: 3\npart: {kind: gear, clearance_mm: 0.3, depth_mm: 8}\n\
+         manifold_policy: {collect: {target_depth_mm: 4, rotation_amplitude_deg: [1.0, 6.0]}}\n",
+    );
+    let o = harness_with_cache(
+        &[
+            "bench",
+            scenario.to_str().unwrap(),
+            "--only",
+            "tilt",
+            "--tilt-grid",
+            "own",
+        ],
+        &tmp.path().join("cache"),
+    );
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let out = text(&o.stdout);
+    let rows: Vec<&str> = out.lines().filter(|l| l.ends_with('*')).collect();
+    // One point (the collection's own), free and in the hole, on each engine.
+    assert_eq!(rows.len(), 4, "{out}");
+    for place in ["free", "in the hole"] {
+        for backend in ["mujoco", "pybullet"] {
+            let row = rows
+                .iter()
+                .find(|r| r.starts_with(backend) && r.contains(place))
+                .unwrap_or_else(|| panic!("{backend} {place} missing:\n{out}"));
+            let after = &row[row.find(place).unwrap() + place.len()..];
+            let figures: Vec<f64> = after
+                .trim_end_matches('*')
+                .split(|c: char| c.is_whitespace() || c == ',' || c == '[' || c == ']')
+                .filter_map(|w| w.parse::<f64>().ok())
+                .collect();
+            let [_, f_hz, gain, lag_ms, lo, hi, peak] = figures[..] else {
+                panic!("{row}: seven figures wanted");
+            };
+            assert!((f_hz - 0.4).abs() < 1e-9, "{row}");
+            // A compliant wrist follows part of the commanded 6 degrees, late.
+            assert!(gain > 0.05 && gain < 1.2, "{row}");
+            assert!(lag_ms > 0.0 && lag_ms < 2500.0, "{row}");
+            // The gain is the measured half-range over the commanded amplitude.
+            let half_range = (hi - lo) / 2.0;
+            assert!(
+                (half_range - gain * 6.0).abs() < 0.15 * gain * 6.0 + 0.05,
+                "{row}: half range {half_range} against gain {gain} x 6 deg"
+            );
+            assert!(peak.is_finite() && peak >= 0.0, "{row}");
+        }
+    }
+}
+
+#[test]
 fn bench_prints_every_figure_as_a_ratio() {
     let tmp = tempfile::tempdir().unwrap();
     let scenario = write_scenario(
@@ -1198,11 +1252,15 @@ fn bench_prints_every_figure_as_a_ratio() {
             "1",
             "--throughput-trials",
             "2",
+            // The tilt section has its own, cheaper test below.
+            "--only",
+            "engines,throughput,projection,shared-search",
         ],
         &tmp.path().join("cache"),
     );
     assert!(o.status.success(), "{}", text(&o.stderr));
     let out = text(&o.stdout);
+    assert!(!out.contains("tilt response"), "{out}");
     for needle in [
         "physics st/s",
         "Python boundary %",

@@ -30,7 +30,7 @@ use std::time::Instant;
 use anyhow::Context as _;
 
 use super::{Ctx, Failure, load, outln};
-use crate::cli::{BenchArgs, BenchSection};
+use crate::cli::{BenchArgs, BenchSection, TiltGrid};
 use crate::progress::OfflineBars;
 use harness::offline;
 use harness::python::{bootstrap, env::PyEnv};
@@ -75,7 +75,7 @@ pub fn run(ctx: &Ctx, args: &BenchArgs) -> Result<(), Failure> {
         projections(ctx, &scenario, &part)?;
     }
     if wanted(BenchSection::Tilt) {
-        tilt(&args.scenario, &scenario, &part)?;
+        tilt(&args.scenario, &scenario, &part, args.tilt_grid)?;
     }
     if wanted(BenchSection::SharedSearch) {
         shared_search(ctx, args, &scenario, &part, &tmp)?;
@@ -188,7 +188,12 @@ const TILT_FREQUENCY_HZ: [f64; 4] = [0.25, 0.5, 0.9, 1.3];
 /// Commanded against measured tilt about x (stage 2's amplitude, translation stiffness and
 /// depth), free 20 mm above the block and aligned in the hole: where the peg's wrist cannot
 /// follow an oscillation, a collection that relies on it never reaches the far wall.
-fn tilt(path: &Path, scenario: &Scenario, part: &policies::part::Part) -> Result<(), Failure> {
+fn tilt(
+    path: &Path,
+    scenario: &Scenario,
+    part: &policies::part::Part,
+    grid: TiltGrid,
+) -> Result<(), Failure> {
     let collect = &scenario.manifold_policy.collect;
     let stage2 = collect.stiffness[1];
     let amplitude_deg = collect.rotation_amplitude_deg[1];
@@ -212,8 +217,11 @@ fn tilt(path: &Path, scenario: &Scenario, part: &policies::part::Part) -> Result
         "tilt range deg",
         "peak N"
     );
-    let with_own = |grid: &[f64], value: f64| {
-        let mut all = grid.to_vec();
+    let with_own = |points: &[f64], value: f64| {
+        if grid == TiltGrid::Own {
+            return vec![value];
+        }
+        let mut all = points.to_vec();
         if !all.iter().any(|g| (g - value).abs() < 1e-9) {
             all.push(value);
             all.sort_by(f64::total_cmp);
