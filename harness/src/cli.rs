@@ -110,6 +110,21 @@ pub enum ManifoldCommand {
     Train(ManifoldArgs),
     /// Compare the MLP with the exact kd-tree: error and time per 100 poses.
     Eval(ManifoldArgs),
+    /// Register a run's logged observations again with this scenario's projections and
+    /// solvers: the estimate's error per strategy, without running the simulator.
+    Replay(ReplayArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct ReplayArgs {
+    /// The scenario whose manifold strategies (projection, solver, registration settings)
+    /// register the observations.
+    pub scenario: PathBuf,
+    /// A run directory of the same part, whose logs hold the observations.
+    pub run_dir: PathBuf,
+    /// Whose logs to read: a strategy of that run that registered.
+    #[arg(long, default_value = "manifold")]
+    pub from: String,
 }
 
 #[derive(Debug, Args)]

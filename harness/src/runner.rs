@@ -239,7 +239,11 @@ impl<C: TrialCell> TrialRunner<C> {
 fn finish_log(mut log: TrialLog, result: &TrialResult) -> Result<(), LogError> {
     let belief = &result.belief;
     if !belief.observed.is_empty() {
-        log.observations(belief.registered_at_s, &belief.observed);
+        log.observations(
+            belief.registered_at_s,
+            &belief.observed,
+            belief.registration_start.as_ref(),
+        );
     }
     if let Some(registration) = &belief.registration {
         log.registration(belief.registered_at_s, registration);

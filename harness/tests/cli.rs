@@ -645,6 +645,65 @@ fn manifold_policy_runs_paired_with_the_baseline_and_prints_table_one() {
         let seconds = t["registration_time_s"].as_f64().unwrap();
         assert!(seconds > 0.0 && seconds < 10.0, "{seconds}");
     }
+
+    // The logs hold what the registration started from: replaying them with the same
+    // (deterministic) kd-tree and solver gives the records' own estimates, so the same
+    // Table I errors (x, y and the three angles, absolute, averaged).
+    let replay = harness_with_cache(
+        &[
+            "manifold",
+            "replay",
+            scenario.to_str().unwrap(),
+            dir.to_str().unwrap(),
+        ],
+        &cache,
+    );
+    assert!(replay.status.success(), "{}", text(&replay.stderr));
+    let printed = text(&replay.stdout);
+    let row = printed
+        .lines()
+        .find(|l| l.starts_with("manifold "))
+        .unwrap_or_else(|| panic!("no manifold row:\n{printed}"));
+    let figures: Vec<f64> = row
+        .split_whitespace()
+        .filter_map(|w| w.parse::<f64>().ok())
+        .collect();
+    let [count, mae_mm, mae_deg, ..] = figures[..] else {
+        panic!("{row}");
+    };
+    assert_eq!(count, registered.len() as f64, "{printed}");
+    let translation: Vec<f64> = registered
+        .iter()
+        .flat_map(|m| [m.estimate_error[0].abs(), m.estimate_error[1].abs()])
+        .collect();
+    let rotation: Vec<f64> = registered
+        .iter()
+        .flat_map(|m| m.estimate_error[3..].iter().map(|v| v.abs()))
+        .collect();
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    assert!((mae_mm - mean(&translation)).abs() < 1e-4, "{printed}");
+    assert!((mae_deg - mean(&rotation)).abs() < 1e-3, "{printed}");
+    // Another part's scenario would register to another manifold: refused.
+    std::fs::create_dir_all(tmp.path().join("other")).unwrap();
+    let other = write_scenario(
+        &tmp.path().join("other"),
+        "name: other\npart: {kind: cross, clearance_mm: 0.1}\npolicies: [manifold]\n",
+    );
+    let refused = harness_with_cache(
+        &[
+            "manifold",
+            "replay",
+            other.to_str().unwrap(),
+            dir.to_str().unwrap(),
+        ],
+        &cache,
+    );
+    assert_eq!(refused.status.code(), Some(2), "{}", text(&refused.stderr));
+    let said = text(&refused.stderr);
+    assert!(
+        said.contains("its part (gear at 0.3 mm) is not") && said.contains("(cross at 0.1 mm)"),
+        "{said}"
+    );
 }
 
 /// The summary `read_mcap.py` prints for one file.

@@ -10,8 +10,9 @@ use policies::manifold::{
 };
 use policies::part::{Part, PartKind, PartSpec, Prism};
 use policies::pose::{PoseVec, offset_pose};
+use policies::projection::exact::{ExactProjection, radial_length};
 use policies::projection::kdtree::KdProjection;
-use policies::projection::mlp::{MlpConfig, MlpProjection, NormalSource};
+use policies::projection::mlp::{MlpConfig, MlpHead, MlpProjection, MlpTargets, NormalSource};
 use policies::projection::{
     MetricScale, Projected, Projection, SEARCH_CANDIDATES, SampleSearch, SurfacePoint,
 };
@@ -305,7 +306,8 @@ fn small_mlp_learns_the_projection_and_round_trips() {
         normals: NormalSource::Jacobian,
         ..small_mlp()
     };
-    let (mlp, report) = MlpProjection::train(config.clone(), &kd, &scale, &mut |_, _| {}).unwrap();
+    let (mlp, report) =
+        MlpProjection::train(config.clone(), &kd, None, &scale, &mut |_, _| {}).unwrap();
     assert!(report.final_loss.is_finite());
 
     // Held-out inputs: manifold poses with fresh offsets.
@@ -378,7 +380,7 @@ fn small_mlp_learns_the_projection_and_round_trips() {
 
     // Seeded initialisation and shuffling: the same config trains the same network, up
     // to the summation order of candle's multi-threaded reductions (not bit-exact).
-    let (again, _) = MlpProjection::train(config, &kd, &scale, &mut |_, _| {}).unwrap();
+    let (again, _) = MlpProjection::train(config, &kd, None, &scale, &mut |_, _| {}).unwrap();
     let diff = again
         .project(&queries[..20])
         .unwrap()
@@ -387,6 +389,82 @@ fn small_mlp_learns_the_projection_and_round_trips() {
         .flat_map(|(a, b)| (0..6).map(move |k| (a[k] - b[k]).abs()))
         .fold(0.0, f64::max);
     assert!(diff < 1e-4, "retrained network differs by {diff}");
+}
+
+#[test]
+fn the_exact_ray_radius_is_the_boundarys_distance_in_each_direction() {
+    let part = Part::build(&PartSpec::builtin(PartKind::Gear, 0.3)).unwrap();
+    let exact = ExactProjection::new(&part);
+    // Contact poses lie on the boundary: the radius in their direction is their own
+    // distance from the aligned pose, and the same from any query along that direction.
+    let contacts = sample(PartKind::Gear, 0.3, 200, 4);
+    let radii = exact.ray_radii(&contacts);
+    let farther: Vec<Pose6> = contacts
+        .iter()
+        .map(|p| std::array::from_fn(|k| if k == 2 { p[k] } else { 1.7 * p[k] }))
+        .collect();
+    let farther_radii = exact.ray_radii(&farther);
+    for ((p, r), far) in contacts.iter().zip(&radii).zip(&farther_radii) {
+        let r = r.expect("a contact pose's ray meets the block");
+        let far = far.expect("so does the same ray farther out");
+        assert!((r - radial_length(p)).abs() < 2e-3, "{p:?}: radius {r}");
+        // Each bisected to the training targets' 1e-4 mm + deg.
+        assert!((far - r).abs() < 2e-4, "{p:?}: {far} against {r}");
+    }
+    // No ray on the axis, and none that meets the block above the mouth.
+    assert_eq!(
+        exact.ray_radii(&[[0.0, 0.0, -5.0, 0.0, 0.0, 0.0]]),
+        vec![None]
+    );
+    assert_eq!(
+        exact.ray_radii(&[[0.2, 0.0, 40.0, 0.0, 0.0, 0.0]]),
+        vec![None]
+    );
+}
+
+#[test]
+fn a_ray_radius_network_on_boundary_targets_is_nearer_the_boundary_than_the_papers() {
+    // The paper's network learns the nearest of the samples, a step function of the
+    // query; the ray-radius network learns the boundary's distance in each direction,
+    // a smooth one. Against the exact boundary on held-out queries near it the second
+    // must be clearly nearer, and survive a save and load.
+    let (kd, scale) = small_gear_kd();
+    let part = Part::build(&PartSpec::builtin(PartKind::Gear, 0.3)).unwrap();
+    let exact = ExactProjection::new(&part);
+    let papers = MlpConfig {
+        epochs: 20,
+        ..small_mlp()
+    };
+    let radius = MlpConfig {
+        targets: MlpTargets::Boundary,
+        head: MlpHead::RayRadius,
+        ..papers.clone()
+    };
+    let (papers_mlp, _) = MlpProjection::train(papers, &kd, None, &scale, &mut |_, _| {}).unwrap();
+    let (radius_mlp, report) =
+        MlpProjection::train(radius.clone(), &kd, Some(&exact), &scale, &mut |_, _| {}).unwrap();
+    assert!(report.final_loss.is_finite());
+    let queries = offset_every(kd.poses(), 10, 0.3, 0.3, 79);
+    let boundary = exact.project(&queries).unwrap();
+    let (papers_t, papers_r) = mae(&papers_mlp.project(&queries).unwrap(), &boundary);
+    let learned = radius_mlp.project(&queries).unwrap();
+    let (radius_t, radius_r) = mae(&learned, &boundary);
+    eprintln!(
+        "against the boundary: paper's {papers_t:.4} mm {papers_r:.4} deg, \
+         ray radius {radius_t:.4} mm {radius_r:.4} deg"
+    );
+    assert!(
+        radius_t < 0.6 * papers_t && radius_r < 0.6 * papers_r,
+        "ray radius {radius_t} mm {radius_r} deg against the paper's {papers_t} mm {papers_r} deg"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("radius.safetensors");
+    radius_mlp.save(&path, &Default::default()).unwrap();
+    let (loaded, _) = MlpProjection::load(&path).unwrap();
+    assert_eq!(loaded.config(), &radius);
+    assert_eq!(loaded.project(&queries).unwrap(), learned);
+    // Boundary targets need the part's geometry.
+    assert!(MlpProjection::train(radius, &kd, None, &scale, &mut |_, _| {}).is_err());
 }
 
 #[test]
@@ -403,7 +481,8 @@ fn the_learned_normal_follows_the_kd_trees_planes_better_than_the_jacobian() {
         normal_epochs: 30,
         ..small_mlp()
     };
-    let (mlp, report) = MlpProjection::train(config.clone(), &kd, &scale, &mut |_, _| {}).unwrap();
+    let (mlp, report) =
+        MlpProjection::train(config.clone(), &kd, None, &scale, &mut |_, _| {}).unwrap();
     let normal_loss = report.normal_loss.expect("learned normals trained");
     assert!(
         normal_loss.is_finite() && normal_loss < 1.0,

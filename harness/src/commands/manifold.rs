@@ -7,7 +7,7 @@ use policies::manifold::SamplerKind;
 use policies::part::Part;
 
 use super::{Ctx, Failure, load, outln};
-use crate::cli::{ManifoldArgs, ManifoldCommand};
+use crate::cli::{ManifoldArgs, ManifoldCommand, ReplayArgs};
 use crate::progress::OfflineBars;
 
 pub fn run(ctx: &Ctx, command: &ManifoldCommand) -> Result<(), Failure> {
@@ -31,6 +31,7 @@ pub fn run(ctx: &Ctx, command: &ManifoldCommand) -> Result<(), Failure> {
             Ok(())
         }
         ManifoldCommand::Eval(args) => eval(ctx, args),
+        ManifoldCommand::Replay(args) => replay(ctx, args),
     }
 }
 
@@ -109,6 +110,180 @@ fn eval(ctx: &Ctx, args: &ManifoldArgs) -> Result<(), Failure> {
         "time per 100 poses: kd-tree {:.3} ms, mlp {:.3} ms",
         e.kdtree_ms_per_100,
         e.mlp_ms_per_100
+    );
+    Ok(())
+}
+
+/// Each logged registration of `args.from` registered again by every strategy of the
+/// scenario that estimates with the manifold, from the logged start; the estimate's
+/// error as Table I defines it (x, y and the three angles, each absolute, averaged).
+fn replay(ctx: &Ctx, args: &ReplayArgs) -> Result<(), Failure> {
+    use harness::offline::replay;
+    use policies::pipeline::EstimateKind;
+    use policies::pose::PoseVec;
+    use policies::registration::{RegistrationParams, register};
+
+    let (scenario, part) = load(&args.scenario)?;
+    let (logged_scenario, _) = load(&args.run_dir.join("scenario.yaml"))?;
+    if logged_scenario.part != scenario.part {
+        return Err(Failure::Input(anyhow::anyhow!(
+            "{}: its part ({} at {} mm) is not {}'s ({} at {} mm): the manifold would be another one's",
+            args.run_dir.display(),
+            logged_scenario.part.kind.name(),
+            logged_scenario.part.clearance_mm,
+            args.scenario.display(),
+            scenario.part.kind.name(),
+            scenario.part.clearance_mm
+        )));
+    }
+    let logs =
+        replay::logs_of(&args.run_dir, &args.from).map_err(|e| Failure::Runtime(e.into()))?;
+    if logs.is_empty() {
+        return Err(Failure::Input(anyhow::anyhow!(
+            "{}: no logs of strategy `{}` (mcap/trialNNNN-{}.mcap); name one that ran with --from",
+            args.run_dir.display(),
+            args.from,
+            args.from
+        )));
+    }
+    let trials = logs
+        .iter()
+        .map(|log| replay::read(log))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| Failure::Runtime(e.into()))?
+        .into_iter()
+        .flatten()
+        .collect::<Vec<_>>();
+    outln!(
+        "{} registrations logged by `{}` in {} ({} logs)",
+        trials.len(),
+        args.from,
+        args.run_dir.display(),
+        logs.len()
+    );
+    let strategies: Vec<(String, policies::pipeline::Pipeline)> = scenario
+        .pipelines()
+        .map_err(|e| Failure::Input(anyhow::anyhow!("{}: {e}", args.scenario.display())))?
+        .into_iter()
+        .filter(|(_, p)| p.estimate == EstimateKind::Manifold)
+        .collect();
+    if strategies.is_empty() {
+        return Err(Failure::Input(anyhow::anyhow!(
+            "{}: none of its policies estimates with the manifold (`estimate: manifold`)",
+            args.scenario.display()
+        )));
+    }
+    let projections = super::projection_if_needed(ctx, &scenario, &part)?;
+    outln!(
+        "{:<18} {:<28} {:>7} {:>10} {:>10} {:>20} {:>8} {:>9} {:>16}",
+        "strategy",
+        "projection, solver",
+        "trials",
+        "MAE mm",
+        "MAE deg",
+        "from truth mm / deg",
+        "iters",
+        "ms mean",
+        "at obs. mm / deg"
+    );
+    // Where the observations are in the true hole frame, and the exact boundary there:
+    // how far each projection is from it where it matters.
+    let exact = policies::projection::exact::ExactProjection::new(&part);
+    let in_true_frame: Vec<policies::manifold::Pose6> = trials
+        .iter()
+        .flat_map(|t| {
+            t.observations
+                .iter()
+                .map(|o| PoseVec::from_isometry(&(t.true_hole.inverse() * o)).0)
+        })
+        .collect();
+    let boundary = policies::projection::Projection::project(&exact, &in_true_frame)
+        .map_err(|e| Failure::Runtime(e.into()))?;
+    let table_one = |errors: &[[f64; 6]]| -> (f64, f64) {
+        let t: Vec<f64> = errors
+            .iter()
+            .flat_map(|e| [e[0].abs(), e[1].abs()])
+            .collect();
+        let r: Vec<f64> = errors
+            .iter()
+            .flat_map(|e| e[3..].iter().map(|v| v.abs()))
+            .collect();
+        (
+            reports::stats::mean_std(&t).0,
+            reports::stats::mean_std(&r).0,
+        )
+    };
+    for (name, pipeline) in &strategies {
+        let Some(projection) = projections.get(&pipeline.projection) else {
+            continue;
+        };
+        let params = RegistrationParams {
+            solver: pipeline.solver,
+            ..scenario.manifold_policy.registration.clone()
+        };
+        let (mut errors, mut from_truth, mut iterations, mut seconds) =
+            (Vec::new(), Vec::new(), 0usize, 0.0);
+        for trial in &trials {
+            let error_of = |estimate: &nalgebra::Isometry3<f64>| {
+                PoseVec::from_isometry(&(trial.true_hole.inverse() * estimate)).0
+            };
+            let started = std::time::Instant::now();
+            let registered = register(
+                &trial.observations,
+                &trial.start,
+                projection.as_ref(),
+                &params,
+            )
+            .map_err(|e| Failure::Runtime(anyhow::anyhow!("{}: {e}", trial.log.display())))?;
+            seconds += started.elapsed().as_secs_f64();
+            iterations += registered.iterations;
+            errors.push(error_of(&registered.estimate));
+            let truth = register(
+                &trial.observations,
+                &trial.true_hole,
+                projection.as_ref(),
+                &params,
+            )
+            .map_err(|e| Failure::Runtime(anyhow::anyhow!("{}: {e}", trial.log.display())))?;
+            from_truth.push(error_of(&truth.estimate));
+        }
+        let n = trials.len().max(1) as f64;
+        let (t, r) = table_one(&errors);
+        let (tt, rt) = table_one(&from_truth);
+        let projected = projection
+            .project(&in_true_frame)
+            .map_err(|e| Failure::Runtime(e.into()))?;
+        let off: Vec<[f64; 6]> = projected
+            .iter()
+            .zip(&boundary)
+            .map(|(p, b)| std::array::from_fn(|k| p[k] - b[k]))
+            .collect();
+        let (ot, or) = table_one(&off);
+        outln!(
+            "{:<18} {:<28} {:>7} {:>10.4} {:>10.3} {:>20} {:>8.1} {:>9.1} {:>16}",
+            name,
+            format!("{}, {}", pipeline.projection.name(), pipeline.solver.name()),
+            trials.len(),
+            t,
+            r,
+            format!("{tt:.4} / {rt:.3}"),
+            iterations as f64 / n,
+            1e3 * seconds / n,
+            format!("{ot:.4} / {or:.3}")
+        );
+    }
+    let starts: Vec<[f64; 6]> = trials
+        .iter()
+        .map(|t| PoseVec::from_isometry(&(t.true_hole.inverse() * t.start)).0)
+        .collect();
+    let (t, r) = table_one(&starts);
+    outln!(
+        "{:<18} {:<28} {:>7} {:>10.4} {:>10.3}",
+        "(start)",
+        "",
+        trials.len(),
+        t,
+        r
     );
     Ok(())
 }

@@ -338,13 +338,20 @@ impl TrialLog {
         );
     }
 
-    pub fn observations(&mut self, t: f64, poses: &[Isometry3<f64>]) {
+    /// The registered observations, with the estimate registration started from (when
+    /// it ran), so `harness manifold replay` can register them again.
+    pub fn observations(
+        &mut self,
+        t: f64,
+        poses: &[Isometry3<f64>],
+        start: Option<&Isometry3<f64>>,
+    ) {
         let poses: Vec<Value> = poses.iter().map(pose_json).collect();
-        self.write(
-            "/observations",
-            t,
-            &json!({"timestamp": stamp(t), "count": poses.len(), "poses": poses}),
-        );
+        let mut message = json!({"timestamp": stamp(t), "count": poses.len(), "poses": poses});
+        if let (Some(start), Some(fields)) = (start, message.as_object_mut()) {
+            fields.insert("start".into(), pose_json(start));
+        }
+        self.write("/observations", t, &message);
     }
 
     /// Every iteration's estimate, as `base -> hole_estimate` and as a message with its

@@ -46,7 +46,7 @@ pub fn schema(name: &str) -> String {
             r#"{{"title":"insertion.Command","description":"The setpoint sent to the robot","type":"object","properties":{{"timestamp":{TIME},"mode":{{"type":"string","enum":["joint_position","cartesian_impedance"]}},"target":{pose},"joints":{{"type":"array","items":{{"type":"number"}}}},"stiffness":{{"type":"array","items":{{"type":"number"}}}},"damping_ratio":{{"type":"number"}},"duration_s":{{"type":"number"}}}},"required":["timestamp","mode","damping_ratio","duration_s"]}}"#
         ),
         OBSERVATIONS => format!(
-            r#"{{"title":"insertion.Observations","description":"Peg poses sensed in contact (base frame), after downsampling","type":"object","properties":{{"timestamp":{TIME},"count":{{"type":"integer"}},"poses":{{"type":"array","items":{pose}}}}},"required":["timestamp","count","poses"]}}"#
+            r#"{{"title":"insertion.Observations","description":"Peg poses sensed in contact (base frame), after downsampling","type":"object","properties":{{"timestamp":{TIME},"count":{{"type":"integer"}},"poses":{{"type":"array","items":{pose}}},"start":{pose}}},"required":["timestamp","count","poses"]}}"#
         ),
         REGISTRATION => format!(
             r#"{{"title":"insertion.RegistrationIteration","description":"The hole estimate after one iteration of Algorithm 1","type":"object","properties":{{"timestamp":{TIME},"iteration":{{"type":"integer"}},"estimate":{pose},"error_to_truth_mm":{{"type":"number"}},"error_to_truth_deg":{{"type":"number"}}}},"required":["timestamp","iteration","estimate","error_to_truth_mm","error_to_truth_deg"]}}"#

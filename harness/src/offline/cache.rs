@@ -10,6 +10,7 @@ use policies::manifold::contact::ContactSampler;
 use policies::manifold::geometric::GeometricSampler;
 use policies::manifold::{Manifold, ManifoldMeta, Pose6, Sampler, SamplerKind, store};
 use policies::part::Part;
+use policies::projection::exact::ExactProjection;
 use policies::projection::kdtree::KdProjection;
 use policies::projection::mlp::{MlpProjection, TrainReport};
 use policies::session::{Limits, Session};
@@ -193,6 +194,7 @@ pub struct TrainedMlp {
 
 pub fn mlp(
     scenario: &Scenario,
+    part: &Part,
     kd: &KdProjection,
     manifold_path: &Path,
     cache_dir: &Path,
@@ -213,9 +215,11 @@ pub fn mlp(
     };
     let started = Instant::now();
     let epochs = scenario.projection.mlp.epochs;
+    let boundary = ExactProjection::new(part);
     let (mlp, report) = MlpProjection::train(
         scenario.projection.mlp.clone(),
         kd,
+        Some(&boundary),
         &scenario.projection.scale,
         &mut |epoch, loss| progress.epoch(epoch, epochs, loss),
     )?;

@@ -7,6 +7,7 @@
 mod cache;
 mod eval;
 mod lock;
+pub mod replay;
 
 use std::io::Write;
 use std::path::Path;
@@ -99,7 +100,7 @@ pub fn trained_mlp(
     let built = built_manifold(scenario, part, cache_dir, progress, summary)?;
     let kd = KdProjection::new(built.manifold.poses, scenario.projection.scale)?;
     let cfg = &scenario.projection.mlp;
-    let trained = mlp(scenario, &kd, &built.path, cache_dir, progress);
+    let trained = mlp(scenario, part, &kd, &built.path, cache_dir, progress);
     progress.finish();
     let trained = trained?;
     let _ = writeln!(
@@ -152,10 +153,16 @@ pub fn projection(
             )?)
         }
         ProjectionKind::Exact => Box::new(policies::projection::exact::ExactProjection::new(part)),
-        ProjectionKind::Mlp => Box::new(
-            trained_mlp(scenario, part, cache_dir, progress, summary)?
-                .1
-                .mlp,
-        ),
+        ProjectionKind::Mlp | ProjectionKind::MlpBoundary => {
+            let mut trained_as = scenario.clone();
+            if let Some(config) = scenario.projection.mlp_config(kind) {
+                trained_as.projection.mlp = config.clone();
+            }
+            Box::new(
+                trained_mlp(&trained_as, part, cache_dir, progress, summary)?
+                    .1
+                    .mlp,
+            )
+        }
     })
 }

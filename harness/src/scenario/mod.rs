@@ -139,12 +139,50 @@ fn default_policies() -> Vec<String> {
 
 /// How the sampled projections are built and measured (which one a strategy uses is
 /// its own choice: `strategies.NAME.projection`).
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ProjectionSpec {
     /// Per-dimension metric weights on [x, y, z, alpha, beta, gamma] (1 mm = 1 deg).
     pub scale: MetricScale,
+    /// The paper's network (`projection: mlp`).
     pub mlp: MlpConfig,
+    /// The network trained on the exact boundary (`projection: mlp_boundary`); a key
+    /// left out takes [`MlpConfig::boundary`]'s value, not the paper network's.
+    #[serde(deserialize_with = "boundary_mlp")]
+    pub mlp_boundary: MlpConfig,
+}
+
+/// `projection.mlp_boundary`: the keys given, over the boundary network's defaults.
+fn boundary_mlp<'de, D: serde::Deserializer<'de>>(d: D) -> Result<MlpConfig, D::Error> {
+    use serde::de::Error;
+    let given = serde_json::Map::<String, serde_json::Value>::deserialize(d)?;
+    let mut merged = serde_json::to_value(MlpConfig::boundary()).map_err(D::Error::custom)?;
+    if let Some(fields) = merged.as_object_mut() {
+        fields.extend(given);
+    }
+    serde_json::from_value(merged).map_err(D::Error::custom)
+}
+
+impl Default for ProjectionSpec {
+    fn default() -> Self {
+        Self {
+            scale: MetricScale::default(),
+            mlp: MlpConfig::default(),
+            mlp_boundary: MlpConfig::boundary(),
+        }
+    }
+}
+
+impl ProjectionSpec {
+    /// The settings the network of `kind` is trained with; `None` for a kind that is no
+    /// network.
+    pub fn mlp_config(&self, kind: ProjectionKind) -> Option<&MlpConfig> {
+        match kind {
+            ProjectionKind::Mlp => Some(&self.mlp),
+            ProjectionKind::MlpBoundary => Some(&self.mlp_boundary),
+            ProjectionKind::Kdtree | ProjectionKind::Exact => None,
+        }
+    }
 }
 
 /// Where the hole is and how wrong the robot's prior belief about it is.
@@ -386,6 +424,44 @@ mod tests {
                 err.contains(":3:") && err.contains("has moved") && err.contains(moved),
                 "{err}"
             );
+        }
+    }
+
+    #[test]
+    fn each_network_has_its_section_and_a_contradiction_names_its_field() {
+        let base = "name: t\npart: {kind: gear, clearance_mm: 0.3}\n";
+        let s = parse(&format!(
+            "{base}policies: [b]\nstrategies: {{b: {{search: spiral, estimate: manifold, \
+             projection: mlp_boundary, solver: mean, insert: align_push}}}}\n\
+             projection: {{mlp_boundary: {{epochs: 7}}}}\n"
+        ))
+        .unwrap();
+        let boundary = s
+            .projection
+            .mlp_config(ProjectionKind::MlpBoundary)
+            .unwrap();
+        assert_eq!(boundary.epochs, 7);
+        assert_eq!(
+            boundary.targets,
+            policies::projection::mlp::MlpTargets::Boundary
+        );
+        assert_eq!(
+            s.projection.mlp_config(ProjectionKind::Mlp),
+            Some(&MlpConfig::default()),
+            "the paper's network keeps its own settings"
+        );
+        assert_eq!(s.projections_needed(), vec![ProjectionKind::MlpBoundary]);
+        for (section, field) in [
+            ("{mlp: {head: ray_radius}}", "projection.mlp.head"),
+            (
+                "{mlp_boundary: {targets: nearest_sample, head: correction}}",
+                "projection.mlp_boundary.targets",
+            ),
+        ] {
+            match parse(&format!("{base}projection: {section}\n")) {
+                Err(ScenarioError::Invalid { field: named, .. }) => assert_eq!(named, field),
+                other => panic!("{section}: {other:?}"),
+            }
         }
     }
 

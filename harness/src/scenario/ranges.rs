@@ -551,32 +551,32 @@ pub(super) fn setting_fields(s: &Scenario) -> Vec<NumericField> {
 
     let pr = &s.projection;
     f.many("projection.scale", &pr.scale.0, POSITIVE);
-    let mlp = &pr.mlp;
-    f.count("projection.mlp.hidden_layers", mlp.hidden_layers, 0, 64);
-    f.count("projection.mlp.width", mlp.width, 1, 65_536);
-    f.one(
-        "projection.mlp.learning_rate",
-        mlp.learning_rate,
-        Positive { max: 1.0 },
-    );
-    f.count("projection.mlp.batch_size", mlp.batch_size, 1, 10_000_000);
-    f.count("projection.mlp.epochs", mlp.epochs, 1, 100_000);
-    f.one(
-        "projection.mlp.offset_mm",
-        mlp.offset_mm,
-        Between {
-            min: 0.0,
-            max: 50.0,
-        },
-    );
-    f.one("projection.mlp.offset_deg", mlp.offset_deg, TILT_DEG);
-    f.count("projection.mlp.normal_width", mlp.normal_width, 1, 65_536);
-    f.count(
-        "projection.mlp.normal_epochs",
-        mlp.normal_epochs,
-        1,
-        100_000,
-    );
+    for (section, mlp) in [
+        ("projection.mlp", &pr.mlp),
+        ("projection.mlp_boundary", &pr.mlp_boundary),
+    ] {
+        let at = |key: &str| format!("{section}.{key}");
+        f.count(&at("hidden_layers"), mlp.hidden_layers, 0, 64);
+        f.count(&at("width"), mlp.width, 1, 65_536);
+        f.one(
+            &at("learning_rate"),
+            mlp.learning_rate,
+            Positive { max: 1.0 },
+        );
+        f.count(&at("batch_size"), mlp.batch_size, 1, 10_000_000);
+        f.count(&at("epochs"), mlp.epochs, 1, 100_000);
+        f.one(
+            &at("offset_mm"),
+            mlp.offset_mm,
+            Between {
+                min: 0.0,
+                max: 50.0,
+            },
+        );
+        f.one(&at("offset_deg"), mlp.offset_deg, TILT_DEG);
+        f.count(&at("normal_width"), mlp.normal_width, 1, 65_536);
+        f.count(&at("normal_epochs"), mlp.normal_epochs, 1, 100_000);
+    }
 
     let ph = &s.physics;
     // Contacts at 0.1-1 mm clearances and the controller are tuned for steps of a few
@@ -788,7 +788,12 @@ mod tests {
             .chain(setting_fields(&s))
             .map(|f| f.path)
             .collect();
-        let seeds = ["seed", "manifold.seed", "projection.mlp.seed"];
+        let seeds = [
+            "seed",
+            "manifold.seed",
+            "projection.mlp.seed",
+            "projection.mlp_boundary.seed",
+        ];
         let missing: Vec<&String> = leaves
             .iter()
             .filter(|leaf| !seeds.contains(&leaf.as_str()))

@@ -82,6 +82,25 @@ impl Scenario {
         let defaults = self.defaults().map(|d| ranges::setting_fields(&d));
         check_ranges(&ranges::setting_fields(self), defaults.as_deref(), &invalid)?;
         self.check_name(&invalid)?;
+        for (section, mlp) in [
+            ("projection.mlp", &self.projection.mlp),
+            ("projection.mlp_boundary", &self.projection.mlp_boundary),
+        ] {
+            if let Err(policies::projection::ProjectionError::Config { field, message }) =
+                mlp.validate()
+            {
+                let key = field.rsplit('.').next().unwrap_or(&field);
+                return Err(invalid(&format!("{section}.{key}"), message));
+            }
+        }
+        if self.projection.mlp_boundary.targets != policies::projection::mlp::MlpTargets::Boundary {
+            return Err(invalid(
+                "projection.mlp_boundary.targets",
+                "the boundary-trained network learns the exact boundary: `boundary` (the \
+                 paper's nearest-sample network is `projection.mlp`)"
+                    .into(),
+            ));
+        }
         self.check_strategies(&invalid)?;
         self.check_consistency(&invalid)?;
         if self.control.period_s < self.physics.timestep_s {

@@ -44,6 +44,7 @@ pub(super) fn from_collection(
             )?;
             let estimate = registered.estimate;
             belief.registration = Some(registered);
+            belief.registration_start = Some(collection.centre);
             Ok(Some(estimate))
         }
         EstimateKind::Measured => Ok(Some(collection.measured)),

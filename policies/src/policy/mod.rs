@@ -39,6 +39,8 @@ pub struct Belief {
     pub registration_time_s: f64,
     /// Sim time at which the registration ran.
     pub registered_at_s: f64,
+    /// The estimate Algorithm 1 started from (base frame), when it ran.
+    pub registration_start: Option<Isometry3<f64>>,
     /// Sim time at which the observation collection ended, if one ran to its end.
     pub collection_ended_at_s: Option<f64>,
 }

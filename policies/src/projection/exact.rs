@@ -23,6 +23,9 @@ use crate::part::collide::PrismCollider;
 
 /// Bisection stops when the bracket is this short along the ray, mm + deg.
 const TOLERANCE: f64 = 1e-6;
+/// The same for a network's training targets: a ten-thousandth of the paper's accuracy,
+/// seven fewer bisections than [`TOLERANCE`] per target.
+const TARGET_TOLERANCE: f64 = 1e-4;
 /// Forward-difference step of the normal, mm and deg.
 const NORMAL_STEP: f64 = 1e-3;
 /// A ray is followed out to this many times its length before it counts as free.
@@ -43,6 +46,8 @@ struct Crossing {
     beyond: f64,
     /// The crossing's parameter along the ray (query at 1), to start a nearby search.
     at: f64,
+    /// Whether the ray meets the block at all (not on the axis, not free as far as it goes).
+    met: bool,
 }
 
 impl ExactProjection {
@@ -55,6 +60,11 @@ impl ExactProjection {
     /// The first contact on the ray from the aligned pose at `q`'s depth through `q`,
     /// searched near the parameter `hint` first when given.
     fn crossing(&self, q: &Pose6, hint: Option<f64>) -> Crossing {
+        self.crossing_within(q, hint, TOLERANCE)
+    }
+
+    /// [`Self::crossing`], bisected until the bracket is `tolerance` long.
+    fn crossing_within(&self, q: &Pose6, hint: Option<f64>, tolerance: f64) -> Crossing {
         let anchor: Pose6 = [0.0, 0.0, q[2], 0.0, 0.0, 0.0];
         let at = |s: f64| -> Pose6 { std::array::from_fn(|i| anchor[i] + s * (q[i] - anchor[i])) };
         let length = (0..6)
@@ -68,9 +78,10 @@ impl ExactProjection {
                 point: *q,
                 beyond: 0.0,
                 at: 1.0,
+                met: false,
             };
         }
-        let tolerance = TOLERANCE / length;
+        let tolerance = tolerance / length;
         let bracket = hint.and_then(|h| {
             let (lo, hi) = (h * (1.0 - 1e-2), h * (1.0 + 1e-2));
             (!self.collider.intersects_at(&at(lo)) && self.collider.intersects_at(&at(hi)))
@@ -88,6 +99,7 @@ impl ExactProjection {
                             point: *q,
                             beyond: 0.0,
                             at: 1.0,
+                            met: false,
                         };
                     }
                     hit *= 2.0;
@@ -107,9 +119,19 @@ impl ExactProjection {
             point: at(free),
             beyond: (1.0 - free) * length,
             at: free,
+            met: true,
         }
     }
 
+    /// How far from the aligned pose at each query's depth the boundary lies in the
+    /// query's direction (mm + deg, every coordinate but z): `None` on the axis and where
+    /// the ray never meets the block (above the mouth, say). What a ray-radius MLP learns.
+    pub fn ray_radii(&self, queries: &[Pose6]) -> Vec<Option<f64>> {
+        map_on_cores(queries, PER_THREAD_MIN, |q| {
+            let crossing = self.crossing_within(q, None, TARGET_TOLERANCE);
+            crossing.met.then(|| radial_length(q) * crossing.at)
+        })
+    }
     /// The crossing's ray parameter for `q` if its boundary point were `point`.
     fn parameter_of(q: &Pose6, point: &Pose6) -> Option<f64> {
         let along = |p: &Pose6| {
@@ -141,6 +163,15 @@ impl ExactProjection {
             },
         )
     }
+}
+
+/// A pose's distance from the aligned pose at its depth: every coordinate but z.
+pub fn radial_length(q: &Pose6) -> f64 {
+    (0..6)
+        .filter(|&k| k != 2)
+        .map(|k| q[k] * q[k])
+        .sum::<f64>()
+        .sqrt()
 }
 
 impl Projection for ExactProjection {

@@ -40,24 +40,29 @@ impl From<candle_core::Error> for ProjectionError {
 
 /// Which projection a strategy registers with.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[serde(rename_all = "snake_case")]
 pub enum ProjectionKind {
     /// Nearest sample of the manifold (kiddo kd-tree).
     Kdtree,
     /// The paper's learned projection, trained on kd-tree targets.
     Mlp,
+    /// A network trained on the exact boundary, by default with the ray-radius head
+    /// ([`mlp::MlpConfig::boundary`]): a smooth target where the paper's is a step
+    /// function, so the paper's mean solver ends nearer the truth.
+    MlpBoundary,
     /// Onto the contact boundary itself, from the part's geometry (no manifold samples);
     /// use with the point-to-plane solver.
     Exact,
 }
 
 impl ProjectionKind {
-    pub const ALL: [ProjectionKind; 3] = [Self::Kdtree, Self::Mlp, Self::Exact];
+    pub const ALL: [ProjectionKind; 4] = [Self::Kdtree, Self::Mlp, Self::MlpBoundary, Self::Exact];
 
     pub fn name(self) -> &'static str {
         match self {
             Self::Kdtree => "kdtree",
             Self::Mlp => "mlp",
+            Self::MlpBoundary => "mlp_boundary",
             Self::Exact => "exact",
         }
     }

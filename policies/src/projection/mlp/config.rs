@@ -34,6 +34,64 @@ pub enum NormalSource {
     Jacobian,
 }
 
+/// What the network is trained to output for an input pose.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MlpTargets {
+    /// The nearest of the sampled manifold's poses (kd-tree), as in the paper: between
+    /// samples the target jumps from one to the next, so the network learns a step
+    /// function's smoothing.
+    #[default]
+    NearestSample,
+    /// The point of the exact contact boundary (the part's geometry) that the exact
+    /// projection gives: a continuous function of the input, which a network can fit.
+    Boundary,
+}
+
+impl MlpTargets {
+    pub fn is_nearest_sample(&self) -> bool {
+        *self == Self::NearestSample
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::NearestSample => "nearest_sample",
+            Self::Boundary => "boundary",
+        }
+    }
+}
+
+/// What the network's output stands for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MlpHead {
+    /// Six numbers, the correction from the input to its projection (the paper's
+    /// pose-to-pose map, in residual form).
+    #[default]
+    Correction,
+    /// One number from the query's direction and depth alone: how far from the aligned
+    /// pose at that depth the boundary lies in that direction (mm + deg). The network sees
+    /// the unit direction (every coordinate but z) and the depth, not the query's
+    /// distance, so it learns the clearance region's shape, a function of five
+    /// dimensions, and the projection scales the query's offset to it. Needs
+    /// [`MlpTargets::Boundary`].
+    RayRadius,
+}
+
+impl MlpHead {
+    pub fn is_correction(&self) -> bool {
+        *self == Self::Correction
+    }
+
+    /// The network's output width.
+    pub fn outputs(self) -> usize {
+        match self {
+            Self::Correction => 6,
+            Self::RayRadius => 1,
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MlpConfig {
@@ -53,6 +111,14 @@ pub struct MlpConfig {
     pub normals: NormalSource,
     pub normal_width: usize,
     pub normal_epochs: usize,
+    /// What the network learns to output (the paper's nearest sample by default). Left
+    /// out of the serialised config at its default, so networks trained before it existed
+    /// keep their cache entries.
+    #[serde(skip_serializing_if = "MlpTargets::is_nearest_sample")]
+    pub targets: MlpTargets,
+    /// What the output stands for (the paper's six-number correction by default).
+    #[serde(skip_serializing_if = "MlpHead::is_correction")]
+    pub head: MlpHead,
 }
 
 impl Default for MlpConfig {
@@ -77,11 +143,27 @@ impl Default for MlpConfig {
             normals: NormalSource::Jacobian,
             normal_width: 64,
             normal_epochs: 20,
+            targets: MlpTargets::NearestSample,
+            head: MlpHead::Correction,
         }
     }
 }
 
 impl MlpConfig {
+    /// The boundary-trained network's defaults (`projection.mlp_boundary`): the ray-radius
+    /// head on boundary targets, inputs within +-0.1 of the samples and 25 epochs, chosen
+    /// on logged gear and cross observations (docs/manifold.md).
+    pub fn boundary() -> Self {
+        Self {
+            targets: MlpTargets::Boundary,
+            head: MlpHead::RayRadius,
+            offset_mm: 0.1,
+            offset_deg: 0.1,
+            epochs: 25,
+            ..Self::default()
+        }
+    }
+
     pub fn validate(&self) -> Result<(), ProjectionError> {
         let bad = |field: &str, message: &str| {
             Err(ProjectionError::Config {
@@ -101,6 +183,13 @@ impl MlpConfig {
         if !(self.offset_mm >= 0.0 && self.offset_deg >= 0.0) {
             return bad("offset_mm", "offsets must be non-negative");
         }
+        if !self.head.is_correction() && self.targets != MlpTargets::Boundary {
+            return bad(
+                "head",
+                "ray_radius needs `targets: boundary` (it learns where the exact \
+                 projection's ray meets the boundary)",
+            );
+        }
         if self.normals == NormalSource::Learned && self.normal_width == 0 {
             return bad("normal_width", "must be at least 1 with learned normals");
         }
@@ -111,7 +200,7 @@ impl MlpConfig {
     pub fn parameters(&self) -> usize {
         let mut dims = vec![6];
         dims.extend(std::iter::repeat_n(self.width, self.hidden_layers));
-        dims.push(6);
+        dims.push(self.head.outputs());
         let count = |dims: &[usize]| -> usize { dims.windows(2).map(|w| w[0] * w[1] + w[1]).sum() };
         count(&dims)
             + match self.normals {
@@ -144,5 +233,43 @@ mod tests {
         // A network stored before the settings existed.
         let older: MlpConfig = serde_json::from_str(r#"{"width": 256}"#).expect("parses");
         assert_eq!(older.normals, NormalSource::Jacobian);
+    }
+
+    #[test]
+    fn the_ray_radius_head_needs_boundary_targets_and_the_defaults_stay_out_of_the_file() {
+        let head = MlpHead::RayRadius;
+        let without = MlpConfig {
+            head,
+            ..MlpConfig::default()
+        };
+        match without.validate() {
+            Err(ProjectionError::Config { field, .. }) => {
+                assert_eq!(field, "projection.mlp.head");
+            }
+            other => panic!("{head:?} with nearest-sample targets: {other:?}"),
+        }
+        let with = MlpConfig {
+            targets: MlpTargets::Boundary,
+            ..without
+        };
+        assert!(with.validate().is_ok());
+        let text = serde_json::to_string(&with).expect("serialises");
+        let back: MlpConfig = serde_json::from_str(&text).expect("parses");
+        assert_eq!(back, with);
+        // The paper's settings serialise as they did before the two fields existed, so
+        // the networks cached under their fingerprints are still found.
+        let text = serde_json::to_string(&MlpConfig::default()).expect("serialises");
+        assert!(
+            !text.contains("targets") && !text.contains("head"),
+            "{text}"
+        );
+        assert_eq!(
+            MlpConfig {
+                head: MlpHead::RayRadius,
+                ..MlpConfig::default()
+            }
+            .parameters(),
+            MlpConfig::default().parameters() - 5 * (256 + 1)
+        );
     }
 }

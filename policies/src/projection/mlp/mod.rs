@@ -19,9 +19,10 @@ use candle_nn::Module;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-pub use config::{Activation, MlpConfig, NormalSource, OptimizerKind};
+pub use config::{Activation, MlpConfig, MlpHead, MlpTargets, NormalSource, OptimizerKind};
 pub use train::TrainReport;
 
+use super::exact::radial_length;
 use super::{
     DIFFERENCE_STEP, MetricScale, Projection, ProjectionError, SurfacePoint,
     normals_by_differences, surface_by_differences,
@@ -50,6 +51,17 @@ pub const POWER_STEP_MIN_COSINE: f64 = 0.5;
 /// to be trusted: a shorter step is the differences' rounding (a guess in the tangent
 /// space, or a zero one).
 pub const POWER_STEP_MIN_LENGTH: f64 = 0.1;
+
+/// `q` moved back by `distance` (mm + deg) along the ray from the aligned pose at its
+/// depth through it (toward that pose for a positive distance); `q` itself on the axis.
+pub(crate) fn back_along_ray(q: &Pose6, distance: f64) -> Pose6 {
+    let length = radial_length(q);
+    if length == 0.0 {
+        return *q;
+    }
+    let keep = 1.0 - distance / length;
+    std::array::from_fn(|k| if k == 2 { q[k] } else { q[k] * keep })
+}
 
 struct Layer {
     weight: Var,
@@ -119,7 +131,7 @@ impl MlpProjection {
         let device = Device::Cpu;
         let mut dims = vec![6];
         dims.extend(std::iter::repeat_n(config.width, config.hidden_layers));
-        dims.push(6);
+        dims.push(config.head.outputs());
         let layers = initialised(&dims, config.seed, &device)?;
         // Its own stream, so the projection network starts as it did before there was one.
         let normal_layers = match config.normals {
@@ -288,10 +300,25 @@ impl MlpProjection {
         Ok(h)
     }
 
+    /// The network's inputs: each pose standardised per dimension, or for the ray-radius
+    /// head its unit direction from the aligned pose (every coordinate but z) and its
+    /// standardised depth.
     fn standardise(&self, poses: &[Pose6]) -> Result<Tensor, ProjectionError> {
+        let radius_head = self.config.head == MlpHead::RayRadius;
         let flat: Vec<f32> = poses
             .iter()
-            .flat_map(|p| (0..6).map(move |k| ((p[k] - self.mean[k]) / self.std[k]) as f32))
+            .flat_map(|p| {
+                let length = radial_length(p);
+                (0..6).map(move |k| {
+                    let standardised = (p[k] - self.mean[k]) / self.std[k];
+                    let value = match (radius_head, k) {
+                        (false, _) | (true, 2) => standardised,
+                        (true, _) if length > 0.0 => p[k] / length,
+                        (true, _) => 0.0,
+                    };
+                    value as f32
+                })
+            })
             .collect();
         Ok(Tensor::from_vec(flat, (poses.len(), 6), &self.device)?)
     }
@@ -307,11 +334,24 @@ impl Projection for MlpProjection {
         let out = self
             .forward(&self.standardise(queries)?)?
             .to_vec2::<f32>()?;
-        Ok(queries
-            .iter()
-            .zip(out)
-            .map(|(q, d)| std::array::from_fn(|k| q[k] + f64::from(d[k]) * self.std[k]))
-            .collect())
+        Ok(match self.config.head {
+            MlpHead::Correction => queries
+                .iter()
+                .zip(out)
+                .map(|(q, d)| std::array::from_fn(|k| q[k] + f64::from(d[k]) * self.std[k]))
+                .collect(),
+            MlpHead::RayRadius => queries
+                .iter()
+                .zip(out)
+                .map(|(q, r)| {
+                    let length = radial_length(q);
+                    if length == 0.0 {
+                        return *q;
+                    }
+                    back_along_ray(q, length - f64::from(r[0]))
+                })
+                .collect(),
+        })
     }
 
     /// The projection and the learned normal (a pass of each network), or with
@@ -409,5 +449,28 @@ impl Projection for MlpProjection {
     /// The training metric, stored with the weights.
     fn metric(&self) -> MetricScale {
         self.scale
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn moving_back_along_the_ray_keeps_the_depth_and_moves_the_distance_asked() {
+        let q: Pose6 = [0.3, -0.4, -7.0, 1.2, 0.0, -0.5];
+        let length = radial_length(&q);
+        for distance in [-0.5, 0.0, 0.25, length] {
+            let moved = back_along_ray(&q, distance);
+            assert_eq!(moved[2], q[2], "depth kept");
+            // Along the ray from the aligned pose at that depth, by the distance asked.
+            assert!((radial_length(&moved) - (length - distance)).abs() < 1e-12);
+            let scale = 1.0 - distance / length;
+            for k in [0, 1, 3, 4, 5] {
+                assert!((moved[k] - q[k] * scale).abs() < 1e-12, "{k}: {moved:?}");
+            }
+        }
+        let on_axis: Pose6 = [0.0, 0.0, -3.0, 0.0, 0.0, 0.0];
+        assert_eq!(back_along_ray(&on_axis, 0.7), on_axis);
     }
 }

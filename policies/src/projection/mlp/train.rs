@@ -8,11 +8,30 @@ use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 
-use super::{MlpConfig, MlpProjection, NormalSource, OptimizerKind};
+use super::{MlpConfig, MlpHead, MlpProjection, MlpTargets, NormalSource, OptimizerKind};
 use crate::manifold::Pose6;
 use crate::pose::offset_pose;
+use crate::projection::exact::ExactProjection;
 use crate::projection::kdtree::KdProjection;
 use crate::projection::{MetricScale, Projection, ProjectionError};
+
+/// How many epochs' inputs and boundary targets are drawn; later epochs reuse them.
+/// Each costs 80,000 bisections on the default manifold (about as long as an epoch's
+/// training); two keep the inputs varied at a fraction of fifteen's cost.
+const BOUNDARY_POOLS: usize = 2;
+
+/// An epoch's targets and its inputs, each paired with the manifold pose it was offset
+/// from.
+type Epoch = (Targets, Vec<(Pose6, Pose6)>);
+
+/// An epoch's training targets, one per input.
+enum Targets {
+    /// The projections themselves (the correction head learns `target - input`).
+    Poses(Vec<Pose6>),
+    /// The boundary's distance in each input's direction, `None` where its ray never
+    /// meets the block (left out of the loss; the ray-radius head).
+    Radii(Vec<Option<f64>>),
+}
 
 /// Training statistics.
 #[derive(Debug, Clone, PartialEq)]
@@ -36,13 +55,37 @@ impl MlpProjection {
         Ok(Tensor::from_vec(flat, (inputs.len(), 6), &self.device)?)
     }
 
-    /// Trains on `kd`'s manifold; `progress(epoch, loss)` after each epoch.
+    /// Trains on `kd`'s manifold (its samples are the inputs' centres); the targets are
+    /// `kd`'s nearest samples or, with [`MlpTargets::Boundary`], `boundary`'s points.
+    /// `progress(epoch, loss)` after each epoch.
     pub fn train(
         config: MlpConfig,
         kd: &KdProjection,
+        boundary: Option<&ExactProjection>,
         scale: &MetricScale,
         progress: &mut dyn FnMut(usize, f64),
     ) -> Result<(Self, TrainReport), ProjectionError> {
+        let target_map: &(dyn Fn(&[(Pose6, Pose6)]) -> Result<Targets, ProjectionError> + Sync) =
+            match (config.targets, config.head, boundary) {
+                (MlpTargets::NearestSample, _, _) => {
+                    &|pairs| Ok(Targets::Poses(kd.nearest_all(pairs)))
+                }
+                (MlpTargets::Boundary, head, Some(exact)) => &move |pairs| {
+                    let inputs: Vec<Pose6> = pairs.iter().map(|(input, _)| *input).collect();
+                    Ok(match head {
+                        MlpHead::Correction => Targets::Poses(exact.project(&inputs)?),
+                        MlpHead::RayRadius => Targets::Radii(exact.ray_radii(&inputs)),
+                    })
+                },
+                (MlpTargets::Boundary, _, None) => {
+                    return Err(ProjectionError::Config {
+                        field: "projection.mlp.targets".into(),
+                        message: "boundary targets need the part's geometry (internal error: \
+                                  no exact projection was given to the training)"
+                            .into(),
+                    });
+                }
+            };
         let poses = kd.poses();
         let n = poses.len() as f64;
         let mean: [f64; 6] = std::array::from_fn(|k| poses.iter().map(|p| p[k]).sum::<f64>() / n);
@@ -75,29 +118,55 @@ impl MlpProjection {
                 .map(|p| (offset_pose(rng, p, config.offset_mm, config.offset_deg), *p))
                 .collect()
         };
+        // Boundary targets cost bisections each: the first BOUNDARY_POOLS epochs' inputs
+        // and targets are kept and the later epochs go round them again.
+        let fresh =
+            |epoch: usize| config.targets == MlpTargets::NearestSample || epoch < BOUNDARY_POOLS;
+        let mut pools: Vec<std::sync::Arc<Epoch>> = Vec::new();
         let first = draw(&mut rng);
-        let mut next_epoch = Some((kd.nearest_all(&first), first));
+        let mut next_epoch = Some(std::sync::Arc::new((target_map(&first)?, first)));
         for epoch in 0..config.epochs {
-            let Some((targets, pairs)) = next_epoch.take() else {
+            let Some(this_epoch) = next_epoch.take() else {
                 break;
             };
+            if fresh(epoch) && config.targets == MlpTargets::Boundary {
+                pools.push(this_epoch.clone());
+            }
+            let (targets, pairs) = &*this_epoch;
             let mut order: Vec<usize> = (0..pairs.len()).collect();
             order.shuffle(&mut rng);
             // The next epoch's targets are searched while this one trains; the random
             // stream is drawn in the same order as a sequential loop would.
-            let following = (epoch + 1 < config.epochs).then(|| draw(&mut rng));
+            let following = (epoch + 1 < config.epochs && fresh(epoch + 1)).then(|| draw(&mut rng));
             let (epoch_loss, found) = std::thread::scope(|scope| {
-                let search =
-                    following.map(|next| scope.spawn(move || (kd.nearest_all(&next), next)));
+                let search = following.map(|next| scope.spawn(move || (target_map(&next), next)));
                 let (mut loss_sum, mut count) = (0.0, 0usize);
                 let mut train = || -> Result<f64, ProjectionError> {
                     for chunk in order.chunks(config.batch_size) {
                         let batch_in: Vec<Pose6> = chunk.iter().map(|&i| pairs[i].0).collect();
-                        let batch_target: Vec<Pose6> = chunk.iter().map(|&i| targets[i]).collect();
                         let x = model.standardise(&batch_in)?;
-                        let y = model.corrections(&batch_in, &batch_target)?;
-                        let err = (model.forward(&x)? - y)?;
-                        let loss = err.sqr()?.broadcast_mul(&weight)?.sum(1)?.mean_all()?;
+                        let err = match targets {
+                            Targets::Poses(targets) => {
+                                let batch_target: Vec<Pose6> =
+                                    chunk.iter().map(|&i| targets[i]).collect();
+                                let y = model.corrections(&batch_in, &batch_target)?;
+                                (model.forward(&x)? - y)?.sqr()?.broadcast_mul(&weight)?
+                            }
+                            Targets::Radii(radii) => {
+                                let (y, mask): (Vec<f32>, Vec<f32>) = chunk
+                                    .iter()
+                                    .map(|&i| radii[i].map_or((0.0, 0.0), |r| (r as f32, 1.0)))
+                                    .unzip();
+                                let kept = mask.iter().sum::<f32>().max(1.0);
+                                let rows = chunk.len();
+                                let y = Tensor::from_vec(y, (rows, 1), &model.device)?;
+                                let mask = Tensor::from_vec(mask, (rows, 1), &model.device)?;
+                                // Scaled so the mean below is over the rays that meet.
+                                ((model.forward(&x)? - y)?.sqr()? * mask)?
+                                    .affine(f64::from(rows as f32 / kept), 0.0)?
+                            }
+                        };
+                        let loss = err.sum(1)?.mean_all()?;
                         optimizer(&loss, cosine_rate(config.learning_rate, step, total_steps))?;
                         loss_sum += f64::from(loss.to_scalar::<f32>()?) * chunk.len() as f64;
                         count += chunk.len();
@@ -113,7 +182,10 @@ impl MlpProjection {
                 (epoch_loss, found)
             });
             final_loss = epoch_loss?;
-            next_epoch = found;
+            next_epoch = match found {
+                Some((targets, next)) => Some(std::sync::Arc::new((targets?, next))),
+                None => pools.get((epoch + 1) % pools.len().max(1)).cloned(),
+            };
             progress(epoch + 1, final_loss);
         }
         let normal_loss = match config.normals {
