@@ -585,3 +585,104 @@ fn point_to_plane_stops_at_a_rejected_step_shorter_than_ten_tolerances() {
     assert_eq!(evaluations as usize, long.iterations + 1);
     assert_eq!(long.estimate, start);
 }
+
+/// Contact poses of `kind` at `clearance` in the frame `truth`: rays from the aligned pose
+/// 4-10 mm deep, in directions spread over the part's clearance, to where they meet the
+/// block.
+fn contact_poses_of(
+    kind: PartKind,
+    clearance: f64,
+    truth: &Isometry3<f64>,
+    seed: u64,
+) -> Vec<Isometry3<f64>> {
+    use rand::{Rng, SeedableRng};
+    let part = Part::build(&PartSpec::builtin(kind, clearance)).unwrap();
+    let sampler = GeometricSampler::new(&part).unwrap();
+    let exact = policies::projection::exact::ExactProjection::new(&part);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let (mm, deg) = (clearance, 8.0 * clearance / 0.3);
+    let mut observations = Vec::new();
+    while observations.len() < 100 {
+        let q: Pose6 = [
+            rng.random_range(-mm..mm),
+            rng.random_range(-mm..mm),
+            rng.random_range(-10.0..-4.0),
+            rng.random_range(-deg..deg),
+            rng.random_range(-deg..deg),
+            rng.random_range(-1.0..1.0),
+        ];
+        if sampler.collides(&q) {
+            let contact = exact.project(&[q]).unwrap()[0];
+            observations.push(truth * PoseVec(contact).to_isometry());
+        }
+    }
+    observations
+}
+
+#[test]
+fn the_boundary_trained_network_moves_the_papers_mean_toward_the_truth_on_every_part() {
+    // Algorithm 1's mean with a small boundary-trained ray-radius network (3,000 samples),
+    // from a start 1 mm / 1 deg off (a blind search's): on every part the estimate must
+    // end nearer the truth than it started, in translation and in rotation; and from the
+    // truth (a start as good as the probe's fit) it must stay near it.
+    use policies::projection::exact::ExactProjection;
+    use policies::projection::mlp::{MlpConfig, MlpProjection};
+    let truth = tilted_truth();
+    let start = PoseVec([1.0, -0.7, 0.0, 1.0, -0.7, 0.5]);
+    let initial = truth * start.to_isometry();
+    for (kind, clearance) in [
+        (PartKind::Cross, 0.1),
+        (PartKind::Gear, 0.3),
+        (PartKind::Extrusion, 1.0),
+    ] {
+        let part = Part::build(&PartSpec::builtin(kind, clearance)).unwrap();
+        let spec = ManifoldSpec {
+            count: 3000,
+            seed: 4,
+            ..ManifoldSpec::default()
+        };
+        let samples = GeometricSampler::new(&part)
+            .unwrap()
+            .sample(&spec, &mut |_| {})
+            .unwrap();
+        let kd = KdProjection::new(samples, MetricScale::default()).unwrap();
+        let config = MlpConfig {
+            hidden_layers: 3,
+            width: 64,
+            batch_size: 256,
+            epochs: 30,
+            ..MlpConfig::boundary()
+        };
+        let exact = ExactProjection::new(&part);
+        let (network, _) = MlpProjection::train(
+            config,
+            &kd,
+            Some(&exact),
+            &MetricScale::default(),
+            &mut |_, _| {},
+        )
+        .unwrap();
+        let observations = contact_poses_of(kind, clearance, &truth, 7);
+        let r = register(&observations, &initial, &network, &mean_solver()).unwrap();
+        let (start_mm, start_deg) = error(&initial, &truth);
+        let (mm, deg) = error(&r.estimate, &truth);
+        eprintln!(
+            "{kind:?}: from {start_mm:.3} mm / {start_deg:.3} deg to {mm:.3} mm / {deg:.3} deg \
+             in {} iterations",
+            r.iterations
+        );
+        assert!(
+            mm < 0.5 * start_mm && deg < 0.7 * start_deg,
+            "{kind:?}: from {start_mm} mm / {start_deg} deg to {mm} mm / {deg} deg"
+        );
+        // From a start as good as the probe search's fit (the truth itself), the
+        // network's bias may move it, but not as far as a blind start's error.
+        let kept = register(&observations, &truth, &network, &mean_solver()).unwrap();
+        let (mm, deg) = error(&kept.estimate, &truth);
+        eprintln!("{kind:?}: from the truth to {mm:.3} mm / {deg:.3} deg");
+        assert!(
+            mm < 0.1 && deg < 0.5,
+            "{kind:?}: from the truth to {mm} mm / {deg} deg"
+        );
+    }
+}
