@@ -145,6 +145,18 @@ pub struct ManifoldArgs {
     /// Held-out queries for `eval`.
     #[arg(long, default_value_t = 2000)]
     pub queries: usize,
+    /// Which network `train` and `eval` work on: the paper's (`projection.mlp`, checked
+    /// against the kd-tree's nearest sample) or the boundary-trained one
+    /// (`projection.mlp_boundary`, checked against the exact boundary).
+    #[arg(long, value_enum, default_value_t = Network::Mlp)]
+    pub network: Network,
+}
+
+/// The trained projections (`harness manifold train|eval --network`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Network {
+    Mlp,
+    MlpBoundary,
 }
 
 /// The scenario keys `harness run` and `harness sweep` take from the command line: one

@@ -358,7 +358,8 @@ fn manifold_build_caches_and_eval_reports_errors_and_times() {
             .filter_map(|w| w.parse::<f64>().ok())
             .collect()
     };
-    for row in ["mlp", "no projection"] {
+    // "mlp   ": the row, not the training summary line ("mlp: 2 x 32 ...").
+    for row in ["mlp   ", "no projection"] {
         let errors = figures(row);
         assert_eq!(errors.len(), 4, "{row}: {out}");
         assert!(
@@ -393,6 +394,55 @@ fn manifold_build_caches_and_eval_reports_errors_and_times() {
         files.iter().any(|f| f.starts_with("mlp-cross-")),
         "{files:?}"
     );
+
+    // The boundary-trained network, checked against the exact boundary it learns: its
+    // own cache entry, and nearer the boundary than not projecting.
+    let boundary_scenario = write_scenario(
+        tmp.path(),
+        "name: m\npart: {kind: cross, clearance_mm: 0.1}\nmanifold: {count: 600}\n\
+         projection: {mlp_boundary: {width: 64, hidden_layers: 3, epochs: 80, batch_size: 64}}\n",
+    );
+    let eval = harness_with_cache(
+        &[
+            "manifold",
+            "eval",
+            boundary_scenario.to_str().unwrap(),
+            "--queries",
+            "200",
+            "--network",
+            "mlp-boundary",
+        ],
+        &cache,
+    );
+    assert!(eval.status.success(), "{}", text(&eval.stderr));
+    let out = text(&eval.stdout);
+    assert!(
+        out.contains("vs exact boundary") && out.contains("time per 100 poses: exact"),
+        "{out}"
+    );
+    let figures = |prefix: &str| -> Vec<f64> {
+        let line = out.lines().find(|l| l.starts_with(prefix)).unwrap();
+        line[prefix.len()..]
+            .split_whitespace()
+            .filter_map(|w| w.parse::<f64>().ok())
+            .collect()
+    };
+    let (learned, unprojected) = (figures("mlp   "), figures("no projection"));
+    assert!(
+        learned[0] < unprojected[0] && learned[2] < unprojected[2],
+        "{out}"
+    );
+    let networks = std::fs::read_dir(&cache)
+        .unwrap()
+        .filter(|e| {
+            e.as_ref()
+                .unwrap()
+                .file_name()
+                .to_string_lossy()
+                .starts_with("mlp-cross-")
+        })
+        .count();
+    assert_eq!(networks, 2, "the two networks have their own entries");
 }
 
 /// The cache's files: name and bytes.

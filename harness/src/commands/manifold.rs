@@ -7,7 +7,7 @@ use policies::manifold::SamplerKind;
 use policies::part::Part;
 
 use super::{Ctx, Failure, load, outln};
-use crate::cli::{ManifoldArgs, ManifoldCommand, ReplayArgs};
+use crate::cli::{ManifoldArgs, ManifoldCommand, Network, ReplayArgs};
 use crate::progress::OfflineBars;
 
 pub fn run(ctx: &Ctx, command: &ManifoldCommand) -> Result<(), Failure> {
@@ -37,6 +37,11 @@ pub fn run(ctx: &Ctx, command: &ManifoldCommand) -> Result<(), Failure> {
 
 fn prepare(ctx: &Ctx, args: &ManifoldArgs) -> Result<(Scenario, Part), Failure> {
     let (mut scenario, part) = load(&args.scenario)?;
+    // The network asked for is trained as `offline::projection` trains it: its section
+    // in the place of the paper's.
+    if args.network == Network::MlpBoundary {
+        scenario.projection.mlp = scenario.projection.mlp_boundary.clone();
+    }
     if let Some(n) = args.count {
         scenario.manifold.count = n;
     }
@@ -83,7 +88,13 @@ fn train(
 fn eval(ctx: &Ctx, args: &ManifoldArgs) -> Result<(), Failure> {
     let (scenario, part) = prepare(ctx, args)?;
     let (kd, trained) = train(ctx, &scenario, &part)?;
-    let e = offline::evaluate(&scenario, &kd, &trained.mlp, args.queries)
+    let boundary = policies::projection::exact::ExactProjection::new(&part);
+    let (reference, against, short): (&dyn policies::projection::Projection, _, _) =
+        match args.network {
+            Network::Mlp => (&kd, "vs kd-tree NN", "kd-tree"),
+            Network::MlpBoundary => (&boundary, "vs exact boundary", "exact"),
+        };
+    let e = offline::evaluate(&kd, reference, &trained.mlp, args.queries)
         .map_err(|e| Failure::Runtime(e.into()))?;
     let row = |name: &str, s: &ErrorStats| -> Result<(), Failure> {
         outln!(
@@ -98,17 +109,17 @@ fn eval(ctx: &Ctx, args: &ManifoldArgs) -> Result<(), Failure> {
     outln!("held-out queries: {}", e.queries);
     outln!(
         "{:<22} {:>10} {:>10} {:>10} {:>10}",
-        "vs kd-tree NN",
+        against,
         "MAE mm",
         "std mm",
         "MAE deg",
         "std deg"
     );
-    row("mlp", &e.mlp_vs_kdtree)?;
-    row("no projection", &e.identity_vs_kdtree)?;
+    row("mlp", &e.mlp_vs_reference)?;
+    row("no projection", &e.identity_vs_reference)?;
     outln!(
-        "time per 100 poses: kd-tree {:.3} ms, mlp {:.3} ms",
-        e.kdtree_ms_per_100,
+        "time per 100 poses: {short} {:.3} ms, mlp {:.3} ms",
+        e.reference_ms_per_100,
         e.mlp_ms_per_100
     );
     Ok(())

@@ -1,5 +1,6 @@
-//! How well the MLP projects: held-out queries against the exact kd-tree, and the time
-//! each takes per 100 poses (`harness manifold eval`).
+//! How well a network projects: held-out queries against what it was trained to give
+//! (the kd-tree's nearest sample for the paper's network, the exact boundary for the
+//! boundary-trained one), and the time each takes per 100 poses (`harness manifold eval`).
 
 use std::time::Instant;
 
@@ -12,7 +13,6 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use super::OfflineError;
-use crate::scenario::Scenario;
 
 /// Mean absolute error and its standard deviation, per pose, over x, y, z (mm) and over
 /// alpha, beta, gamma (deg).
@@ -49,22 +49,23 @@ pub fn error_stats(estimates: &[Pose6], truths: &[Pose6]) -> ErrorStats {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Evaluation {
     pub queries: usize,
-    /// MLP output against the exact nearest neighbour.
-    pub mlp_vs_kdtree: ErrorStats,
+    /// The network's output against its reference's.
+    pub mlp_vs_reference: ErrorStats,
     /// Not projecting at all, for scale.
-    pub identity_vs_kdtree: ErrorStats,
-    pub kdtree_ms_per_100: f64,
+    pub identity_vs_reference: ErrorStats,
+    pub reference_ms_per_100: f64,
     pub mlp_ms_per_100: f64,
 }
 
-/// Held-out inputs: manifold poses with fresh offsets (another seed than training's).
+/// Held-out inputs: manifold poses with fresh offsets drawn as `mlp`'s training drew
+/// them (another seed), projected by the network and by `reference`.
 pub fn evaluate(
-    scenario: &Scenario,
     kd: &KdProjection,
+    reference: &dyn Projection,
     mlp: &MlpProjection,
     count: usize,
 ) -> Result<Evaluation, OfflineError> {
-    let cfg = &scenario.projection.mlp;
+    let cfg = mlp.config();
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ 0xE7A1_0000);
     let step = (kd.len() / count.max(1)).max(1);
     let queries: Vec<Pose6> = kd
@@ -74,7 +75,7 @@ pub fn evaluate(
         .take(count)
         .map(|p| offset_pose(&mut rng, p, cfg.offset_mm, cfg.offset_deg))
         .collect();
-    let exact = kd.project(&queries)?;
+    let exact = reference.project(&queries)?;
     let learned = mlp.project(&queries)?;
     let time_per_100 = |projection: &dyn Projection| -> Result<f64, ProjectionError> {
         let batch = &queries[..queries.len().min(100)];
@@ -87,9 +88,9 @@ pub fn evaluate(
     };
     Ok(Evaluation {
         queries: queries.len(),
-        mlp_vs_kdtree: error_stats(&learned, &exact),
-        identity_vs_kdtree: error_stats(&queries, &exact),
-        kdtree_ms_per_100: time_per_100(kd)?,
+        mlp_vs_reference: error_stats(&learned, &exact),
+        identity_vs_reference: error_stats(&queries, &exact),
+        reference_ms_per_100: time_per_100(reference)?,
         mlp_ms_per_100: time_per_100(mlp)?,
     })
 }
