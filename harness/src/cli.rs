@@ -159,6 +159,16 @@ pub enum Network {
     MlpBoundary,
 }
 
+impl Network {
+    /// The projection kind this network is.
+    pub fn kind(self) -> harness::scenario::ProjectionKind {
+        match self {
+            Self::Mlp => harness::scenario::ProjectionKind::Mlp,
+            Self::MlpBoundary => harness::scenario::ProjectionKind::MlpBoundary,
+        }
+    }
+}
+
 /// The scenario keys `harness run` and `harness sweep` take from the command line: one
 /// definition, so the two cannot drift apart.
 #[derive(Debug, Clone, Default, Args)]

@@ -17,6 +17,20 @@ pub fn both_sides(share: f64) -> bool {
 }
 
 /// Whether `sides` (`TrialRecord::observation_sides`) has both sides in alpha and beta.
+/// Table I's pose errors over hole-frame estimate errors `[x, y, z, alpha, beta, gamma]`
+/// (mm, deg): (mean, std) of |x| and |y| together, and of |alpha|, |beta| and |gamma|
+/// together; z is known and left out.
+pub fn pose_error_stats<'a>(
+    errors: impl IntoIterator<Item = &'a [f64; 6]>,
+) -> ((f64, f64), (f64, f64)) {
+    let (mut translation, mut rotation) = (Vec::new(), Vec::new());
+    for e in errors {
+        translation.extend([e[0].abs(), e[1].abs()]);
+        rotation.extend(e[3..].iter().map(|v| v.abs()));
+    }
+    (mean_std(&translation), mean_std(&rotation))
+}
+
 pub fn both_sides_in_tilt(sides: &[f64; 5]) -> bool {
     both_sides(sides[2]) && both_sides(sides[3])
 }
@@ -98,20 +112,14 @@ fn control(
         .map(|(_, c)| *c)
         .filter(|c| c.estimated)
         .collect();
-    let trans: Vec<f64> = estimated
-        .iter()
-        .flat_map(|c| [c.estimate_error[0].abs(), c.estimate_error[1].abs()])
-        .collect();
-    let rot: Vec<f64> = estimated
-        .iter()
-        .flat_map(|c| c.estimate_error[3..].iter().map(|v| v.abs()))
-        .collect();
+    let ((translation_mae_mm, _), (rotation_mae_deg, _)) =
+        pose_error_stats(estimated.iter().map(|c| &c.estimate_error));
     Some(Control {
         trials: all.len(),
         success: success_rate(&all, true),
         success_partial: success_rate(&partial, true),
-        translation_mae_mm: mean_std(&trans).0,
-        rotation_mae_deg: mean_std(&rot).0,
+        translation_mae_mm,
+        rotation_mae_deg,
     })
 }
 
@@ -155,16 +163,8 @@ pub fn columns(records: &[TrialRecord]) -> BTreeMap<(String, String), PartColumn
                 .map(|(_, m)| *m)
                 .filter(|m| m.registration_iterations > 0)
                 .collect();
-            let trans: Vec<f64> = registered
-                .iter()
-                .flat_map(|m| [m.estimate_error[0].abs(), m.estimate_error[1].abs()])
-                .collect();
-            let rot: Vec<f64> = registered
-                .iter()
-                .flat_map(|m| m.estimate_error[3..].iter().map(|v| v.abs()))
-                .collect();
-            let (tm, ts) = mean_std(&trans);
-            let (rm, rs) = mean_std(&rot);
+            let ((tm, ts), (rm, rs)) =
+                pose_error_stats(registered.iter().map(|m| &m.estimate_error));
             let partial: Vec<(&TrialRecord, &TrialRecord)> = pairs
                 .iter()
                 .copied()

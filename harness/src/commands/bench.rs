@@ -490,6 +490,7 @@ fn projections(ctx: &Ctx, scenario: &Scenario, part: &policies::part::Part) -> R
     // the weights, but the number of iterations to convergence does.
     let (kd, trained) = offline::trained_mlp(
         scenario,
+        &scenario.projection.mlp,
         part,
         &ctx.cache_dir,
         &mut OfflineBars::default(),

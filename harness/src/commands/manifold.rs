@@ -27,7 +27,7 @@ pub fn run(ctx: &Ctx, command: &ManifoldCommand) -> Result<(), Failure> {
         }
         ManifoldCommand::Train(args) => {
             let (scenario, part) = prepare(ctx, args)?;
-            train(ctx, &scenario, &part)?;
+            train(ctx, &scenario, args.network, &part)?;
             Ok(())
         }
         ManifoldCommand::Eval(args) => eval(ctx, args),
@@ -37,15 +37,10 @@ pub fn run(ctx: &Ctx, command: &ManifoldCommand) -> Result<(), Failure> {
 
 fn prepare(ctx: &Ctx, args: &ManifoldArgs) -> Result<(Scenario, Part), Failure> {
     let (mut scenario, part) = load(&args.scenario)?;
-    // The network asked for is trained as `offline::projection` trains it: its section
-    // in the place of the paper's.
-    if args.network == Network::MlpBoundary {
-        scenario.projection.mlp = scenario.projection.mlp_boundary.clone();
-    }
     if let Some(n) = args.count {
         scenario.manifold.count = n;
     }
-    let mlp = &mut scenario.projection.mlp;
+    let mlp = network_mut(&mut scenario, args.network);
     if let Some(w) = args.width {
         mlp.width = w;
     }
@@ -63,10 +58,22 @@ fn prepare(ctx: &Ctx, args: &ManifoldArgs) -> Result<(Scenario, Part), Failure> 
     Ok((scenario, part))
 }
 
-/// Builds or reuses the manifold and the MLP; summaries go to stdout.
+/// The scenario's section of the network `network`.
+fn network_mut(
+    scenario: &mut Scenario,
+    network: Network,
+) -> &mut policies::projection::mlp::MlpConfig {
+    match network {
+        Network::Mlp => &mut scenario.projection.mlp,
+        Network::MlpBoundary => &mut scenario.projection.mlp_boundary,
+    }
+}
+
+/// Builds or reuses the manifold and the network; summaries go to stdout.
 fn train(
     ctx: &Ctx,
     scenario: &Scenario,
+    network: Network,
     part: &Part,
 ) -> Result<
     (
@@ -75,8 +82,13 @@ fn train(
     ),
     Failure,
 > {
+    let config = scenario
+        .projection
+        .mlp_config(network.kind())
+        .unwrap_or(&scenario.projection.mlp);
     offline::trained_mlp(
         scenario,
+        config,
         part,
         &ctx.cache_dir,
         &mut OfflineBars::default(),
@@ -87,7 +99,7 @@ fn train(
 
 fn eval(ctx: &Ctx, args: &ManifoldArgs) -> Result<(), Failure> {
     let (scenario, part) = prepare(ctx, args)?;
-    let (kd, trained) = train(ctx, &scenario, &part)?;
+    let (kd, trained) = train(ctx, &scenario, args.network, &part)?;
     let boundary = policies::projection::exact::ExactProjection::new(&part);
     let (reference, against, short): (&dyn policies::projection::Projection, _, _) =
         match args.network {
@@ -210,19 +222,10 @@ fn replay(ctx: &Ctx, args: &ReplayArgs) -> Result<(), Failure> {
         .collect();
     let boundary = policies::projection::Projection::project(&exact, &in_true_frame)
         .map_err(|e| Failure::Runtime(e.into()))?;
+    // Table I's mean absolute errors (x, y; the three angles).
     let table_one = |errors: &[[f64; 6]]| -> (f64, f64) {
-        let t: Vec<f64> = errors
-            .iter()
-            .flat_map(|e| [e[0].abs(), e[1].abs()])
-            .collect();
-        let r: Vec<f64> = errors
-            .iter()
-            .flat_map(|e| e[3..].iter().map(|v| v.abs()))
-            .collect();
-        (
-            reports::stats::mean_std(&t).0,
-            reports::stats::mean_std(&r).0,
-        )
+        let ((translation, _), (rotation, _)) = reports::table_one::pose_error_stats(errors);
+        (translation, rotation)
     };
     for (name, pipeline) in &strategies {
         let Some(projection) = projections.get(&pipeline.projection) else {
@@ -235,28 +238,21 @@ fn replay(ctx: &Ctx, args: &ReplayArgs) -> Result<(), Failure> {
         let (mut errors, mut from_truth, mut iterations, mut seconds) =
             (Vec::new(), Vec::new(), 0usize, 0.0);
         for trial in &trials {
-            let error_of = |estimate: &nalgebra::Isometry3<f64>| {
-                PoseVec::from_isometry(&(trial.true_hole.inverse() * estimate)).0
+            let registered_from = |start: &nalgebra::Isometry3<f64>| {
+                register(&trial.observations, start, projection.as_ref(), &params)
+                    .map(|r| {
+                        let error =
+                            PoseVec::from_isometry(&(trial.true_hole.inverse() * r.estimate)).0;
+                        (error, r.iterations)
+                    })
+                    .map_err(|e| Failure::Runtime(anyhow::anyhow!("{}: {e}", trial.log.display())))
             };
             let started = std::time::Instant::now();
-            let registered = register(
-                &trial.observations,
-                &trial.start,
-                projection.as_ref(),
-                &params,
-            )
-            .map_err(|e| Failure::Runtime(anyhow::anyhow!("{}: {e}", trial.log.display())))?;
+            let (error, used) = registered_from(&trial.start)?;
             seconds += started.elapsed().as_secs_f64();
-            iterations += registered.iterations;
-            errors.push(error_of(&registered.estimate));
-            let truth = register(
-                &trial.observations,
-                &trial.true_hole,
-                projection.as_ref(),
-                &params,
-            )
-            .map_err(|e| Failure::Runtime(anyhow::anyhow!("{}: {e}", trial.log.display())))?;
-            from_truth.push(error_of(&truth.estimate));
+            iterations += used;
+            errors.push(error);
+            from_truth.push(registered_from(&trial.true_hole)?.0);
         }
         let n = trials.len().max(1) as f64;
         let (t, r) = table_one(&errors);

@@ -12,7 +12,7 @@ use policies::manifold::{Manifold, ManifoldMeta, Pose6, Sampler, SamplerKind, st
 use policies::part::Part;
 use policies::projection::exact::ExactProjection;
 use policies::projection::kdtree::KdProjection;
-use policies::projection::mlp::{MlpProjection, TrainReport};
+use policies::projection::mlp::{MlpConfig, MlpProjection, TrainReport};
 use policies::session::{Limits, Session};
 
 use super::lock::{self, EntryLock};
@@ -166,13 +166,14 @@ const MLP_FORMAT_VERSION: u32 = 2;
 pub fn mlp_cache_path(
     cache_dir: &Path,
     scenario: &Scenario,
+    network: &MlpConfig,
     manifold_path: &Path,
 ) -> Result<PathBuf, OfflineError> {
     let key = store::fingerprint(&(
         manifold_path
             .file_name()
             .map(|n| n.to_string_lossy().into_owned()),
-        &scenario.projection.mlp,
+        network,
         &scenario.projection.scale,
         MLP_FORMAT_VERSION,
     ))
@@ -194,13 +195,14 @@ pub struct TrainedMlp {
 
 pub fn mlp(
     scenario: &Scenario,
+    network: &MlpConfig,
     part: &Part,
     kd: &KdProjection,
     manifold_path: &Path,
     cache_dir: &Path,
     progress: &mut dyn Progress,
 ) -> Result<TrainedMlp, OfflineError> {
-    let path = mlp_cache_path(cache_dir, scenario, manifold_path)?;
+    let path = mlp_cache_path(cache_dir, scenario, network, manifold_path)?;
     let _lock = match reuse_or_lock(&path, |p| Ok(MlpProjection::load(p)?.0), progress)? {
         Cached::Reused(mlp) => {
             return Ok(TrainedMlp {
@@ -214,10 +216,10 @@ pub fn mlp(
         Cached::Build(lock) => lock,
     };
     let started = Instant::now();
-    let epochs = scenario.projection.mlp.epochs;
+    let epochs = network.epochs;
     let boundary = ExactProjection::new(part);
     let (mlp, report) = MlpProjection::train(
-        scenario.projection.mlp.clone(),
+        network.clone(),
         kd,
         Some(&boundary),
         &scenario.projection.scale,

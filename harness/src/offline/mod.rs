@@ -14,6 +14,7 @@ use std::path::Path;
 
 use policies::part::Part;
 use policies::projection::kdtree::KdProjection;
+use policies::projection::mlp::MlpConfig;
 use policies::projection::{Projection, ProjectionError};
 
 pub use cache::{BuiltManifold, TrainedMlp, manifold, mlp, mlp_cache_path};
@@ -89,9 +90,11 @@ pub fn built_manifold(
     Ok(built)
 }
 
-/// Builds or reuses the manifold and the MLP trained on it; summaries go to `summary`.
+/// Builds or reuses the manifold and the network `network` (one of the scenario's
+/// `projection` sections) trained on it; summaries go to `summary`.
 pub fn trained_mlp(
     scenario: &Scenario,
+    network: &MlpConfig,
     part: &Part,
     cache_dir: &Path,
     progress: &mut dyn Progress,
@@ -99,8 +102,16 @@ pub fn trained_mlp(
 ) -> Result<(KdProjection, TrainedMlp), OfflineError> {
     let built = built_manifold(scenario, part, cache_dir, progress, summary)?;
     let kd = KdProjection::new(built.manifold.poses, scenario.projection.scale)?;
-    let cfg = &scenario.projection.mlp;
-    let trained = mlp(scenario, part, &kd, &built.path, cache_dir, progress);
+    let cfg = network;
+    let trained = mlp(
+        scenario,
+        network,
+        part,
+        &kd,
+        &built.path,
+        cache_dir,
+        progress,
+    );
     progress.finish();
     let trained = trained?;
     let _ = writeln!(
@@ -154,12 +165,12 @@ pub fn projection(
         }
         ProjectionKind::Exact => Box::new(policies::projection::exact::ExactProjection::new(part)),
         ProjectionKind::Mlp | ProjectionKind::MlpBoundary => {
-            let mut trained_as = scenario.clone();
-            if let Some(config) = scenario.projection.mlp_config(kind) {
-                trained_as.projection.mlp = config.clone();
-            }
+            let network = scenario
+                .projection
+                .mlp_config(kind)
+                .unwrap_or(&scenario.projection.mlp);
             Box::new(
-                trained_mlp(&trained_as, part, cache_dir, progress, summary)?
+                trained_mlp(scenario, network, part, cache_dir, progress, summary)?
                     .1
                     .mlp,
             )
