@@ -1,7 +1,8 @@
 # The cross beyond the paper: the paper's pair (direct, manifold) beside this project's
 # own strategies and the controls, all paired on the same draws. `probe` fits the hole
 # from the part's geometry with its probe search; `manifold-boundary` is the paper's method
-# with the network trained on the exact boundary; `manifold-exact` registers to the exact
+# with the network trained on the exact boundary, `manifold-boundary-p2p` the same network
+# with the point-to-plane solver; `manifold-exact` registers to the exact
 # contact boundary (no samples) with point-to-plane from the same blind search;
 # `measured` and `oracle` bound what an estimate adds (docs/strategies.md).
 # Everything else is scenarios/cross.yaml's.
@@ -21,7 +22,7 @@ success:
   depth_tolerance_mm: 0.5
   time_limit_s: 120
   jam_force_n: 60
-policies: [direct, manifold, manifold-boundary, probe, manifold-exact, measured, oracle]
+policies: [direct, manifold, manifold-boundary, manifold-boundary-p2p, probe, manifold-exact, measured, oracle]
 strategies:
   # The paper's method with the candle network trained on the exact boundary
   # (projection.mlp_boundary: the ray-radius head) instead of the nearest sample.
@@ -30,6 +31,14 @@ strategies:
     estimate: manifold
     projection: mlp_boundary
     solver: mean
+    insert: align_push
+  # The same network with the point-to-plane solver: only the distance across the
+  # boundary counts, not the slip along it (docs/manifold.md).
+  manifold-boundary-p2p:
+    search: spiral
+    estimate: manifold
+    projection: mlp_boundary
+    solver: point_to_plane
     insert: align_push
   manifold-exact:
     search: spiral

@@ -620,11 +620,12 @@ fn contact_poses_of(
 }
 
 #[test]
-fn the_boundary_trained_network_moves_the_papers_mean_toward_the_truth_on_every_part() {
-    // Algorithm 1's mean with a small boundary-trained ray-radius network (3,000 samples),
-    // from a start 1 mm / 1 deg off (a blind search's): on every part the estimate must
-    // end nearer the truth than it started, in translation and in rotation; and from the
-    // truth (a start as good as the probe's fit) it must stay near it.
+fn the_boundary_trained_network_moves_both_solvers_toward_the_truth_on_every_part() {
+    // Algorithm 1's mean and point-to-plane with a small boundary-trained ray-radius
+    // network (3,000 samples), from a start 1 mm / 1 deg off (a blind search's): on every
+    // part the estimate must end nearer the truth than it started, in translation and in
+    // rotation; and from the truth (a start as good as the probe's fit) the mean must
+    // stay near it. Point-to-plane takes the network's normal from its own gradient.
     use policies::projection::exact::ExactProjection;
     use policies::projection::mlp::{MlpConfig, MlpProjection};
     let truth = tilted_truth();
@@ -646,11 +647,14 @@ fn the_boundary_trained_network_moves_the_papers_mean_toward_the_truth_on_every_
             .sample(&spec, &mut |_| {})
             .unwrap();
         let kd = KdProjection::new(samples, MetricScale::default()).unwrap();
+        // The paper's input distribution: these observations are drawn uniform in a box
+        // about the aligned pose, not at the two-point contacts a collection observes.
         let config = MlpConfig {
             hidden_layers: 3,
             width: 64,
             batch_size: 256,
             epochs: 30,
+            pivoted_share: 0.0,
             ..MlpConfig::boundary()
         };
         let exact = ExactProjection::new(&part);
@@ -663,26 +667,41 @@ fn the_boundary_trained_network_moves_the_papers_mean_toward_the_truth_on_every_
         )
         .unwrap();
         let observations = contact_poses_of(kind, clearance, &truth, 7);
-        let r = register(&observations, &initial, &network, &mean_solver()).unwrap();
-        let (start_mm, start_deg) = error(&initial, &truth);
-        let (mm, deg) = error(&r.estimate, &truth);
-        eprintln!(
-            "{kind:?}: from {start_mm:.3} mm / {start_deg:.3} deg to {mm:.3} mm / {deg:.3} deg \
-             in {} iterations",
-            r.iterations
-        );
-        assert!(
-            mm < 0.5 * start_mm && deg < 0.7 * start_deg,
-            "{kind:?}: from {start_mm} mm / {start_deg} deg to {mm} mm / {deg} deg"
-        );
-        // From a start as good as the probe search's fit (the truth itself), the
-        // network's bias may move it, but not as far as a blind start's error.
-        let kept = register(&observations, &truth, &network, &mean_solver()).unwrap();
-        let (mm, deg) = error(&kept.estimate, &truth);
-        eprintln!("{kind:?}: from the truth to {mm:.3} mm / {deg:.3} deg");
-        assert!(
-            mm < 0.1 && deg < 0.5,
-            "{kind:?}: from the truth to {mm} mm / {deg} deg"
-        );
+        let point_to_plane = RegistrationParams {
+            solver: Solver::PointToPlane,
+            ..mean_solver()
+        };
+        for params in [mean_solver(), point_to_plane] {
+            let solver = params.solver;
+            let r = register(&observations, &initial, &network, &params).unwrap();
+            let (start_mm, start_deg) = error(&initial, &truth);
+            let (mm, deg) = error(&r.estimate, &truth);
+            eprintln!(
+                "{kind:?}, {solver:?}: from {start_mm:.3} mm / {start_deg:.3} deg to {mm:.3} mm \
+                 / {deg:.3} deg in {} iterations",
+                r.iterations
+            );
+            assert!(
+                mm < 0.5 * start_mm && deg < 0.7 * start_deg,
+                "{kind:?}, {solver:?}: from {start_mm} mm / {start_deg} deg to {mm} mm / {deg} deg"
+            );
+            if solver == Solver::PointToPlane {
+                // From the truth, this small network's gradient at these box-drawn contacts
+                // moved point-to-plane 0.27 mm / 0.64 deg away on the extrusion (the mean
+                // 0.02 mm / 0.27 deg):
+                // the trials' network is measured on logged observations instead
+                // (`harness manifold replay`, docs/manifold.md).
+                continue;
+            }
+            // From a start as good as the probe search's fit (the truth itself), the
+            // network's bias may move it, but not as far as a blind start's error.
+            let kept = register(&observations, &truth, &network, &params).unwrap();
+            let (mm, deg) = error(&kept.estimate, &truth);
+            eprintln!("{kind:?}, {solver:?}: from the truth to {mm:.3} mm / {deg:.3} deg");
+            assert!(
+                mm < 0.1 && deg < 0.5,
+                "{kind:?}, {solver:?}: from the truth to {mm} mm / {deg} deg"
+            );
+        }
     }
 }

@@ -574,6 +574,11 @@ pub(super) fn setting_fields(s: &Scenario) -> Vec<NumericField> {
             },
         );
         f.one(&at("offset_deg"), mlp.offset_deg, TILT_DEG);
+        f.one(
+            &at("pivoted_share"),
+            mlp.pivoted_share,
+            Between { min: 0.0, max: 1.0 },
+        );
         f.count(&at("normal_width"), mlp.normal_width, 1, 65_536);
         f.count(&at("normal_epochs"), mlp.normal_epochs, 1, 100_000);
     }

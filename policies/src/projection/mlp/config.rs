@@ -119,6 +119,17 @@ pub struct MlpConfig {
     /// What the output stands for (the paper's six-number correction by default).
     #[serde(skip_serializing_if = "MlpHead::is_correction")]
     pub head: MlpHead,
+    /// The share of training inputs turned into tilts about a point of the peg's engaged
+    /// length ([`pivoted`](crate::projection::mlp::pivoted)): a collection that swings
+    /// the peg wall to wall observes two-point contacts, tilts about the middle of the
+    /// engaged length, which lie beyond nearly every manifold sample at their depth
+    /// (docs/manifold.md). 0 (the paper's inputs, and left out of the file) by default.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub pivoted_share: f64,
+}
+
+fn is_zero(value: &f64) -> bool {
+    *value == 0.0
 }
 
 impl Default for MlpConfig {
@@ -145,21 +156,25 @@ impl Default for MlpConfig {
             normal_epochs: 20,
             targets: MlpTargets::NearestSample,
             head: MlpHead::Correction,
+            pivoted_share: 0.0,
         }
     }
 }
 
 impl MlpConfig {
     /// The boundary-trained network's defaults (`projection.mlp_boundary`): the ray-radius
-    /// head on boundary targets, inputs within +-0.1 of the samples and 25 epochs, chosen
-    /// on logged gear and cross observations (docs/manifold.md).
+    /// head on boundary targets, inputs within +-0.1 of the samples, half of them turned
+    /// into two-point-contact tilts, 4 x 128 for 60 epochs, chosen on logged observations
+    /// of the three parts (docs/manifold.md).
     pub fn boundary() -> Self {
         Self {
             targets: MlpTargets::Boundary,
             head: MlpHead::RayRadius,
             offset_mm: 0.1,
             offset_deg: 0.1,
-            epochs: 25,
+            width: 128,
+            epochs: 60,
+            pivoted_share: 0.5,
             ..Self::default()
         }
     }
@@ -189,6 +204,16 @@ impl MlpConfig {
                 "ray_radius needs `targets: boundary` (it learns where the exact \
                  projection's ray meets the boundary)",
             );
+        }
+        if !self.head.is_correction() && self.normals == NormalSource::Learned {
+            return bad(
+                "normals",
+                "the ray-radius head's normal is its own radius's gradient: `normals: \
+                 learned` is for the correction head",
+            );
+        }
+        if !(0.0..=1.0).contains(&self.pivoted_share) {
+            return bad("pivoted_share", "must be a share, from 0 to 1");
         }
         if self.normals == NormalSource::Learned && self.normal_width == 0 {
             return bad("normal_width", "must be at least 1 with learned normals");

@@ -52,6 +52,24 @@ pub const POWER_STEP_MIN_COSINE: f64 = 0.5;
 /// space, or a zero one).
 pub const POWER_STEP_MIN_LENGTH: f64 = 0.1;
 
+/// How far a ray-radius projection may move, relative to its distance from the axis,
+/// before its normal is taken again: 2 %, about a degree of the ray's direction (cross,
+/// seed-2 logs: 1 % gave the same estimates at a third more time, 10 % lost 0.03 deg).
+pub const RAY_NORMAL_REUSE: f64 = 0.02;
+
+/// `q`'s tilt turned about a point of the peg's axis `fraction` of the engaged length
+/// `-z` above the tip: the tip's offset becomes the one that rotation gives it (for a
+/// small tilt, x = -h beta and y = h alpha, radians), the depth, tilt and yaw stay. At half
+/// the engaged length this is the two-point contact, the tip on one wall and the peg at
+/// the mouth on the other.
+pub fn pivoted(q: &Pose6, fraction: f64) -> Pose6 {
+    let height = fraction * (-q[2]).max(0.0);
+    let mut turned = *q;
+    turned[0] = -height * q[4].to_radians();
+    turned[1] = height * q[3].to_radians();
+    turned
+}
+
 /// `q` moved back by `distance` (mm + deg) along the ray from the aligned pose at its
 /// depth through it (toward that pose for a positive distance); `q` itself on the axis.
 pub(crate) fn back_along_ray(q: &Pose6, distance: f64) -> Pose6 {
@@ -253,6 +271,58 @@ impl MlpProjection {
             .collect()
     }
 
+    /// The ray-radius head's projections with the normal there: the gradient, in pose
+    /// coordinates, of the query's distance beyond the learned boundary along its ray,
+    /// `F(q) = radial_length(q) - R(u, z)`, as the exact projection takes its own. The ray
+    /// foot is not a nearest-point map, so the Jacobian test of [`normals_by_differences`]
+    /// does not apply to it. `R`'s gradient in the network's inputs comes from one
+    /// backward pass (exact for the piecewise-linear network, and a third of the cost of
+    /// differences); the inputs are the direction `u = q_r / |q_r|` and the standardised
+    /// depth, so `dF/dq_r = u - (g_u - (g_u . u) u) / |q_r|` and `dF/dz = -g_z / std_z`.
+    fn ray_surface(&self, queries: &[Pose6]) -> Result<Vec<SurfacePoint>, ProjectionError> {
+        if queries.is_empty() {
+            return Ok(Vec::new());
+        }
+        self.rows_evaluated
+            .fetch_add(queries.len(), std::sync::atomic::Ordering::Relaxed);
+        let x = Var::from_tensor(&self.standardise(queries)?)?;
+        let radius = self.run_on(&self.layers, x.as_tensor(), true)?;
+        let gradients = radius.sum_all()?.backward()?;
+        let slopes = gradients
+            .get(x.as_tensor())
+            .ok_or_else(|| ProjectionError::Mlp("no gradient reached the network's input".into()))?
+            .to_vec2::<f32>()?;
+        let radii = radius.to_vec2::<f32>()?;
+        Ok(queries
+            .iter()
+            .zip(radii.iter().zip(&slopes))
+            .map(|(q, (r, g))| {
+                let length = radial_length(q);
+                if length == 0.0 {
+                    return SurfacePoint::new(*q, [0.0; 6]);
+                }
+                let radial = [0usize, 1, 3, 4, 5];
+                let u = radial.map(|k| q[k] / length);
+                let g_u = radial.map(|k| f64::from(g[k]));
+                let along: f64 = u.iter().zip(&g_u).map(|(a, b)| a * b).sum();
+                let mut gradient = [0.0; 6];
+                for (i, &k) in radial.iter().enumerate() {
+                    gradient[k] = u[i] - (g_u[i] - along * u[i]) / length;
+                }
+                gradient[2] = -f64::from(g[2]) / self.std[2];
+                let norm = gradient.iter().map(|v| v * v).sum::<f64>().sqrt();
+                SurfacePoint::new(
+                    back_along_ray(q, length - f64::from(r[0])),
+                    if norm > 0.0 {
+                        gradient.map(|v| v / norm)
+                    } else {
+                        [0.0; 6]
+                    },
+                )
+            })
+            .collect())
+    }
+
     fn forward(&self, x: &Tensor) -> Result<Tensor, ProjectionError> {
         self.run(&self.layers, x)
     }
@@ -280,13 +350,29 @@ impl MlpProjection {
     }
 
     fn run(&self, layers: &[Layer], x: &Tensor) -> Result<Tensor, ProjectionError> {
+        self.run_on(layers, x, false)
+    }
+
+    /// `layers` on `x`; `detached`, the weights are constants to autograd, so a backward
+    /// pass reaches the input alone.
+    fn run_on(
+        &self,
+        layers: &[Layer],
+        x: &Tensor,
+        detached: bool,
+    ) -> Result<Tensor, ProjectionError> {
         let mut h = x.clone();
         let last = layers.len().saturating_sub(1);
+        let constant = |v: &Var| {
+            if detached {
+                v.as_tensor().detach()
+            } else {
+                v.as_tensor().clone()
+            }
+        };
         for (i, layer) in layers.iter().enumerate() {
-            let linear = candle_nn::Linear::new(
-                layer.weight.as_tensor().clone(),
-                Some(layer.bias.as_tensor().clone()),
-            );
+            let linear =
+                candle_nn::Linear::new(constant(&layer.weight), Some(constant(&layer.bias)));
             h = linear.forward(&h)?;
             if i < last {
                 h = match self.config.activation {
@@ -355,11 +441,15 @@ impl Projection for MlpProjection {
     }
 
     /// The projection and the learned normal (a pass of each network), or with
-    /// [`NormalSource::Jacobian`] the normal by differences of the projection.
+    /// [`NormalSource::Jacobian`] the normal by differences of the projection (the
+    /// ray-radius head: of its distance along the ray, [`Self::ray_surface`]).
     fn project_onto_surface(
         &self,
         queries: &[Pose6],
     ) -> Result<Vec<SurfacePoint>, ProjectionError> {
+        if self.config.head == MlpHead::RayRadius {
+            return self.ray_surface(queries);
+        }
         match self.config.normals {
             NormalSource::Learned => Ok(self
                 .project(queries)?
@@ -386,7 +476,9 @@ impl Projection for MlpProjection {
         queries: &[Pose6],
         previous: &[SurfacePoint],
     ) -> Result<Vec<SurfacePoint>, ProjectionError> {
-        if self.config.normals == NormalSource::Learned {
+        if self.config.normals == NormalSource::Learned
+            || (self.config.head == MlpHead::RayRadius && previous.len() != queries.len())
+        {
             return self.project_onto_surface(queries);
         }
         let points = self.project(queries)?;
@@ -433,6 +525,29 @@ impl Projection for MlpProjection {
             })
             .map(|(i, _)| i)
             .collect();
+        if self.config.head == MlpHead::RayRadius {
+            // The ray head's normal turns with the ray's direction: taken again once the
+            // point has moved a fraction of its distance from the axis.
+            let stale: Vec<usize> = surface
+                .iter()
+                .enumerate()
+                .filter(|(_, s)| {
+                    let moved = (0..6)
+                        .map(|k| (s.point[k] - s.normal_at[k]).powi(2))
+                        .sum::<f64>()
+                        .sqrt();
+                    moved > RAY_NORMAL_REUSE * radial_length(&s.point)
+                })
+                .map(|(i, _)| i)
+                .collect();
+            let queries_stale: Vec<Pose6> = stale.iter().map(|&i| queries[i]).collect();
+            let fresh = self.ray_surface(&queries_stale)?;
+            let mut surface = surface;
+            for (&i, point) in stale.iter().zip(fresh) {
+                surface[i] = point;
+            }
+            return Ok(surface);
+        }
         let guesses: Vec<nalgebra::Vector6<f64>> = stale
             .iter()
             .map(|&i| self.scaled_normal(&surface[i].normal))
@@ -472,5 +587,89 @@ mod tests {
         }
         let on_axis: Pose6 = [0.0, 0.0, -3.0, 0.0, 0.0, 0.0];
         assert_eq!(back_along_ray(&on_axis, 0.7), on_axis);
+    }
+
+    #[test]
+    fn a_pivoted_tilt_keeps_its_pivot_on_the_hole_axis() {
+        use crate::pose::PoseVec;
+        // 6 mm deep, tilted 1.5 deg and 0.8 deg, with an offset the pivot replaces.
+        let q: Pose6 = [0.04, -0.03, -6.0, 1.5, -0.8, 0.3];
+        for fraction in [0.0, 0.5, 1.0] {
+            let turned = pivoted(&q, fraction);
+            assert_eq!(
+                [turned[2], turned[3], turned[4], turned[5]],
+                [q[2], q[3], q[4], q[5]]
+            );
+            // The point of the peg's axis `fraction` of the engaged length above the tip,
+            // carried by the turned pose: on the hole's axis, at its own height, to the
+            // second order of the tilt (h theta^2 / 2 = 0.0027 mm at most here, against
+            // the tip's offsets of 0.1 mm).
+            let height_m = fraction * 6.0e-3;
+            let pivot = PoseVec(turned).to_isometry() * nalgebra::Point3::new(0.0, 0.0, height_m);
+            assert!(pivot.x.hypot(pivot.y) * 1e3 < 3e-3, "{fraction}: {pivot:?}");
+            assert!(
+                (pivot.z * 1e3 - (-6.0 + fraction * 6.0)).abs() < 3e-3,
+                "{pivot:?}"
+            );
+            if fraction > 0.0 {
+                // Without the turn the same point is off the axis by the tilt's lever.
+                let unturned = PoseVec(q).to_isometry() * nalgebra::Point3::new(0.0, 0.0, height_m);
+                assert!(unturned.x.hypot(unturned.y) * 1e3 > 0.05, "{unturned:?}");
+            }
+        }
+        // Above the mouth there is no engaged length: the tip is the pivot.
+        let above = pivoted(&[0.1, 0.1, 0.5, 2.0, 2.0, 0.0], 0.5);
+        assert_eq!((above[0], above[1]), (0.0, 0.0));
+    }
+
+    #[test]
+    fn the_ray_heads_normal_is_the_gradient_of_its_distance_beyond_the_boundary() {
+        // An untrained network is as good as a trained one for the chain rule: the
+        // normal from the backward pass must match differences of its own projection.
+        let config = MlpConfig {
+            width: 24,
+            hidden_layers: 2,
+            activation: Activation::Tanh,
+            seed: 3,
+            ..MlpConfig::boundary()
+        };
+        let mlp = MlpProjection::new(
+            config,
+            [0.0, 0.0, -6.0, 0.0, 0.0, 0.0],
+            [0.1, 0.1, 3.0, 1.0, 1.0, 0.3],
+            MetricScale::default(),
+        )
+        .expect("network");
+        let queries: Vec<Pose6> = vec![
+            [0.05, -0.02, -4.0, 1.2, -0.7, 0.1],
+            [-0.03, 0.06, -9.5, -0.4, 0.9, -0.2],
+            [0.2, 0.1, -1.0, 0.3, 0.0, 0.05],
+        ];
+        let surface = mlp.project_onto_surface(&queries).expect("surface");
+        let points = mlp.project(&queries).expect("points");
+        // The network's radius, signed (an untrained one may give a negative one), from the
+        // foot's scale along the ray: every query has a tilt about x.
+        let beyond = |q: &Pose6| -> f64 {
+            let foot = mlp.project(std::slice::from_ref(q)).expect("point")[0];
+            radial_length(q) * (1.0 - foot[3] / q[3])
+        };
+        for ((q, s), p) in queries.iter().zip(&surface).zip(&points) {
+            assert_eq!(s.point, *p, "the same foot as project()");
+            let h = 1e-3;
+            let gradient: [f64; 6] = std::array::from_fn(|k| {
+                let (mut up, mut down) = (*q, *q);
+                up[k] += h;
+                down[k] -= h;
+                (beyond(&up) - beyond(&down)) / (2.0 * h)
+            });
+            let norm = gradient.iter().map(|g| g * g).sum::<f64>().sqrt();
+            for k in 0..6 {
+                assert!(
+                    (s.normal[k] - gradient[k] / norm).abs() < 2e-3,
+                    "{q:?}: {k}: {:?} against {gradient:?}",
+                    s.normal
+                );
+            }
+        }
     }
 }

@@ -4,8 +4,8 @@
 
 use candle_core::{Tensor, Var};
 use candle_nn::{AdamW, Optimizer, ParamsAdamW, SGD};
-use rand::SeedableRng;
 use rand::seq::SliceRandom;
+use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::{MlpConfig, MlpHead, MlpProjection, MlpTargets, NormalSource, OptimizerKind};
@@ -115,7 +115,16 @@ impl MlpProjection {
         let draw = |rng: &mut ChaCha8Rng| -> Vec<(Pose6, Pose6)> {
             poses
                 .iter()
-                .map(|p| (offset_pose(rng, p, config.offset_mm, config.offset_deg), *p))
+                .map(|p| {
+                    let input = offset_pose(rng, p, config.offset_mm, config.offset_deg);
+                    let input =
+                        if config.pivoted_share > 0.0 && rng.random_bool(config.pivoted_share) {
+                            super::pivoted(&input, rng.random_range(0.0..=1.0))
+                        } else {
+                            input
+                        };
+                    (input, *p)
+                })
                 .collect()
         };
         // Boundary targets cost bisections each: the first BOUNDARY_POOLS epochs' inputs
