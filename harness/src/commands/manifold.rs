@@ -198,7 +198,7 @@ fn replay(ctx: &Ctx, args: &ReplayArgs) -> Result<(), Failure> {
     }
     let projections = super::projection_if_needed(ctx, &scenario, &part)?;
     outln!(
-        "{:<18} {:<28} {:>7} {:>10} {:>10} {:>20} {:>8} {:>9} {:>16}",
+        "{:<22} {:<30} {:>7} {:>10} {:>10} {:>20} {:>8} {:>9} {:>16}",
         "strategy",
         "projection, solver",
         "trials",
@@ -267,7 +267,7 @@ fn replay(ctx: &Ctx, args: &ReplayArgs) -> Result<(), Failure> {
             .collect();
         let (ot, or) = table_one(&off);
         outln!(
-            "{:<18} {:<28} {:>7} {:>10.4} {:>10.3} {:>20} {:>8.1} {:>9.1} {:>16}",
+            "{:<22} {:<30} {:>7} {:>10.4} {:>10.3} {:>20} {:>8.1} {:>9.1} {:>16}",
             name,
             format!("{}, {}", pipeline.projection.name(), pipeline.solver.name()),
             trials.len(),
@@ -285,7 +285,7 @@ fn replay(ctx: &Ctx, args: &ReplayArgs) -> Result<(), Failure> {
         .collect();
     let (t, r) = table_one(&starts);
     outln!(
-        "{:<18} {:<28} {:>7} {:>10.4} {:>10.3}",
+        "{:<22} {:<30} {:>7} {:>10.4} {:>10.3}",
         "(start)",
         "",
         trials.len(),
