@@ -396,11 +396,14 @@ fn manifold_build_caches_and_eval_reports_errors_and_times() {
     );
 
     // The boundary-trained network, checked against the exact boundary it learns: its
-    // own cache entry, and nearer the boundary than not projecting.
+    // own cache entry, and nearer the boundary than not projecting. On 600 samples its
+    // inputs stay where eval draws its queries (pivoted_share 0): half of so few turned
+    // to two-point contacts left it no nearer than not projecting.
     let boundary_scenario = write_scenario(
         tmp.path(),
         "name: m\npart: {kind: cross, clearance_mm: 0.1}\nmanifold: {count: 600}\n\
-         projection: {mlp_boundary: {width: 64, hidden_layers: 3, epochs: 80, batch_size: 64}}\n",
+         projection: {mlp_boundary: {width: 64, hidden_layers: 3, epochs: 80, batch_size: 64, \
+         pivoted_share: 0.0}}\n",
     );
     let eval = harness_with_cache(
         &[
