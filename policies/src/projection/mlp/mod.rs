@@ -53,8 +53,10 @@ pub const POWER_STEP_MIN_COSINE: f64 = 0.5;
 pub const POWER_STEP_MIN_LENGTH: f64 = 0.1;
 
 /// How far a ray-radius projection may move, relative to its distance from the axis,
-/// before its normal is taken again: 2 %, about a degree of the ray's direction (cross,
-/// seed-2 logs: 1 % gave the same estimates at a third more time, 10 % lost 0.03 deg).
+/// before its normal is taken again: 2 %, about a degree of the ray's direction. On the
+/// cross's seed-11 logs, with a network of the tuning, point-to-plane ended 0.163 / 0.175 /
+/// 0.193 deg off at 1 / 3 / 10 %, the time falling with it (95 / 82 / 47 ms with candle's
+/// default threads); 2 % is between the first two.
 pub const RAY_NORMAL_REUSE: f64 = 0.02;
 
 /// `q`'s tilt turned about a point of the peg's axis `fraction` of the engaged length
