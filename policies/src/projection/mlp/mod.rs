@@ -504,8 +504,9 @@ impl Projection for MlpProjection {
         self.normals_from_guesses(queries, &points, &all, &guesses, vec![None; queries.len()])
     }
 
-    /// A kept normal is kept while its projection stays within [`NORMAL_REUSE_MM_DEG`] of
-    /// where it was taken; beyond that it is taken by one power step from the kept one
+    /// The ray-radius head takes a normal again, from its gradient, once its foot has moved
+    /// [`RAY_NORMAL_REUSE`] of its distance from the axis. Otherwise a kept normal is kept
+    /// while its projection stays within [`NORMAL_REUSE_MM_DEG`] of where it was taken; beyond that it is taken by one power step from the kept one
     /// (one more pass), or, where the step says the kept normal is no guide, in full.
     fn refresh_normals(
         &self,
@@ -515,18 +516,6 @@ impl Projection for MlpProjection {
         if self.config.normals == NormalSource::Learned || surface.len() != queries.len() {
             return Ok(surface);
         }
-        // From where the kept normal was taken, so small moves do not add up.
-        let stale: Vec<usize> = surface
-            .iter()
-            .enumerate()
-            .filter(|(_, s)| {
-                (0..6)
-                    .map(|k| (s.point[k] - s.normal_at[k]).abs())
-                    .sum::<f64>()
-                    > NORMAL_REUSE_MM_DEG
-            })
-            .map(|(i, _)| i)
-            .collect();
         if self.config.head == MlpHead::RayRadius {
             // The ray head's normal turns with the ray's direction: taken again once the
             // point has moved a fraction of its distance from the axis.
@@ -550,6 +539,18 @@ impl Projection for MlpProjection {
             }
             return Ok(surface);
         }
+        // From where the kept normal was taken, so small moves do not add up.
+        let stale: Vec<usize> = surface
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| {
+                (0..6)
+                    .map(|k| (s.point[k] - s.normal_at[k]).abs())
+                    .sum::<f64>()
+                    > NORMAL_REUSE_MM_DEG
+            })
+            .map(|(i, _)| i)
+            .collect();
         let guesses: Vec<nalgebra::Vector6<f64>> = stale
             .iter()
             .map(|&i| self.scaled_normal(&surface[i].normal))
