@@ -685,23 +685,19 @@ fn the_boundary_trained_network_moves_both_solvers_toward_the_truth_on_every_par
                 mm < 0.5 * start_mm && deg < 0.7 * start_deg,
                 "{kind:?}, {solver:?}: from {start_mm} mm / {start_deg} deg to {mm} mm / {deg} deg"
             );
-            if solver == Solver::PointToPlane {
-                // From the truth, this small network's gradient at these box-drawn contacts
-                // moved point-to-plane 0.27 mm / 0.64 deg away on the extrusion (the mean
-                // 0.02 mm / 0.27 deg):
-                // the trials' network is measured on logged observations instead
-                // (`harness manifold replay`, docs/manifold.md).
-                continue;
-            }
-            // From a start as good as the probe search's fit (the truth itself), the
-            // network's bias may move it, but not as far as a blind start's error.
-            let kept = register(&observations, &truth, &network, &params).unwrap();
-            let (mm, deg) = error(&kept.estimate, &truth);
-            eprintln!("{kind:?}, {solver:?}: from the truth to {mm:.3} mm / {deg:.3} deg");
-            assert!(
-                mm < 0.1 && deg < 0.5,
-                "{kind:?}, {solver:?}: from the truth to {mm} mm / {deg} deg"
-            );
         }
+        // From a start as good as the probe search's fit (the truth itself), the mean
+        // may be moved by the network's bias, but not as far as a blind start's error.
+        // (Point-to-plane is not held to it: this small network's gradient at these
+        // box-drawn contacts moved it 0.27 mm / 0.64 deg away on the extrusion, where
+        // the mean moved 0.02 mm / 0.27 deg; the trials' network is measured on logged
+        // observations instead, `harness manifold replay`, docs/manifold.md.)
+        let kept = register(&observations, &truth, &network, &mean_solver()).unwrap();
+        let (mm, deg) = error(&kept.estimate, &truth);
+        eprintln!("{kind:?}: the mean from the truth to {mm:.3} mm / {deg:.3} deg");
+        assert!(
+            mm < 0.1 && deg < 0.5,
+            "{kind:?}: the mean from the truth to {mm} mm / {deg} deg"
+        );
     }
 }

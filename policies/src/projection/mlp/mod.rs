@@ -83,6 +83,15 @@ pub(crate) fn back_along_ray(q: &Pose6, distance: f64) -> Pose6 {
     std::array::from_fn(|k| if k == 2 { q[k] } else { q[k] * keep })
 }
 
+/// Where this network's surface normals come from, fixed by its config: the ray-radius
+/// head's own gradient, the learned normal network, or the projection's Jacobian.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Normals {
+    RayGradient,
+    Learned,
+    Jacobian,
+}
+
 struct Layer {
     weight: Var,
     bias: Var,
@@ -174,6 +183,14 @@ impl MlpProjection {
 
     pub fn config(&self) -> &MlpConfig {
         &self.config
+    }
+
+    fn normals(&self) -> Normals {
+        match (self.config.head, self.config.normals) {
+            (MlpHead::RayRadius, _) => Normals::RayGradient,
+            (MlpHead::Correction, NormalSource::Learned) => Normals::Learned,
+            (MlpHead::Correction, NormalSource::Jacobian) => Normals::Jacobian,
+        }
     }
 
     pub fn scale(&self) -> MetricScale {
@@ -449,17 +466,15 @@ impl Projection for MlpProjection {
         &self,
         queries: &[Pose6],
     ) -> Result<Vec<SurfacePoint>, ProjectionError> {
-        if self.config.head == MlpHead::RayRadius {
-            return self.ray_surface(queries);
-        }
-        match self.config.normals {
-            NormalSource::Learned => Ok(self
+        match self.normals() {
+            Normals::RayGradient => self.ray_surface(queries),
+            Normals::Learned => Ok(self
                 .project(queries)?
                 .into_iter()
                 .zip(self.learned_normals(queries)?)
                 .map(|(point, normal)| SurfacePoint::new(point, normal))
                 .collect()),
-            NormalSource::Jacobian => {
+            Normals::Jacobian => {
                 surface_by_differences(|batch| self.project(batch), queries, &self.scale)
             }
         }
@@ -478,13 +493,12 @@ impl Projection for MlpProjection {
         queries: &[Pose6],
         previous: &[SurfacePoint],
     ) -> Result<Vec<SurfacePoint>, ProjectionError> {
-        if self.config.normals == NormalSource::Learned
-            || (self.config.head == MlpHead::RayRadius && previous.len() != queries.len())
-        {
+        let kept = previous.len() == queries.len();
+        if let (Normals::Learned, _) | (Normals::RayGradient, false) = (self.normals(), kept) {
             return self.project_onto_surface(queries);
         }
         let points = self.project(queries)?;
-        if previous.len() == queries.len() {
+        if kept {
             return Ok(points
                 .iter()
                 .zip(previous)
@@ -513,10 +527,10 @@ impl Projection for MlpProjection {
         queries: &[Pose6],
         surface: Vec<SurfacePoint>,
     ) -> Result<Vec<SurfacePoint>, ProjectionError> {
-        if self.config.normals == NormalSource::Learned || surface.len() != queries.len() {
+        if self.normals() == Normals::Learned || surface.len() != queries.len() {
             return Ok(surface);
         }
-        if self.config.head == MlpHead::RayRadius {
+        if self.normals() == Normals::RayGradient {
             // The ray head's normal turns with the ray's direction: taken again once the
             // point has moved a fraction of its distance from the axis.
             let stale: Vec<usize> = surface
