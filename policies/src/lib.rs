@@ -4,6 +4,7 @@
 
 pub mod collect;
 pub mod manifold;
+pub mod optimise;
 pub mod part;
 pub mod pipeline;
 pub mod policy;

@@ -221,6 +221,58 @@ fn segments_touch(a: Point2, b: Point2, c: Point2, d: Point2, eps: f64) -> bool 
     on(c, d, a, d1) || on(c, d, b, d2) || on(a, b, c, d3) || on(a, b, d, d4)
 }
 
+/// Distance from `p` to the nearest edge of the closed `polygon`, mm.
+pub fn distance_to_boundary(polygon: &[Point2], p: Point2) -> f64 {
+    let n = polygon.len();
+    let (mut least, mut least_squared) = (f64::INFINITY, f64::INFINITY);
+    for i in 0..n {
+        let (offset, _) = segment_offset_at(polygon[i], polygon[(i + 1) % n], p);
+        let squared = offset[0] * offset[0] + offset[1] * offset[1];
+        if squared > least_squared * SQUARED_SCREEN {
+            continue;
+        }
+        let d = offset[0].hypot(offset[1]);
+        if d < least {
+            (least, least_squared) = (d, squared);
+        }
+    }
+    least
+}
+
+/// A segment whose squared distance exceeds the best one's by this factor is farther for
+/// sure: `hypot` and the square root of the rounded sum of squares agree to a few ulps,
+/// so screening on squares skips most `hypot` calls (the mouth fit's largest cost) and
+/// leaves every result as the `hypot` comparisons alone give it.
+pub const SQUARED_SCREEN: f64 = 1.0 + 1e-9;
+
+/// Distance from `p` to the segment `a b`, mm.
+pub fn segment_distance(a: Point2, b: Point2, p: Point2) -> f64 {
+    let (offset, _) = segment_offset_at(a, b, p);
+    offset[0].hypot(offset[1])
+}
+
+/// From the nearest point of the segment `a b` to `p`, and that point's parameter.
+pub fn segment_offset_at(a: Point2, b: Point2, p: Point2) -> ([f64; 2], f64) {
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let len2 = dx * dx + dy * dy;
+    let s = if len2 > 0.0 {
+        (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    ([p[0] - a[0] - s * dx, p[1] - a[1] - s * dy], s)
+}
+
+/// Inside (or on) a counter-clockwise convex polygon.
+pub fn inside_convex(hull: &[Point2], p: Point2) -> bool {
+    let n = hull.len();
+    n >= 3
+        && (0..n).all(|i| {
+            let (a, b) = (hull[i], hull[(i + 1) % n]);
+            (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]) >= 0.0
+        })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

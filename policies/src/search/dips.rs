@@ -14,7 +14,8 @@
 
 use nalgebra::Isometry3;
 
-use super::mouth::{MouthModel, segment_distance};
+use super::mouth::MouthModel;
+use crate::part::profile::segment_distance;
 use crate::part::profile::{Point2, bounds, contains};
 
 /// A dipped stylus counts as in when every vertex of its section clears the walls by
