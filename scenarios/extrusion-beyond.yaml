@@ -51,4 +51,6 @@ manifold_policy:
     # Stage 2 swings 10 deg, not 7: 10 mm deep the 1.0 mm clearance leaves about +-6 deg
     # of tilt, and 7 deg reached both walls in only 56 % of the registered trials (seed 2:
     # 0.29 deg rotation MAE; 10 deg: 100 %, 0.01 deg). docs/results.md.
-    rotation_amplitude_deg: [3.0, 10.0]
+    oscillation:
+      - {amplitude_deg: [3.0, 3.0, 3.0], frequency_hz: [0.4, 0.55, 0.3]}
+      - {amplitude_deg: [10.0, 10.0, 10.0], frequency_hz: [0.4, 0.55, 0.3]}

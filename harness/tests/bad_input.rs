@@ -259,8 +259,8 @@ fn scenario_cases() -> Vec<(&'static str, String, &'static str)> {
         ),
         (
             "NaN tilt amplitude",
-            with("search: {tilt_amplitude_deg: [2, .nan, 6]}"),
-            "search.tilt_amplitude_deg[1]",
+            with("search: {oscillation: {amplitude_deg: [2, .nan, 6], frequency_hz: [1, 1, 1]}}"),
+            "search.oscillation.amplitude_deg[1]",
         ),
         (
             "zero push speed",

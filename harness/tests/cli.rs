@@ -1299,7 +1299,9 @@ fn bench_tilt_measures_the_collections_own_point_on_both_engines() {
     let scenario = write_scenario(
         tmp.path(),
         "name: t\nseed: 3\npart: {kind: gear, clearance_mm: 0.3, depth_mm: 8}\n\
-         manifold_policy: {collect: {target_depth_mm: 4, rotation_amplitude_deg: [1.0, 6.0]}}\n",
+         manifold_policy: {collect: {target_depth_mm: 4, oscillation: [\
+         {amplitude_deg: [1, 1, 1], frequency_hz: [0.4, 0.55, 0.3]}, \
+         {amplitude_deg: [6, 6, 6], frequency_hz: [0.4, 0.55, 0.3]}]}}\n",
     );
     let o = harness_with_cache(
         &[

@@ -10,8 +10,9 @@ use std::time::Instant;
 use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};
 
-use crate::primitives;
+use crate::primitives::{self, Oscillation};
 use crate::projection::Projection;
+use crate::ranges::{AMPLITUDE_MM, FORCE_N, FRACTION, Fields, POSITIVE, Ranged, between, positive};
 use crate::registration::{self, Registration, RegistrationParams};
 use crate::se3;
 use crate::session::{Session, Stop};
@@ -30,13 +31,12 @@ pub struct CollectParams {
     /// leads the tip by at most `press_force_n / k_z`, so a stuck peg is pressed but a
     /// free one stops at the schedule's depth instead of sinking past the manifold.
     pub press_force_n: f64,
-    /// Spiral radius (mm) and oscillation amplitude (deg), stage 1 then stage 2. The
-    /// rotation amplitude must exceed the tilt freedom at the observation depth (about
+    /// Spiral radius (mm) and the tilt and yaw oscillation, stage 1 then stage 2. Stage
+    /// 2's tilt amplitude must exceed the tilt freedom at the observation depth (about
     /// clearance / depth) plus the estimate's error, or the peg touches the walls in tilt
     /// on one side only and tilt stays unobserved.
     pub xy_amplitude_mm: [f64; 2],
-    pub rotation_amplitude_deg: [f64; 2],
-    pub rotation_frequency_hz: [f64; 3],
+    pub oscillation: [Oscillation; 2],
     pub spiral_period_s: f64,
     /// Observations kept after temporal downsampling.
     pub observations: usize,
@@ -119,16 +119,10 @@ pub enum Stage2Centre {
 const MEASURED_CENTRE_WINDOW_S: f64 = 1.0;
 
 /// How long before a stage's end its measured pose is averaged over: a whole period of
-/// the slowest oscillation, so the mean is not taken over part of a swing, and at least
+/// its slowest oscillation, so the mean is not taken over part of a swing, and at least
 /// [`MEASURED_CENTRE_WINDOW_S`].
-fn measured_window_s(params: &CollectParams) -> f64 {
-    let slowest = params
-        .rotation_frequency_hz
-        .iter()
-        .copied()
-        .filter(|f| *f > 0.0)
-        .fold(f64::INFINITY, f64::min);
-    MEASURED_CENTRE_WINDOW_S.max(1.0 / slowest)
+fn measured_window_s(oscillation: &Oscillation) -> f64 {
+    MEASURED_CENTRE_WINDOW_S.max(oscillation.slowest_period_s())
 }
 
 impl Default for CollectParams {
@@ -142,12 +136,14 @@ impl Default for CollectParams {
             // Stage 1 at 3 deg: at these frequencies the wrist follows twice as far as at
             // the old 0.9-1.3 Hz, and a 6 deg swing tilted a gear 1 mm deep out of the
             // hole (seed 1, trial 11); 3 deg moves it as far as 6 deg did then.
-            rotation_amplitude_deg: [3.0, 7.0],
-            // Within the compliant wrist's bandwidth (`harness bench --only tilt`): at
-            // 15 N m/rad the peg follows 0.25-0.5 Hz with a gain of 0.6-0.85 and reaches
-            // both tilt walls deep in the hole; at 3 N m/rad and 0.9-1.3 Hz it followed
-            // with 0.05-0.1 and stayed in one corner.
-            rotation_frequency_hz: [0.4, 0.55, 0.3],
+            // Frequencies within the compliant wrist's bandwidth (`harness bench --only
+            // tilt`): at 15 N m/rad the peg follows 0.25-0.5 Hz with a gain of 0.6-0.85
+            // and reaches both tilt walls deep in the hole; at 3 N m/rad and 0.9-1.3 Hz
+            // it followed with 0.05-0.1 and stayed in one corner.
+            oscillation: [
+                Oscillation::uniform(3.0, [0.4, 0.55, 0.3]),
+                Oscillation::uniform(7.0, [0.4, 0.55, 0.3]),
+            ],
             spiral_period_s: 1.1,
             observations: 100,
             stiffness: [
@@ -163,6 +159,21 @@ impl Default for CollectParams {
     }
 }
 
+impl Ranged for CollectParams {
+    fn ranges(&self, f: &mut Fields) {
+        f.one("t_obs_s", self.t_obs_s, positive(600.0));
+        f.one("first_stage_fraction", self.first_stage_fraction, FRACTION);
+        f.one("target_depth_mm", self.target_depth_mm, between(0.0, 500.0));
+        f.one("press_force_n", self.press_force_n, FORCE_N);
+        f.many("xy_amplitude_mm", &self.xy_amplitude_mm, AMPLITUDE_MM);
+        f.section("oscillation[0]", &self.oscillation[0]);
+        f.section("oscillation[1]", &self.oscillation[1]);
+        f.one("spiral_period_s", self.spiral_period_s, positive(60.0));
+        f.count("observations", self.observations, 1, 100_000);
+        f.many("stiffness", self.stiffness.as_flattened(), POSITIVE);
+    }
+}
+
 /// Keeps `count` observations evenly spread in time (all of them if fewer).
 pub fn downsample<T: Clone>(items: &[T], count: usize) -> Vec<T> {
     if items.len() <= count || count == 0 {
@@ -174,7 +185,7 @@ pub fn downsample<T: Clone>(items: &[T], count: usize) -> Vec<T> {
 }
 
 /// One stage of observation collection: a spiral in x, y of radius `xy_amplitude_mm`
-/// and oscillation in alpha, beta, gamma of `rotation_amplitude_deg`, for `duration_s`,
+/// and `oscillation` in alpha, beta, gamma, for `duration_s`,
 /// while the depth target moves linearly from `from_depth_m` to `to_depth_m` below the
 /// mouth of the frame it runs in.
 struct Stage {
@@ -182,7 +193,7 @@ struct Stage {
     from_depth_m: f64,
     to_depth_m: f64,
     xy_amplitude_mm: f64,
-    rotation_amplitude_deg: f64,
+    oscillation: Oscillation,
     stiffness: [f64; 6],
 }
 
@@ -203,10 +214,8 @@ fn collect_stage(
 ) -> Result<StageRecord, Stop> {
     let t0 = session.time_s();
     let press = params.press_force_n / stage.stiffness[2].max(1e-9);
-    let f = params.rotation_frequency_hz;
     let amp_xy = stage.xy_amplitude_mm * 1e-3;
-    let amp_rot = stage.rotation_amplitude_deg.to_radians();
-    let window_s = measured_window_s(params);
+    let window_s = measured_window_s(&stage.oscillation);
     let mut contacts = Vec::new();
     let mut late = Vec::new();
     while session.time_s() - t0 < stage.duration_s {
@@ -219,7 +228,7 @@ fn collect_stage(
         let target_z = (-depth).max(tip_z - press);
         let rel = primitives::setpoint(
             [radius * phase.cos(), radius * phase.sin(), target_z],
-            primitives::oscillation([amp_rot; 3], f, t),
+            stage.oscillation.angles_at(t),
         );
         let state = session.impedance(frame * rel, stage.stiffness)?;
         if state.contact {
@@ -333,7 +342,7 @@ pub fn collect_observations(
             from_depth_m: start_depth,
             to_depth_m: target,
             xy_amplitude_mm: params.xy_amplitude_mm[0],
-            rotation_amplitude_deg: params.rotation_amplitude_deg[0],
+            oscillation: params.oscillation[0],
             stiffness: params.stiffness[0],
         },
         params,
@@ -370,7 +379,7 @@ pub fn collect_observations(
             from_depth_m: depth.max(target),
             to_depth_m: target,
             xy_amplitude_mm: params.xy_amplitude_mm[1],
-            rotation_amplitude_deg: params.rotation_amplitude_deg[1],
+            oscillation: params.oscillation[1],
             stiffness: params.stiffness[1],
         },
         params,
@@ -438,12 +447,8 @@ mod tests {
 
     #[test]
     fn the_measured_window_covers_the_slowest_oscillation_and_at_least_a_second() {
-        let with = |rotation_frequency_hz: [f64; 3]| {
-            measured_window_s(&CollectParams {
-                rotation_frequency_hz,
-                ..CollectParams::default()
-            })
-        };
+        let with =
+            |frequency_hz: [f64; 3]| measured_window_s(&Oscillation::uniform(3.0, frequency_hz));
         // The slowest of 0.4, 0.55 and 0.3 Hz has a 3.33 s period.
         assert!((with([0.4, 0.55, 0.3]) - 1.0 / 0.3).abs() < 1e-12);
         // Fast oscillations: the one-second floor.

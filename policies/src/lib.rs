@@ -12,6 +12,7 @@ pub mod pose;
 pub mod primitives;
 pub mod prism_standin;
 pub mod projection;
+pub mod ranges;
 pub mod registration;
 pub mod robot;
 pub mod se3;

@@ -12,13 +12,57 @@ use nalgebra::{Isometry3, UnitQuaternion};
 use serde::{Deserialize, Serialize};
 
 use crate::pose::{local_rotation, local_translation};
+use crate::ranges::{
+    AMPLITUDE_MM, DURATION_S, FORCE_N, FREQUENCY_HZ, Fields, Ranged, SPEED_MM_S, TILT_DEG, between,
+    positive,
+};
 use crate::session::{Session, Stop};
 
-/// Angles (rad) of a sinusoidal oscillation in alpha, beta, gamma at time `t`:
-/// `amplitude[k] sin(2 pi frequency[k] t)`. Searching and probing add it to their setpoints
-/// so the peg meets the walls at changing tilts.
-pub fn oscillation(amplitude_rad: [f64; 3], frequency_hz: [f64; 3], t: f64) -> [f64; 3] {
-    std::array::from_fn(|k| amplitude_rad[k] * (TAU * frequency_hz[k] * t).sin())
+/// A sinusoidal oscillation of the setpoint's alpha, beta and gamma (ZYX angles in the
+/// task frame): `amplitude_deg[k] sin(2 pi frequency_hz[k] t)`. The search, the collection,
+/// the contact sampler and the direct baseline's wiggle add it to their setpoints so the
+/// peg meets the walls at changing tilts. Both fields are required where a scenario sets
+/// one: an oscillation is only meaningful as a pair.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Oscillation {
+    pub amplitude_deg: [f64; 3],
+    pub frequency_hz: [f64; 3],
+}
+
+impl Oscillation {
+    /// The same amplitude on all three axes.
+    pub const fn uniform(amplitude_deg: f64, frequency_hz: [f64; 3]) -> Self {
+        Self {
+            amplitude_deg: [amplitude_deg; 3],
+            frequency_hz,
+        }
+    }
+
+    /// The angles (rad) at `t` seconds from the oscillation's start.
+    pub fn angles_at(&self, t: f64) -> [f64; 3] {
+        std::array::from_fn(|k| {
+            self.amplitude_deg[k].to_radians() * (TAU * self.frequency_hz[k] * t).sin()
+        })
+    }
+
+    /// The period of the slowest axis that oscillates, s (0 when none does).
+    pub fn slowest_period_s(&self) -> f64 {
+        let slowest = self
+            .frequency_hz
+            .iter()
+            .copied()
+            .filter(|f| *f > 0.0)
+            .fold(f64::INFINITY, f64::min);
+        1.0 / slowest
+    }
+}
+
+impl Ranged for Oscillation {
+    fn ranges(&self, f: &mut Fields) {
+        f.many("amplitude_deg", &self.amplitude_deg, TILT_DEG);
+        f.many("frequency_hz", &self.frequency_hz, FREQUENCY_HZ);
+    }
 }
 
 /// The task-frame setpoint with translation `xyz` (m) and ZYX angles `angles` (rad) in
@@ -124,9 +168,10 @@ pub fn descend_until_contact(
 pub struct WiggleParams {
     pub duration_s: f64,
     pub push_force_n: f64,
+    /// Sway of the tip in x and y, mm: x at beta's frequency and y at alpha's.
     pub translation_amplitude_mm: f64,
-    pub rotation_amplitude_deg: f64,
-    pub frequency_hz: [f64; 3],
+    /// The tilt and yaw oscillation about the pose held at the start.
+    pub oscillation: Oscillation,
     /// Fastest descent of the push target.
     pub max_speed_mm_s: f64,
 }
@@ -137,10 +182,23 @@ impl Default for WiggleParams {
             duration_s: 10.0,
             push_force_n: 10.0,
             translation_amplitude_mm: 0.2,
-            rotation_amplitude_deg: 1.0,
-            frequency_hz: [1.1, 1.7, 0.8],
+            oscillation: Oscillation::uniform(1.0, [1.7, 1.1, 0.8]),
             max_speed_mm_s: 5.0,
         }
+    }
+}
+
+impl Ranged for WiggleParams {
+    fn ranges(&self, f: &mut Fields) {
+        f.one("duration_s", self.duration_s, between(0.0, 3600.0));
+        f.one("push_force_n", self.push_force_n, FORCE_N);
+        f.one(
+            "translation_amplitude_mm",
+            self.translation_amplitude_mm,
+            AMPLITUDE_MM,
+        );
+        f.section("oscillation", &self.oscillation);
+        f.one("max_speed_mm_s", self.max_speed_mm_s, SPEED_MM_S);
     }
 }
 
@@ -153,8 +211,7 @@ pub fn wiggle_push(
 ) -> Result<(), Stop> {
     let base = measured_rel(session, frame);
     let amp_t = params.translation_amplitude_mm * 1e-3;
-    let amp_r = params.rotation_amplitude_deg.to_radians();
-    let f = params.frequency_hz;
+    let f = params.oscillation.frequency_hz;
     let t0 = session.time_s();
     let lead = params.push_force_n / stiffness[2].max(1e-9);
     let step = params.max_speed_mm_s * 1e-3 * session.control_period_s;
@@ -166,18 +223,14 @@ pub fn wiggle_push(
         // onto the floor.
         let tip_z = measured_rel(session, frame).translation.z;
         z = (z - step).max(tip_z - lead);
+        let [alpha, beta, gamma] = params.oscillation.angles_at(t);
         let rel = Isometry3::from_parts(
             nalgebra::Translation3::new(
-                base.translation.x + amp_t * (TAU * f[0] * t).sin(),
-                base.translation.y + amp_t * (TAU * f[1] * t).sin(),
+                base.translation.x + amp_t * (TAU * f[1] * t).sin(),
+                base.translation.y + amp_t * (TAU * f[0] * t).sin(),
                 z,
             ),
-            base.rotation
-                * UnitQuaternion::from_euler_angles(
-                    amp_r * (TAU * f[1] * t).sin(),
-                    amp_r * (TAU * f[0] * t).sin(),
-                    amp_r * (TAU * f[2] * t).sin(),
-                ),
+            base.rotation * UnitQuaternion::from_euler_angles(alpha, beta, gamma),
         );
         session.impedance(frame * rel, stiffness)?;
     }
@@ -207,6 +260,16 @@ impl Default for PushParams {
             stall_time_s: 1.0,
             max_time_s: 10.0,
         }
+    }
+}
+
+impl Ranged for PushParams {
+    fn ranges(&self, f: &mut Fields) {
+        f.one("speed_mm_s", self.speed_mm_s, SPEED_MM_S);
+        f.one("max_lead_mm", self.max_lead_mm, between(0.0, 100.0));
+        f.one("stall_progress_mm", self.stall_progress_mm, AMPLITUDE_MM);
+        f.one("stall_time_s", self.stall_time_s, positive(60.0));
+        f.one("max_time_s", self.max_time_s, DURATION_S);
     }
 }
 

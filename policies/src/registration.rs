@@ -20,6 +20,7 @@ use serde::{Deserialize, Serialize};
 use crate::manifold::Pose6;
 use crate::pose::PoseVec;
 use crate::projection::{Projected, Projection, ProjectionError, SurfacePoint};
+use crate::ranges::{Fields, NON_NEGATIVE, Ranged};
 use crate::se3;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -94,6 +95,14 @@ impl Default for RegistrationParams {
             accelerate: true,
             known_z: true,
         }
+    }
+}
+
+impl Ranged for RegistrationParams {
+    fn ranges(&self, f: &mut Fields) {
+        f.count("iterations", self.iterations, 1, 10_000);
+        f.one("convergence_mm_deg", self.convergence_mm_deg, NON_NEGATIVE);
+        f.count("convergence_window", self.convergence_window, 1, 1_000);
     }
 }
 

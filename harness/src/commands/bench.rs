@@ -196,8 +196,8 @@ fn tilt(
 ) -> Result<(), Failure> {
     let collect = &scenario.manifold_policy.collect;
     let stage2 = collect.stiffness[1];
-    let amplitude_deg = collect.rotation_amplitude_deg[1];
-    let own = (stage2[3], collect.rotation_frequency_hz[0]);
+    let amplitude_deg = collect.oscillation[1].amplitude_deg[0];
+    let own = (stage2[3], collect.oscillation[1].frequency_hz[0]);
     let depth_mm =
         (scenario.search.engage_depth_mm + collect.target_depth_mm).min(part.spec.depth_mm - 1.0);
     outln!(

@@ -100,7 +100,7 @@ pub fn capture(_ctx: &Ctx, args: &PartCaptureArgs) -> Result<(), Failure> {
          (scenario: yaw oscillation +-{} deg)",
         search.pitch_mm,
         2.0 * region.yaw_deg,
-        search.tilt_amplitude_deg[2]
+        search.oscillation.amplitude_deg[2]
     );
     Ok(())
 }

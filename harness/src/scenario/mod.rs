@@ -15,6 +15,9 @@ use policies::part::PartSpec;
 use policies::pipeline::{CollectingParams, Pipeline, WigglePushParams};
 use policies::projection::MetricScale;
 use policies::projection::mlp::MlpConfig;
+use policies::ranges::{
+    DURATION_S, Fields, NON_NEGATIVE, POSITIVE, Ranged, TILT_DEG, between, positive,
+};
 use policies::search::SearchParams;
 use serde::{Deserialize, Serialize};
 
@@ -173,6 +176,14 @@ impl Default for ProjectionSpec {
     }
 }
 
+impl Ranged for ProjectionSpec {
+    fn ranges(&self, f: &mut Fields) {
+        f.many("scale", &self.scale.0, POSITIVE);
+        f.section("mlp", &self.mlp);
+        f.section("mlp_boundary", &self.mlp_boundary);
+    }
+}
+
 impl ProjectionSpec {
     /// The settings the network of `kind` is trained with; `None` for a kind that is no
     /// network.
@@ -207,6 +218,14 @@ impl Default for HoleSpec {
     }
 }
 
+impl Ranged for HoleSpec {
+    fn ranges(&self, f: &mut Fields) {
+        f.many("position_m", &self.position_m, between(-2.0, 2.0));
+        f.one("error_xy_mm", self.error_xy_mm, between(0.0, 50.0));
+        f.one("error_rotation_deg", self.error_rotation_deg, TILT_DEG);
+    }
+}
+
 /// What counts as a successful insertion.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -233,6 +252,15 @@ impl Default for SuccessSpec {
     }
 }
 
+impl Ranged for SuccessSpec {
+    fn ranges(&self, f: &mut Fields) {
+        f.one("depth_tolerance_mm", self.depth_tolerance_mm, NON_NEGATIVE);
+        f.one("time_limit_s", self.time_limit_s, DURATION_S);
+        f.one("jam_force_n", self.jam_force_n, positive(1000.0));
+        f.one("jam_filter_s", self.jam_filter_s, between(0.0, 10.0));
+    }
+}
+
 /// The client side of the robot link.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -248,6 +276,13 @@ impl Default for ControlSpec {
             period_s: 0.004,
             damping_ratio: 1.0,
         }
+    }
+}
+
+impl Ranged for ControlSpec {
+    fn ranges(&self, f: &mut Fields) {
+        f.one("period_s", self.period_s, positive(0.1));
+        f.one("damping_ratio", self.damping_ratio, positive(10.0));
     }
 }
 
@@ -271,6 +306,12 @@ impl Default for LogSpec {
             rate_hz: 50.0,
             compression: true,
         }
+    }
+}
+
+impl Ranged for LogSpec {
+    fn ranges(&self, f: &mut Fields) {
+        f.one("rate_hz", self.rate_hz, NON_NEGATIVE);
     }
 }
 

@@ -1,6 +1,9 @@
 //! The simulator sections of a scenario (`physics`, `pybullet`, `robot`, `controller`,
 //! `sensor`), and the PyBullet step rule measured from its penetration under load.
 
+use policies::ranges::{
+    FORCE_N, FRACTION, Fields, NON_NEGATIVE, POSITIVE, Ranged, between, positive,
+};
 use serde::{Deserialize, Serialize};
 
 use super::Scenario;
@@ -69,6 +72,40 @@ impl Default for PhysicsSpec {
     }
 }
 
+impl Ranged for PhysicsSpec {
+    fn ranges(&self, f: &mut Fields) {
+        // Contacts at 0.1-1 mm clearances and the controller are tuned for steps of a few
+        // milliseconds at most; a coarser step lets the peg pass through the walls.
+        f.one("timestep_s", self.timestep_s, positive(0.005));
+        f.one("solref_timeconst_s", self.solref_timeconst_s, positive(0.1));
+        f.one("solref_dampratio", self.solref_dampratio, positive(10.0));
+        // MuJoCo's solimp: dmin, dmax, width, midpoint, power.
+        let open_fraction = between(0.0001, 0.9999);
+        f.many("solimp[0..2]", &self.solimp[..2], open_fraction);
+        f.one("solimp[2]", self.solimp[2], POSITIVE);
+        f.one("solimp[3]", self.solimp[3], open_fraction);
+        f.one("solimp[4]", self.solimp[4], between(1.0, f64::MAX));
+        f.one("friction[0]", self.friction[0], positive(10.0));
+        f.many("friction[1..3]", &self.friction[1..], NON_NEGATIVE);
+        f.one("impratio", self.impratio, between(1.0, 1000.0));
+        f.count("iterations", self.iterations as usize, 1, 10_000);
+        f.one("tolerance", self.tolerance, NON_NEGATIVE);
+        f.count(
+            "noslip_iterations",
+            self.noslip_iterations as usize,
+            0,
+            10_000,
+        );
+        f.one("margin_mm", self.margin_mm, NON_NEGATIVE);
+        f.one(
+            "max_penetration_mm",
+            self.max_penetration_mm,
+            positive(100.0),
+        );
+        f.one("peg_density", self.peg_density, positive(50_000.0));
+    }
+}
+
 /// PyBullet's contact and solver settings; docs/physics.md has the measurements behind
 /// each default. The friction coefficient, peg density and penetration limit come from
 /// `physics`.
@@ -121,6 +158,34 @@ impl Default for PybulletSpec {
     }
 }
 
+impl Ranged for PybulletSpec {
+    fn ranges(&self, f: &mut Fields) {
+        if let Some(step) = self.timestep_s {
+            f.one("timestep_s", step, positive(0.005));
+        }
+        f.one(
+            "collision_margin_mm",
+            self.collision_margin_mm,
+            NON_NEGATIVE,
+        );
+        f.one(
+            "contact_breaking_threshold_mm",
+            self.contact_breaking_threshold_mm,
+            between(0.0, 10.0),
+        );
+        f.one("contact_slop_mm", self.contact_slop_mm, between(0.0, 1.0));
+        f.count(
+            "solver_iterations",
+            self.solver_iterations as usize,
+            1,
+            100_000,
+        );
+        f.one("erp", self.erp, FRACTION);
+        f.one("contact_erp", self.contact_erp, FRACTION);
+        f.one("friction_erp", self.friction_erp, FRACTION);
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RobotSpec {
@@ -144,6 +209,14 @@ impl Default for RobotSpec {
     }
 }
 
+impl Ranged for RobotSpec {
+    fn ranges(&self, f: &mut Fields) {
+        f.one("joint_damping", self.joint_damping, NON_NEGATIVE);
+        f.one("joint_friction_nm", self.joint_friction_nm, NON_NEGATIVE);
+        f.one("armature", self.armature, NON_NEGATIVE);
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControllerSpec {
@@ -164,6 +237,14 @@ impl Default for ControllerSpec {
     }
 }
 
+impl Ranged for ControllerSpec {
+    fn ranges(&self, f: &mut Fields) {
+        f.one("null_stiffness", self.null_stiffness, NON_NEGATIVE);
+        f.one("null_damping_ratio", self.null_damping_ratio, NON_NEGATIVE);
+        f.many("joint_stiffness", &self.joint_stiffness, POSITIVE);
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SensorSpec {
@@ -181,6 +262,18 @@ impl Default for SensorSpec {
             torque_noise_std_nm: 0.01,
             contact_threshold_n: 2.0,
         }
+    }
+}
+
+impl Ranged for SensorSpec {
+    fn ranges(&self, f: &mut Fields) {
+        f.one("force_noise_std_n", self.force_noise_std_n, NON_NEGATIVE);
+        f.one(
+            "torque_noise_std_nm",
+            self.torque_noise_std_nm,
+            NON_NEGATIVE,
+        );
+        f.one("contact_threshold_n", self.contact_threshold_n, FORCE_N);
     }
 }
 

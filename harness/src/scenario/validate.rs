@@ -3,7 +3,9 @@
 
 use std::path::Path;
 
-use super::ranges::{self, NumericField};
+use policies::ranges::NumericField;
+
+use super::ranges;
 use super::{Scenario, ScenarioError, pybullet_max_timestep_s, pybullet_peak_penetration_mm};
 
 /// Longest accepted polygon profile (see the check).

@@ -18,7 +18,8 @@ use serde::{Deserialize, Serialize};
 
 use super::{ManifoldError, ManifoldSpec, Pose6, Sampler};
 use crate::pose::{PoseVec, local_translation, uniform_symmetric};
-use crate::primitives;
+use crate::primitives::{self, Oscillation};
+use crate::ranges::{AMPLITUDE_MM, FORCE_N, Fields, POSITIVE, Ranged, TILT_DEG, positive};
 use crate::session::Session;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -29,9 +30,9 @@ pub struct ContactSamplerParams {
     pub force_threshold_n: f64,
     /// Spiral radius at the shallow and at the deep end of the region, mm.
     pub xy_amplitude_mm: [f64; 2],
-    /// Oscillation amplitude of alpha, beta, gamma at the shallow and the deep end, deg.
-    pub rotation_amplitude_deg: [f64; 2],
-    pub rotation_frequency_hz: [f64; 3],
+    /// The tilt and yaw oscillation at the shallow and at the deep end of the region;
+    /// each depth between takes a linear blend of the two.
+    pub oscillation: [Oscillation; 2],
     pub spiral_period_s: f64,
     /// Half-width of the uniform random setpoint perturbation, mm and deg.
     pub perturbation_mm: f64,
@@ -46,13 +47,29 @@ impl Default for ContactSamplerParams {
             stiffness: [300.0, 300.0, 500.0, 10.0, 10.0, 10.0],
             force_threshold_n: 2.0,
             xy_amplitude_mm: [1.5, 0.6],
-            rotation_amplitude_deg: [4.0, 1.5],
-            rotation_frequency_hz: [0.7, 1.1, 0.5],
+            oscillation: [
+                Oscillation::uniform(4.0, [0.7, 1.1, 0.5]),
+                Oscillation::uniform(1.5, [0.7, 1.1, 0.5]),
+            ],
             spiral_period_s: 1.3,
             perturbation_mm: 0.1,
             perturbation_deg: 0.3,
             levels: 6,
         }
+    }
+}
+
+impl Ranged for ContactSamplerParams {
+    fn ranges(&self, f: &mut Fields) {
+        f.many("stiffness", &self.stiffness, POSITIVE);
+        f.one("force_threshold_n", self.force_threshold_n, FORCE_N);
+        f.many("xy_amplitude_mm", &self.xy_amplitude_mm, AMPLITUDE_MM);
+        f.section("oscillation[0]", &self.oscillation[0]);
+        f.section("oscillation[1]", &self.oscillation[1]);
+        f.one("spiral_period_s", self.spiral_period_s, positive(60.0));
+        f.one("perturbation_mm", self.perturbation_mm, AMPLITUDE_MM);
+        f.one("perturbation_deg", self.perturbation_deg, TILT_DEG);
+        f.count("levels", self.levels, 1, 1000);
     }
 }
 
@@ -98,9 +115,14 @@ impl Sampler for ContactSampler<'_, '_> {
                 let amp_xy = (p.xy_amplitude_mm[0]
                     + s * (p.xy_amplitude_mm[1] - p.xy_amplitude_mm[0]))
                     * 1e-3;
-                let amp_rot = (p.rotation_amplitude_deg[0]
-                    + s * (p.rotation_amplitude_deg[1] - p.rotation_amplitude_deg[0]))
-                    .to_radians();
+                let [shallow_swing, deep_swing] = p.oscillation;
+                let blend = |a: [f64; 3], b: [f64; 3]| -> [f64; 3] {
+                    std::array::from_fn(|k| a[k] + s * (b[k] - a[k]))
+                };
+                let oscillation = Oscillation {
+                    amplitude_deg: blend(shallow_swing.amplitude_deg, deep_swing.amplitude_deg),
+                    frequency_hz: blend(shallow_swing.frequency_hz, deep_swing.frequency_hz),
+                };
                 // Insert straight to this depth, aligned with the (known) hole.
                 let aligned = local_translation(0.0, 0.0, -depth_mm * 1e-3);
                 primitives::move_to(self.session, &self.hole, &aligned, 0.01, 0.2, p.stiffness)?;
@@ -122,7 +144,7 @@ impl Sampler for ContactSampler<'_, '_> {
                         radius * phase.cos() + noise(p.perturbation_mm * 1e-3),
                         radius * phase.sin() + noise(p.perturbation_mm * 1e-3),
                     ];
-                    let swing = primitives::oscillation([amp_rot; 3], p.rotation_frequency_hz, t);
+                    let swing = oscillation.angles_at(t);
                     let tilt = p.perturbation_deg.to_radians();
                     let angles = swing.map(|angle| angle + noise(tilt));
                     let rel = primitives::setpoint([xy[0], xy[1], -depth_mm * 1e-3], angles);

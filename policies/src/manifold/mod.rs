@@ -20,6 +20,8 @@ pub mod store;
 
 use serde::{Deserialize, Serialize};
 
+use crate::ranges::{Fields, PART_MM, Ranged, between, positive};
+
 /// A pose vector in mm and degrees.
 pub type Pose6 = [f64; 6];
 
@@ -48,6 +50,15 @@ impl Default for Region {
             max_depth_mm: 12.0,
             min_depth_mm: 0.0,
         }
+    }
+}
+
+impl Ranged for Region {
+    fn ranges(&self, f: &mut Fields) {
+        f.one("xy_mm", self.xy_mm, positive(100.0));
+        f.one("rotation_deg", self.rotation_deg, positive(45.0));
+        f.one("max_depth_mm", self.max_depth_mm, PART_MM);
+        f.one("min_depth_mm", self.min_depth_mm, between(-500.0, 500.0));
     }
 }
 
@@ -89,6 +100,14 @@ impl Default for ManifoldSpec {
             rays: RayDirections::FreeSpace,
             contact: contact::ContactSamplerParams::default(),
         }
+    }
+}
+
+impl Ranged for ManifoldSpec {
+    fn ranges(&self, f: &mut Fields) {
+        f.count("count", self.count, 1, 10_000_000);
+        f.section("region", &self.region);
+        f.section("contact", &self.contact);
     }
 }
 

@@ -21,6 +21,8 @@ pub mod solid;
 
 use serde::{Deserialize, Serialize};
 
+use crate::ranges::{Fields, PART_MM, Ranged, between, positive};
+
 pub use builtin::{CrossSpec, ExtrusionSpec, GearSpec};
 pub use decompose::ConvexPiece;
 pub use profile::{Point2, Profile};
@@ -160,6 +162,38 @@ impl PartSpec {
             cross: None,
             gear: None,
             extrusion: None,
+        }
+    }
+}
+
+/// The part's numbers, checked before the rest of a scenario, which is judged against them.
+impl Ranged for PartSpec {
+    fn ranges(&self, f: &mut Fields) {
+        f.one("clearance_mm", self.clearance_mm, positive(10.0));
+        f.one("depth_mm", self.depth_mm, PART_MM);
+        f.one("peg_length_mm", self.peg_length_mm, PART_MM);
+        f.one("floor_mm", self.floor_mm, PART_MM);
+        if let Some(block) = &self.block_mm {
+            f.many("block_mm", block, positive(1000.0));
+        }
+        if let Some(points) = &self.polygon {
+            f.many("polygon", points.as_flattened(), between(-500.0, 500.0));
+        }
+        if let Some(c) = &self.cross {
+            f.one("cross.span_mm", c.span_mm, PART_MM);
+            f.one("cross.arm_width_mm", c.arm_width_mm, PART_MM);
+        }
+        if let Some(g) = &self.gear {
+            f.one("gear.teeth", f64::from(g.teeth), between(3.0, 200.0));
+            f.one("gear.tip_diameter_mm", g.tip_diameter_mm, PART_MM);
+            f.one("gear.root_diameter_mm", g.root_diameter_mm, PART_MM);
+        }
+        if let Some(e) = &self.extrusion {
+            f.one("extrusion.size_mm", e.size_mm, PART_MM);
+            f.one("extrusion.slot_opening_mm", e.slot_opening_mm, PART_MM);
+            f.one("extrusion.lip_mm", e.lip_mm, PART_MM);
+            f.one("extrusion.chamber_width_mm", e.chamber_width_mm, PART_MM);
+            f.one("extrusion.chamber_depth_mm", e.chamber_depth_mm, PART_MM);
         }
     }
 }

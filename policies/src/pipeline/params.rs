@@ -4,6 +4,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::collect::CollectParams;
 use crate::primitives::{PushParams, WiggleParams};
+use crate::ranges::{Fields, POSITIVE, Ranged, SPEED_MM_S};
 use crate::registration::RegistrationParams;
 
 /// Scenario section `direct`: the wiggle-and-push insertion ([`super::InsertKind::WigglePush`],
@@ -29,6 +30,14 @@ impl Default for WigglePushParams {
     }
 }
 
+impl Ranged for WigglePushParams {
+    fn ranges(&self, f: &mut Fields) {
+        f.many("insert_stiffness", &self.insert_stiffness, POSITIVE);
+        f.section("wiggle", &self.wiggle);
+        f.section("push", &self.push);
+    }
+}
+
 /// Scenario section `manifold_policy`: the observation collection, Algorithm 1 (its
 /// solver is the strategy's) and the align-and-push insertion
 /// ([`super::InsertKind::AlignPush`]).
@@ -51,5 +60,15 @@ impl Default for CollectingParams {
             insert_stiffness: [1000.0, 1000.0, 1000.0, 5.0, 5.0, 5.0],
             insert: PushParams::default(),
         }
+    }
+}
+
+impl Ranged for CollectingParams {
+    fn ranges(&self, f: &mut Fields) {
+        f.section("collect", &self.collect);
+        f.section("registration", &self.registration);
+        f.one("align_speed_mm_s", self.align_speed_mm_s, SPEED_MM_S);
+        f.many("insert_stiffness", &self.insert_stiffness, POSITIVE);
+        f.section("insert", &self.insert);
     }
 }

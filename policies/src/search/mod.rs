@@ -18,6 +18,10 @@ use serde::{Deserialize, Serialize};
 
 use crate::part::Part;
 use crate::pose::local_translation;
+use crate::primitives::Oscillation;
+use crate::ranges::{
+    DURATION_S, FORCE_N, Fields, PART_MM, POSITIVE, Ranged, SPEED_MM_S, between, positive,
+};
 use crate::session::{Session, Stop};
 
 /// Scenario section `search`: the approach, the spiral and the probe, one set for every
@@ -40,11 +44,9 @@ pub struct SearchParams {
     pub max_radius_mm: f64,
     /// Force pressing the peg onto the surface while searching.
     pub press_force_n: f64,
-    /// Oscillation amplitudes of alpha, beta and gamma while searching; gamma's should
-    /// exceed the yaw uncertainty, so the sweep passes through the true yaw.
-    pub tilt_amplitude_deg: [f64; 3],
-    /// Frequencies of the alpha, beta, gamma oscillations.
-    pub tilt_frequency_hz: [f64; 3],
+    /// The tilt and yaw oscillation while searching; gamma's amplitude should exceed the
+    /// yaw uncertainty, so the sweep passes through the true yaw.
+    pub oscillation: Oscillation,
     /// The search succeeds once the tip is this far below the mouth (task frame).
     pub engage_depth_mm: f64,
     pub max_time_s: f64,
@@ -90,12 +92,34 @@ impl Default for SearchParams {
             speed_mm_s: 15.0,
             max_radius_mm: 8.0,
             press_force_n: 5.0,
-            tilt_amplitude_deg: [2.0, 2.0, 6.5],
-            tilt_frequency_hz: [0.9, 1.3, 0.7],
+            oscillation: Oscillation {
+                amplitude_deg: [2.0, 2.0, 6.5],
+                frequency_hz: [0.9, 1.3, 0.7],
+            },
             engage_depth_mm: 1.0,
             max_time_s: 60.0,
             probe: probe::ProbeParams::default(),
         }
+    }
+}
+
+impl Ranged for SearchParams {
+    fn ranges(&self, f: &mut Fields) {
+        f.one(
+            "approach_height_mm",
+            self.approach_height_mm,
+            positive(100.0),
+        );
+        f.one("approach_speed_mm_s", self.approach_speed_mm_s, SPEED_MM_S);
+        f.many("stiffness", &self.stiffness, POSITIVE);
+        f.one("pitch_mm", self.pitch_mm, positive(50.0));
+        f.one("speed_mm_s", self.speed_mm_s, SPEED_MM_S);
+        f.one("max_radius_mm", self.max_radius_mm, between(0.0, 100.0));
+        f.one("press_force_n", self.press_force_n, FORCE_N);
+        f.section("oscillation", &self.oscillation);
+        f.one("engage_depth_mm", self.engage_depth_mm, PART_MM);
+        f.one("max_time_s", self.max_time_s, DURATION_S);
+        f.section("probe", &self.probe);
     }
 }
 

@@ -69,7 +69,6 @@ pub(super) fn spiral_search(
     let press_z = surface_z - params.press_force_n / stiffness[2].max(1e-9);
     let pitch = params.pitch_mm * 1e-3;
     let speed = params.speed_mm_s * 1e-3;
-    let amplitude = params.tilt_amplitude_deg.map(f64::to_radians);
     let t0 = session.time_s();
     let mut theta: f64 = 0.0;
     loop {
@@ -82,7 +81,7 @@ pub(super) fn spiral_search(
         theta += speed * session.control_period_s / radius.max(pitch / 2.0);
         let rel = primitives::setpoint(
             [radius * theta.cos(), radius * theta.sin(), press_z],
-            primitives::oscillation(amplitude, params.tilt_frequency_hz, t),
+            params.oscillation.angles_at(t),
         );
         session.impedance(frame * rel, stiffness)?;
         if measured_rel(session, frame).translation.z < -params.engage_depth_mm * 1e-3 {

@@ -3,6 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::projection::ProjectionError;
+use crate::ranges::{Fields, Ranged, TILT_DEG, between, positive};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -158,6 +159,21 @@ impl Default for MlpConfig {
             head: MlpHead::Correction,
             pivoted_share: 0.0,
         }
+    }
+}
+
+impl Ranged for MlpConfig {
+    fn ranges(&self, f: &mut Fields) {
+        f.count("hidden_layers", self.hidden_layers, 0, 64);
+        f.count("width", self.width, 1, 65_536);
+        f.one("learning_rate", self.learning_rate, positive(1.0));
+        f.count("batch_size", self.batch_size, 1, 10_000_000);
+        f.count("epochs", self.epochs, 1, 100_000);
+        f.one("offset_mm", self.offset_mm, between(0.0, 50.0));
+        f.one("offset_deg", self.offset_deg, TILT_DEG);
+        f.one("pivoted_share", self.pivoted_share, between(0.0, 1.0));
+        f.count("normal_width", self.normal_width, 1, 65_536);
+        f.count("normal_epochs", self.normal_epochs, 1, 100_000);
     }
 }
 

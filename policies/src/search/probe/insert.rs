@@ -4,6 +4,7 @@ use nalgebra::Isometry3;
 
 use super::stylus::{CLEAR_MM, Prober};
 use crate::pose::local_translation;
+use crate::primitives::Oscillation;
 use crate::primitives::{self, measured_rel};
 use crate::search::SearchParams;
 use crate::search::spiral::spiral_search;
@@ -51,7 +52,10 @@ impl Prober<'_> {
             pitch_mm: p.fine_pitch_mm,
             max_radius_mm: p.fine_radius_mm,
             speed_mm_s: FINE_SPEED_MM_S,
-            tilt_amplitude_deg: [0.0, 0.0, p.fine_yaw_deg],
+            oscillation: Oscillation {
+                amplitude_deg: [0.0, 0.0, p.fine_yaw_deg],
+                ..s.oscillation
+            },
             max_time_s: remaining,
             ..s.clone()
         };

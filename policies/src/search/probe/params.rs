@@ -2,6 +2,10 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::ranges::{
+    Fields, NON_NEGATIVE, PART_MM, POSITIVE, Ranged, SPEED_MM_S, TILT_DEG, between, positive,
+};
+
 /// Scenario section `search.probe`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -79,5 +83,42 @@ impl Default for ProbeParams {
             fine_yaw_deg: 0.5,
             upright_settle_s: 1.0,
         }
+    }
+}
+
+impl Ranged for ProbeParams {
+    fn ranges(&self, f: &mut Fields) {
+        f.one("tilt_deg", self.tilt_deg, between(5.0, 45.0));
+        f.one("face_touches", self.face_touches as f64, between(3.0, 4.0));
+        f.one("touch_margin_mm", self.touch_margin_mm, PART_MM);
+        f.one("dip_depth_mm", self.dip_depth_mm, positive(10.0));
+        f.many(
+            "directions_deg",
+            &self.directions_deg,
+            between(-360.0, 360.0),
+        );
+        f.many(
+            "extra_directions_deg",
+            &self.extra_directions_deg,
+            between(-360.0, 360.0),
+        );
+        f.one("max_trace_mm", self.max_trace_mm, PART_MM);
+        f.one("max_sideways_mm", self.max_sideways_mm, PART_MM);
+        f.one("trace_speed_mm_s", self.trace_speed_mm_s, SPEED_MM_S);
+        f.one("move_speed_mm_s", self.move_speed_mm_s, SPEED_MM_S);
+        f.one("wall_force_n", self.wall_force_n, positive(200.0));
+        f.one("back_off_mm", self.back_off_mm, positive(10.0));
+        f.many("stiffness", &self.stiffness, POSITIVE);
+        f.many("fit_range", &self.fit_range, positive(45.0));
+        f.many("fit_step", &self.fit_step, positive(10.0));
+        f.one("max_fit_rms_mm", self.max_fit_rms_mm, positive(10.0));
+        f.one("fine_pitch_mm", self.fine_pitch_mm, positive(10.0));
+        f.one("fine_radius_mm", self.fine_radius_mm, NON_NEGATIVE);
+        f.one("fine_yaw_deg", self.fine_yaw_deg, TILT_DEG);
+        f.one(
+            "upright_settle_s",
+            self.upright_settle_s,
+            between(0.0, 60.0),
+        );
     }
 }
