@@ -197,6 +197,26 @@ struct Stage {
     stiffness: [f64; 6],
 }
 
+impl Stage {
+    /// Stage `index` (0 or 1) of `params`, for `duration_s` from one depth to another.
+    fn numbered(
+        index: usize,
+        params: &CollectParams,
+        duration_s: f64,
+        from_depth_m: f64,
+        to_depth_m: f64,
+    ) -> Self {
+        Self {
+            duration_s,
+            from_depth_m,
+            to_depth_m,
+            xy_amplitude_mm: params.xy_amplitude_mm[index],
+            oscillation: params.oscillation[index],
+            stiffness: params.stiffness[index],
+        }
+    }
+}
+
 /// What one stage saw.
 struct StageRecord {
     /// Base-frame peg poses sensed in contact.
@@ -334,19 +354,8 @@ pub fn collect_observations(
     let start_depth = -primitives::measured_rel(session, frame).translation.z;
     let target = start_depth + params.target_depth_mm * 1e-3;
     let stage1_s = params.t_obs_s * params.first_stage_fraction;
-    let stage1 = collect_stage(
-        session,
-        frame,
-        &Stage {
-            duration_s: stage1_s,
-            from_depth_m: start_depth,
-            to_depth_m: target,
-            xy_amplitude_mm: params.xy_amplitude_mm[0],
-            oscillation: params.oscillation[0],
-            stiffness: params.stiffness[0],
-        },
-        params,
-    )?;
+    let stage1 = Stage::numbered(0, params, stage1_s, start_depth, target);
+    let stage1 = collect_stage(session, frame, &stage1, params)?;
     let centre = match params.stage2_centre {
         Stage2Centre::Registered if !stage1.contacts.is_empty() => {
             let projection = projection.ok_or_else(|| {
@@ -371,19 +380,14 @@ pub fn collect_observations(
     };
     // The hole's depth is known (z held), so the target depth carries over.
     let depth = -primitives::measured_rel(session, &centre).translation.z;
-    let stage2 = collect_stage(
-        session,
-        &centre,
-        &Stage {
-            duration_s: params.t_obs_s - stage1_s,
-            from_depth_m: depth.max(target),
-            to_depth_m: target,
-            xy_amplitude_mm: params.xy_amplitude_mm[1],
-            oscillation: params.oscillation[1],
-            stiffness: params.stiffness[1],
-        },
+    let stage2 = Stage::numbered(
+        1,
         params,
-    )?;
+        params.t_obs_s - stage1_s,
+        depth.max(target),
+        target,
+    );
+    let stage2 = collect_stage(session, &centre, &stage2, params)?;
     let contacts = match params.observed_stages {
         ObservedStages::Both => [stage1.contacts, stage2.contacts].concat(),
         ObservedStages::Second => stage2.contacts,
