@@ -109,6 +109,26 @@ fn scenario_cases() -> Vec<(&'static str, String, &'static str)> {
             with("direct: {search: {pitch_mm: 1}}"),
             "`search` has moved",
         ),
+        (
+            "the search's old oscillation key",
+            with("search: {tilt_amplitude_deg: [1, 1, 1]}"),
+            "`tilt_amplitude_deg` has moved: it is `search.oscillation.amplitude_deg`",
+        ),
+        (
+            "the collection's old oscillation key",
+            with("manifold_policy: {collect: {rotation_amplitude_deg: [3, 7]}}"),
+            "`rotation_amplitude_deg` has moved: it is `manifold_policy.collect.oscillation`",
+        ),
+        (
+            "the contact sampler's old oscillation key",
+            with("manifold: {contact: {rotation_frequency_hz: [1, 1, 1]}}"),
+            "`rotation_frequency_hz` has moved: it is `manifold.contact.oscillation`",
+        ),
+        (
+            "the wiggle's old frequency key",
+            with("direct: {wiggle: {frequency_hz: [1.1, 1.7, 0.8]}}"),
+            "`frequency_hz` has moved: it is `direct.wiggle.oscillation.frequency_hz`",
+        ),
         ("string for a number", with("trials: many"), "trials"),
         ("negative trials", with("trials: -1"), "trials"),
         ("zero trials", with("trials: 0"), "trials"),

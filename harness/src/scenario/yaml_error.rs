@@ -214,7 +214,7 @@ fn first_line(text: &str) -> String {
 
 /// Keys that moved to another section: (old key, a key of the section it was in, where it
 /// is now). An older scenario file is told where each went instead of offered a near miss.
-const MOVED_KEYS: [(&str, &str, &str); 7] = [
+const MOVED_KEYS: &[(&str, &str, &str)] = &[
     (
         "kind",
         "pitch_mm",
@@ -250,6 +250,56 @@ const MOVED_KEYS: [(&str, &str, &str); 7] = [
         "`search.approach_speed_mm_s`",
     ),
     ("search_stiffness", "wiggle", "`search.stiffness`"),
+    (
+        "tilt_amplitude_deg",
+        "pitch_mm",
+        "`search.oscillation.amplitude_deg`, beside `search.oscillation.frequency_hz` (both \
+         required; docs/scenario.md)",
+    ),
+    (
+        "tilt_frequency_hz",
+        "pitch_mm",
+        "`search.oscillation.frequency_hz`, beside `search.oscillation.amplitude_deg` (both \
+         required; docs/scenario.md)",
+    ),
+    (
+        "rotation_amplitude_deg",
+        "t_obs_s",
+        "`manifold_policy.collect.oscillation`: a list of two (stage 1, stage 2) of \
+         `{amplitude_deg: [alpha, beta, gamma], frequency_hz: [alpha, beta, gamma]}` \
+         (docs/scenario.md)",
+    ),
+    (
+        "rotation_frequency_hz",
+        "t_obs_s",
+        "`manifold_policy.collect.oscillation`: a list of two (stage 1, stage 2) of \
+         `{amplitude_deg: [alpha, beta, gamma], frequency_hz: [alpha, beta, gamma]}` \
+         (docs/scenario.md)",
+    ),
+    (
+        "rotation_amplitude_deg",
+        "force_threshold_n",
+        "`manifold.contact.oscillation`: a list of two (shallow, deep) of `{amplitude_deg: \
+         [alpha, beta, gamma], frequency_hz: [alpha, beta, gamma]}` (docs/scenario.md)",
+    ),
+    (
+        "rotation_frequency_hz",
+        "force_threshold_n",
+        "`manifold.contact.oscillation`: a list of two (shallow, deep) of `{amplitude_deg: \
+         [alpha, beta, gamma], frequency_hz: [alpha, beta, gamma]}` (docs/scenario.md)",
+    ),
+    (
+        "rotation_amplitude_deg",
+        "push_force_n",
+        "`direct.wiggle.oscillation.amplitude_deg` (per axis), beside \
+         `direct.wiggle.oscillation.frequency_hz` (docs/scenario.md)",
+    ),
+    (
+        "frequency_hz",
+        "push_force_n",
+        "`direct.wiggle.oscillation.frequency_hz`, per axis alpha, beta, gamma: the old \
+         `[f1, f2, f3]` is `[f2, f1, f3]` there (docs/scenario.md)",
+    ),
 ];
 
 pub(crate) fn unknown_key_message(what: &str, found: &str, expected: &[&str]) -> String {
