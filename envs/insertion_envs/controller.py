@@ -4,8 +4,9 @@ The real iiwa runs joint-position and Cartesian-impedance control inside its cab
 and a client streams setpoints; this mirrors that. The control law runs at physics rate
 inside :class:`insertion_envs.env.Env`; the harness only sends setpoints.
 
-An adapter supplies, for the current state: the TCP (peg tip) pose and its 6 x n
-Jacobian (linear rows first, world frame), the joint-space mass matrix and the bias
+An adapter supplies, for the current state: the pose of the point the impedance acts
+at (the compliance centre: the peg tip, or a point above it on the tool axis) and its
+6 x n Jacobian (linear rows first, world frame), the joint-space mass matrix and the bias
 forces (gravity and Coriolis, including the peg's load).
 
 The impedance law runs as a compiled kernel (:mod:`insertion_envs.impedance`);
@@ -26,8 +27,12 @@ MODES = (JOINT_POSITION, CARTESIAN_IMPEDANCE)
 
 
 class Controller:
-    def __init__(self, adapter, torque_limits, null_stiffness, null_damping_ratio, joint_stiffness):
+    def __init__(self, adapter, torque_limits, null_stiffness, null_damping_ratio, joint_stiffness,
+                 compliance_centre=0.0):
         self.adapter = adapter
+        # The impedance acts this far above the tip on the tool axis (m): the adapter's
+        # ``law_pose`` is there, and each tip target is moved there with it.
+        self.compliance_centre = float(compliance_centre)
         self.torque_limits = np.asarray(torque_limits, dtype=float)
         self.null_stiffness = float(null_stiffness)
         self.null_damping_ratio = float(null_damping_ratio)
@@ -55,6 +60,9 @@ class Controller:
                 self.stiffness, self._stiffness_given = checked, given
                 self._stiffness_floats = checked.tolist()
             self._command = pack_pose_command(target, self._stiffness_floats, self.damping_ratio)
+            if self.compliance_centre != 0.0:
+                # The target's tool axis is the third column of its row-major rotation.
+                self._command[_P:_R] += self.compliance_centre * self._command[_R + 2:_K:3]
 
     @property
     def p_target(self):
@@ -109,8 +117,8 @@ class Controller:
         return np.clip(tau, -self.torque_limits, self.torque_limits)
 
     def reference_impedance(self, q, qd, m, bias):
-        p, r = self.adapter.tcp_pose()
-        jac = self.adapter.tcp_jacobian()
+        p, r = self.adapter.law_pose()
+        jac = self.adapter.law_jacobian()
         # Errors and velocities in the tool frame, where the stiffness is specified (as
         # on the iiwa's Cartesian impedance controller).
         rot6 = np.zeros((6, 6))

@@ -52,6 +52,7 @@ class Env:
             null_stiffness=require(config, "controller.null_stiffness"),
             null_damping_ratio=require(config, "controller.null_damping_ratio"),
             joint_stiffness=require(config, "controller.joint_stiffness"),
+            compliance_centre=require(config, "controller.compliance_centre"),
         )
         self._seed_noise(0)
         self.physics_steps = 0

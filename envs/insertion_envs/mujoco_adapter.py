@@ -100,6 +100,12 @@ class MujocoAdapter:
                 rgba=[0.8, 0.6, 0.2, 1.0], **contact,
             )
         link7.add_site(name="tcp", pos=peg_p.tolist(), quat=peg_quat)
+        # Where the impedance acts: on the tool axis, this far above the tip (the tip's own
+        # site when it is the tip, so that scene is the one without the setting).
+        self.compliance_centre = float(require(config, "controller.compliance_centre"))
+        if self.compliance_centre != 0.0:
+            centre = peg_p + peg_r @ np.array([0.0, 0.0, self.compliance_centre])
+            link7.add_site(name="compliance", pos=centre.tolist(), quat=peg_quat)
         link7.add_site(name="flange", pos=[0.0, 0.0, robot.FLANGE_OFFSET_M])
         hole = spec.worldbody.add_body(name="hole", mocap=True)
         for k, verts in enumerate(require(config, "hole_pieces")):
@@ -121,6 +127,7 @@ class MujocoAdapter:
             raise ValueError(f"the arm's qpos addresses {qadr} are not contiguous")
         self.qadr = slice(qadr[0], qadr[0] + len(qadr))
         self.tcp = m.site("tcp").id
+        self.law_site = m.site("compliance").id if self.compliance_centre != 0.0 else self.tcp
         self.flange = m.site("flange").id
         self.hole_mocap = m.body("hole").mocapid[0]
         self.peg_geoms = {m.geom(f"peg_{k}").id for k in range(len(config["peg_pieces"]))}
@@ -135,9 +142,10 @@ class MujocoAdapter:
         # physics step than the law's arithmetic.
         d = self.data
         self._tcp_pos, self._tcp_mat = d.site_xpos[self.tcp], d.site_xmat[self.tcp].reshape(3, 3)
+        self._law_pos, self._law_mat = d.site_xpos[self.law_site], d.site_xmat[self.law_site].reshape(3, 3)
         self._flange_pos, self._flange_mat = d.site_xpos[self.flange], d.site_xmat[self.flange].reshape(3, 3)
         self._control_inputs = (
-            d.qpos[self.qadr], d.qvel, self._mass, d.qfrc_bias, self._tcp_pos, self._tcp_mat, self._jac,
+            d.qpos[self.qadr], d.qvel, self._mass, d.qfrc_bias, self._law_pos, self._law_mat, self._jac,
         )  # fmt: skip
         self._wrench_views = (d.cfrc_ext[self.peg_body], d.subtree_com[self.peg_root], self._flange_pos)
         q, qd = self._control_inputs[:2]
@@ -147,7 +155,7 @@ class MujocoAdapter:
         # The compiled loop's fixed arguments: MuJoCo's functions, model, data, the TCP
         # site, the contact count's view, the applied forces, the law's inputs.
         self._fused_args = (
-            fused.mujoco_functions(), m._address, d._address, self.tcp, _contact_count_view(d),
+            fused.mujoco_functions(), m._address, d._address, self.law_site, _contact_count_view(d),
             self._qfrc_applied, *self._control_inputs,
         )  # fmt: skip
 
@@ -226,6 +234,14 @@ class MujocoAdapter:
     def flange_pose(self):
         return self._flange_pos.copy(), self._flange_mat.copy()
 
+    def law_pose(self):
+        """Where the impedance acts (the compliance centre)."""
+        return self._law_pos.copy(), self._law_mat.copy()
+
+    def law_jacobian(self):
+        mujoco.mj_jacSite(self.model, self.data, self._jac_rows[0], self._jac_rows[1], self.law_site)
+        return self._jac.copy()
+
     def tcp_jacobian(self):
         mujoco.mj_jacSite(self.model, self.data, self._jac_rows[0], self._jac_rows[1], self.tcp)
         return self._jac.copy()
@@ -243,7 +259,7 @@ class MujocoAdapter:
         controller's hot path, without the accessors' copies."""
         m, d = self.model, self.data
         mujoco.mj_fullM(m, d, self._mass)
-        mujoco.mj_jacSite(m, d, self._jac_rows[0], self._jac_rows[1], self.tcp)
+        mujoco.mj_jacSite(m, d, self._jac_rows[0], self._jac_rows[1], self.law_site)
         return self._control_inputs
 
     def apply_torque_and_step(self, tau):

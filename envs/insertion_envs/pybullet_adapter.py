@@ -81,6 +81,7 @@ class PybulletAdapter:
     ik_tolerance = 1e-6
 
     def __init__(self, config):
+        self.compliance_centre = float(require(config, "controller.compliance_centre"))
         self.dt = float(require(config, "physics.timestep"))
         self.margin = float(require(config, "pybullet.collision_margin"))
         # Separating-axis contacts: GJK/EPA takes a block piece's top face as the normal
@@ -275,6 +276,26 @@ class PybulletAdapter:
         )
         return np.vstack([np.asarray(lin), np.asarray(ang)])
 
+    def law_pose(self):
+        """Where the impedance acts (the compliance centre): on the tool axis (the peg
+        link's z), ``compliance_centre`` above the tip."""
+        p, r = self.tcp_pose()
+        if self.compliance_centre != 0.0:
+            p = p + r[:, 2] * self.compliance_centre
+        return p, r
+
+    def law_jacobian(self):
+        """The compliance centre's Jacobian from the tip's: v_c = v_tip + w x (c - tip).
+        (calculateJacobian with the offset along the link's z is off by up to 0.14 from
+        central differences of ``law_pose``; the peg link's inertial frame is turned 90 deg
+        about y, and the offset seems to follow its axes.)"""
+        jac = self.tcp_jacobian()
+        if self.compliance_centre != 0.0:
+            _, r = self.tcp_pose()
+            lever = r[:, 2] * self.compliance_centre
+            jac[:3] -= np.cross(lever, jac[3:].T).T
+        return jac
+
     def mass_matrix(self):
         return np.asarray(pybullet.calculateMassMatrix(self.body, self._q.tolist(), physicsClientId=self.client))
 
@@ -286,9 +307,10 @@ class PybulletAdapter:
         )
 
     def control_inputs(self):
-        """``q, qd, mass matrix, bias, TCP position, TCP rotation, TCP Jacobian``."""
-        p, r = self.tcp_pose()
-        return self._q, self._qd, self.mass_matrix(), self.bias_forces(), p, r, self.tcp_jacobian()
+        """``q, qd, mass matrix, bias`` and the compliance centre's position, rotation and
+        Jacobian."""
+        p, r = self.law_pose()
+        return self._q, self._qd, self.mass_matrix(), self.bias_forces(), p, r, self.law_jacobian()
 
     def apply_torque_and_step(self, tau):
         """One physics step under ``tau``; whether the peg touches the block after it."""

@@ -379,3 +379,81 @@ def test_mujoco_restores_exactly_the_state_it_saved():
     env.restore(saved)
     _, restored = _wiggle(env, state, 120, 5e-3)
     assert _strip(restored) == _strip(live)
+
+
+def _held_under_tip_force(backend, centre, force_x, stiffness, seconds=3.0):
+    """The tip's pose after ``seconds`` under impedance about the pose it started at, 20
+    mm above the hole, with the impedance acting ``centre`` above the tip and a lateral
+    force ``force_x`` (N, world x) on the tip: applied as the joint torques J_tip^T F,
+    which act on the arm as that force would."""
+    config = square_scene(backend)
+    config["controller"]["compliance_centre"] = centre
+    env = make_env(config)
+    start = above_hole(0.02)
+    env.reset(0, HOLE, start)
+    a, c = env.adapter, env.controller
+    c.set_command("cartesian_impedance", start, stiffness, 1.0)
+    push = np.array([force_x, 0.0, 0.0])
+    for _ in range(int(seconds / a.dt)):
+        a.prepare()
+        tau = c.torque()  # before tcp_jacobian, which reuses the law's buffer on MuJoCo
+        a.apply_torque_and_step(tau + a.tcp_jacobian()[:3].T @ push)
+    return a.tcp_pose(), a.law_pose()
+
+
+@pytest.mark.parametrize("centre", [0.0, 0.1])
+def test_a_lateral_push_on_the_tip_turns_the_peg_only_about_a_centre_above_it(backend, centre):
+    # Statics of a rigid peg held by a spring at a point h above its tip (Whitney's
+    # compliance centre): a lateral force F on the tip is balanced by the lateral spring
+    # (the centre moves F / k_x) and its moment -h F about the centre by the rotational
+    # spring, so the peg turns by -h F / k_theta about y and the tip moves
+    # F / k_x + h^2 F / k_theta. At the tip (h = 0), an ideal remote centre compliance, it
+    # does not turn at all.
+    k_x, k_theta, force = 3000.0, 30.0, 5.0
+    stiffness = [k_x, k_x, k_x, k_theta, k_theta, k_theta]
+    (tip, r), (law_p, _) = _held_under_tip_force(backend, centre, force, stiffness)
+    start = np.array(above_hole(0.02)[:3])
+    # The impedance acts on the tool axis, `centre` above the tip.
+    assert np.linalg.norm(law_p - (tip + r[:, 2] * centre)) < 1e-6
+    tilt_y = np.arctan2(r[0, 2], r[2, 2])
+    shift_x = tip[0] - start[0]
+    want_tilt = -centre * force / k_theta
+    want_shift = force / k_x + centre**2 * force / k_theta
+    if centre == 0.0:
+        assert abs(tilt_y) < np.radians(0.05), np.degrees(tilt_y)
+    else:
+        assert abs(tilt_y - want_tilt) < 0.1 * abs(want_tilt), (np.degrees(tilt_y), np.degrees(want_tilt))
+    assert abs(shift_x - want_shift) < 0.1 * want_shift, (shift_x, want_shift)
+
+
+def test_the_compliance_centres_jacobian_is_its_poses_derivative(backend):
+    config = square_scene(backend)
+    config["controller"]["compliance_centre"] = 0.1
+    env = make_env(config)
+    env.reset(0, HOLE, above_hole(0.02))
+    a = env.adapter
+    q = a.q().copy()
+    a.set_kinematic_state(q)
+    a.prepare()
+    jac = a.law_jacobian()
+    step = 1e-4  # PyBullet's link poses are single precision: 4e-8 m / 1e-4 rad
+    for j in range(a.dof):
+        dq = np.zeros(a.dof)
+        dq[j] = step
+        a.set_kinematic_state(q + dq)
+        a.prepare()
+        ahead, _ = a.law_pose()
+        a.set_kinematic_state(q - dq)
+        a.prepare()
+        behind, _ = a.law_pose()
+        assert np.max(np.abs((ahead - behind) / (2 * step) - jac[:3, j])) < 2e-3, j
+
+
+def test_the_compiled_law_equals_the_numpy_one_about_a_compliance_centre(backend):
+    config = square_scene(backend)
+    config["controller"]["compliance_centre"] = 0.05
+    env = make_env(config)
+    env.reset(0, HOLE, above_hole(0.02))
+    for _ in _random_commands(env, np.random.default_rng(5)):
+        compiled, reference = env.controller.torque(), env.controller.reference_torque()
+        assert np.max(np.abs(compiled - reference)) < 1e-9, (compiled, reference)

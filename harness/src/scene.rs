@@ -77,6 +77,8 @@ pub struct SceneController {
     pub null_stiffness: f64,
     pub null_damping_ratio: f64,
     pub joint_stiffness: [f64; 7],
+    /// Where the impedance acts, m above the tip along the tool axis.
+    pub compliance_centre: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -143,6 +145,7 @@ pub fn scene_config(scenario: &Scenario, part: &Part) -> SceneConfig {
             null_stiffness: scenario.controller.null_stiffness,
             null_damping_ratio: scenario.controller.null_damping_ratio,
             joint_stiffness: scenario.controller.joint_stiffness,
+            compliance_centre: scenario.controller.compliance_centre_mm * 1e-3,
         },
         sensor: SceneSensor {
             force_noise_std: scenario.sensor.force_noise_std_n,

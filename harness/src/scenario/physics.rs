@@ -225,6 +225,12 @@ pub struct ControllerSpec {
     pub null_damping_ratio: f64,
     /// Joint-position mode gains, N m/rad.
     pub joint_stiffness: [f64; 7],
+    /// Where the Cartesian impedance acts: this far above the peg tip along the tool
+    /// axis, mm (the iiwa's configured TCP). At the tip (0, an ideal remote centre
+    /// compliance) a lateral force on the tip moves the peg without turning it; above
+    /// it, the force's moment about the centre turns the peg (docs/physics.md).
+    /// Setpoints and the state stay the tip's.
+    pub compliance_centre_mm: f64,
 }
 
 impl Default for ControllerSpec {
@@ -233,6 +239,7 @@ impl Default for ControllerSpec {
             null_stiffness: 20.0,
             null_damping_ratio: 1.0,
             joint_stiffness: [800.0, 800.0, 500.0, 500.0, 200.0, 100.0, 50.0],
+            compliance_centre_mm: 0.0,
         }
     }
 }
@@ -242,6 +249,7 @@ impl Ranged for ControllerSpec {
         f.one("null_stiffness", self.null_stiffness, NON_NEGATIVE);
         f.one("null_damping_ratio", self.null_damping_ratio, NON_NEGATIVE);
         f.many("joint_stiffness", &self.joint_stiffness, POSITIVE);
+        f.one("compliance_centre_mm", self.compliance_centre_mm, between(0.0, 500.0));
     }
 }
 
