@@ -7,6 +7,8 @@
 //! The sources are read as text: a reference is a `crate::`, `super::` or `self::` path
 //! outside comments, resolved to the deepest module it names.
 
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
