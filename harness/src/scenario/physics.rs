@@ -249,7 +249,11 @@ impl Ranged for ControllerSpec {
         f.one("null_stiffness", self.null_stiffness, NON_NEGATIVE);
         f.one("null_damping_ratio", self.null_damping_ratio, NON_NEGATIVE);
         f.many("joint_stiffness", &self.joint_stiffness, POSITIVE);
-        f.one("compliance_centre_mm", self.compliance_centre_mm, between(0.0, 500.0));
+        f.one(
+            "compliance_centre_mm",
+            self.compliance_centre_mm,
+            between(0.0, 500.0),
+        );
     }
 }
 

@@ -61,24 +61,12 @@ impl Prober<'_> {
             let point = Vector3::new(touch_radius_mm * a.cos(), touch_radius_mm * a.sin(), above);
             let here = self.stylus_at(session, estimate);
             let lifted = here.z.max(above);
-            if let Glide::OutOfTime = self.glide(
-                session,
-                estimate,
-                Vector3::new(here.x, here.y, lifted),
-                p.move_speed_mm_s,
-                Halt::Never,
-                Pace::Smooth,
-            )? {
+            if let Glide::OutOfTime =
+                self.move_over(session, estimate, Vector3::new(here.x, here.y, lifted))?
+            {
                 return Ok(None);
             }
-            if let Glide::OutOfTime = self.glide(
-                session,
-                estimate,
-                point,
-                p.move_speed_mm_s,
-                Halt::Never,
-                Pace::Smooth,
-            )? {
+            if let Glide::OutOfTime = self.move_over(session, estimate, point)? {
                 return Ok(None);
             }
             let bottom = point - Vector3::new(0.0, 0.0, above + TOUCH_BELOW_MM);
@@ -97,14 +85,7 @@ impl Prober<'_> {
                     touches.push(session.state.peg);
                 }
             }
-            self.glide(
-                session,
-                estimate,
-                point,
-                p.move_speed_mm_s,
-                Halt::Never,
-                Pace::Smooth,
-            )?;
+            self.move_over(session, estimate, point)?;
         }
         if touches.len() < 3 {
             return Ok(None);

@@ -122,6 +122,17 @@ impl Prober<'_> {
         self.glide_tip(session, frame, goal, speed_mm_s, halt, pace)
     }
 
+    /// A [`Self::glide`] through free space: at the move speed, minimum-jerk, to its end.
+    pub(super) fn move_over(
+        &mut self,
+        session: &mut Session<'_>,
+        frame: &Isometry3<f64>,
+        to: Vector3<f64>,
+    ) -> Result<Glide, Stop> {
+        let speed_mm_s = self.params.move_speed_mm_s;
+        self.glide(session, frame, to, speed_mm_s, Halt::Never, Pace::Smooth)
+    }
+
     /// Moves the tip target in a straight line (and the shortest turn) to `goal`
     /// (frame-relative, m), as [`Self::glide`].
     pub(super) fn glide_tip(
@@ -268,14 +279,7 @@ impl Prober<'_> {
         let here = self.stylus_at(session, face);
         let up = Vector3::new(here.x, here.y, here.z.max(CLEAR_MM));
         let deadline_s = std::mem::replace(&mut self.deadline_s, f64::INFINITY);
-        let glide = self.glide(
-            session,
-            face,
-            up,
-            self.params.move_speed_mm_s,
-            Halt::Never,
-            Pace::Smooth,
-        );
+        let glide = self.move_over(session, face, up);
         self.deadline_s = deadline_s;
         glide
     }
@@ -348,14 +352,7 @@ impl Prober<'_> {
     ) -> Result<Option<Vector3<f64>>, Stop> {
         let p = self.params;
         let above = Vector3::new(x, y, CLEAR_MM);
-        if let Glide::OutOfTime = self.glide(
-            session,
-            face,
-            above,
-            p.move_speed_mm_s,
-            Halt::Never,
-            Pace::Smooth,
-        )? {
+        if let Glide::OutOfTime = self.move_over(session, face, above)? {
             return Ok(None);
         }
         self.settle(session, SETTLED, DIP_SETTLE_S)?;
