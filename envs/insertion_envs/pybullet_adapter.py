@@ -284,14 +284,14 @@ class PybulletAdapter:
             p = p + r[:, 2] * self.compliance_centre
         return p, r
 
-    def law_jacobian(self):
-        """The compliance centre's Jacobian from the tip's: v_c = v_tip + w x (c - tip).
-        (calculateJacobian with the offset along the link's z is off by up to 0.14 from
-        central differences of ``law_pose``; the peg link's inertial frame is turned 90 deg
-        about y, and the offset seems to follow its axes.)"""
+    def law_jacobian(self, rotation=None):
+        """The compliance centre's Jacobian from the tip's: v_c = v_tip + w x (c - tip);
+        ``rotation``: the tip's, when the caller has read it. (calculateJacobian with the
+        offset along the link's z is off by up to 0.14 from central differences of
+        ``law_pose``; the peg link's inertial frame is turned 90 deg about y.)"""
         jac = self.tcp_jacobian()
         if self.compliance_centre != 0.0:
-            _, r = self.tcp_pose()
+            r = self.tcp_pose()[1] if rotation is None else rotation
             lever = r[:, 2] * self.compliance_centre
             jac[:3] -= np.cross(lever, jac[3:].T).T
         return jac
@@ -309,8 +309,8 @@ class PybulletAdapter:
     def control_inputs(self):
         """``q, qd, mass matrix, bias`` and the compliance centre's position, rotation and
         Jacobian."""
-        p, r = self.law_pose()
-        return self._q, self._qd, self.mass_matrix(), self.bias_forces(), p, r, self.law_jacobian()
+        p, r = self.law_pose()  # one link-state read per step: the Jacobian reuses r
+        return self._q, self._qd, self.mass_matrix(), self.bias_forces(), p, r, self.law_jacobian(r)
 
     def apply_torque_and_step(self, tau):
         """One physics step under ``tau``; whether the peg touches the block after it."""

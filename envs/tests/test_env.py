@@ -224,8 +224,12 @@ def _random_commands(env, rng):
         yield q, qd
 
 
-def test_the_compiled_impedance_law_equals_the_numpy_one(backend):
-    env = make_env(square_scene(backend))
+@pytest.mark.parametrize("centre", [0.0, 0.05])
+def test_the_compiled_impedance_law_equals_the_numpy_one(backend, centre):
+    # About the tip and about a compliance centre 50 mm above it.
+    config = square_scene(backend)
+    config["controller"]["compliance_centre"] = centre
+    env = make_env(config)
     env.reset(0, HOLE, above_hole(0.02))
     rng = np.random.default_rng(4)
     for _ in _random_commands(env, rng):
@@ -448,12 +452,3 @@ def test_the_compliance_centres_jacobian_is_its_poses_derivative(backend):
         behind, _ = a.law_pose()
         assert np.max(np.abs((ahead - behind) / (2 * step) - jac[:3, j])) < 2e-3, j
 
-
-def test_the_compiled_law_equals_the_numpy_one_about_a_compliance_centre(backend):
-    config = square_scene(backend)
-    config["controller"]["compliance_centre"] = 0.05
-    env = make_env(config)
-    env.reset(0, HOLE, above_hole(0.02))
-    for _ in _random_commands(env, np.random.default_rng(5)):
-        compiled, reference = env.controller.torque(), env.controller.reference_torque()
-        assert np.max(np.abs(compiled - reference)) < 1e-9, (compiled, reference)

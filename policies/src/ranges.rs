@@ -120,13 +120,6 @@ impl Fields {
     }
 }
 
-/// Every numeric field of `settings` with its range.
-pub fn fields_of(settings: &impl Ranged) -> Vec<NumericField> {
-    let mut fields = Fields::default();
-    settings.ranges(&mut fields);
-    fields.into_fields()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -174,7 +167,9 @@ mod tests {
             inner: Inner { gain: 2.0 },
             also: Inner { gain: -1.0 },
         };
-        let fields = fields_of(&outer);
+        let mut collected = Fields::default();
+        outer.ranges(&mut collected);
+        let fields = collected.into_fields();
         let paths: Vec<&str> = fields.iter().map(|f| f.path.as_str()).collect();
         assert_eq!(paths, ["steps", "inner.gain", "also.gain"]);
         assert_eq!(fields[0].range, between(1.0, 10.0));

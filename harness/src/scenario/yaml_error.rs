@@ -214,6 +214,13 @@ fn first_line(text: &str) -> String {
 
 /// Keys that moved to another section: (old key, a key of the section it was in, where it
 /// is now). An older scenario file is told where each went instead of offered a near miss.
+const COLLECT_OSCILLATION: &str = "`manifold_policy.collect.oscillation`: a list of two \
+     (stage 1, stage 2) of `{amplitude_deg: [alpha, beta, gamma], frequency_hz: [alpha, \
+     beta, gamma]}` (docs/scenario.md)";
+const CONTACT_OSCILLATION: &str = "`manifold.contact.oscillation`: a list of two (shallow, \
+     deep) of `{amplitude_deg: [alpha, beta, gamma], frequency_hz: [alpha, beta, gamma]}` \
+     (docs/scenario.md)";
+
 const MOVED_KEYS: &[(&str, &str, &str)] = &[
     (
         "kind",
@@ -262,31 +269,17 @@ const MOVED_KEYS: &[(&str, &str, &str)] = &[
         "`search.oscillation.frequency_hz`, beside `search.oscillation.amplitude_deg` (both \
          required; docs/scenario.md)",
     ),
-    (
-        "rotation_amplitude_deg",
-        "t_obs_s",
-        "`manifold_policy.collect.oscillation`: a list of two (stage 1, stage 2) of \
-         `{amplitude_deg: [alpha, beta, gamma], frequency_hz: [alpha, beta, gamma]}` \
-         (docs/scenario.md)",
-    ),
-    (
-        "rotation_frequency_hz",
-        "t_obs_s",
-        "`manifold_policy.collect.oscillation`: a list of two (stage 1, stage 2) of \
-         `{amplitude_deg: [alpha, beta, gamma], frequency_hz: [alpha, beta, gamma]}` \
-         (docs/scenario.md)",
-    ),
+    ("rotation_amplitude_deg", "t_obs_s", COLLECT_OSCILLATION),
+    ("rotation_frequency_hz", "t_obs_s", COLLECT_OSCILLATION),
     (
         "rotation_amplitude_deg",
         "force_threshold_n",
-        "`manifold.contact.oscillation`: a list of two (shallow, deep) of `{amplitude_deg: \
-         [alpha, beta, gamma], frequency_hz: [alpha, beta, gamma]}` (docs/scenario.md)",
+        CONTACT_OSCILLATION,
     ),
     (
         "rotation_frequency_hz",
         "force_threshold_n",
-        "`manifold.contact.oscillation`: a list of two (shallow, deep) of `{amplitude_deg: \
-         [alpha, beta, gamma], frequency_hz: [alpha, beta, gamma]}` (docs/scenario.md)",
+        CONTACT_OSCILLATION,
     ),
     (
         "rotation_amplitude_deg",
