@@ -105,17 +105,8 @@ class PybulletAdapter:
         # for a peg point that comes in sideways at the mouth's rim, and the peg sinks
         # 0.1-0.2 mm into the wall before it is thrown up (docs/physics.md).
         self.sat = bool(require(config, "pybullet.sat"))
-        friction = float(require(config, "physics.friction")[0])
-        density = float(require(config, "peg_density"))
-        peg = [prisms.prism(v) for v in require(config, "peg_pieces")]
-        hole = [prisms.prism(v) for v in require(config, "hole_pieces")]
-        peg_eroded = prisms.erode_all(peg, self.margin, "peg")
-        hole_eroded = prisms.erode_all(hole, self.margin, "hole")
-
-        self.client = pybullet.connect(pybullet.DIRECT)
-        c = self.client
-        pybullet.setGravity(0.0, 0.0, -9.81, physicsClientId=c)
-        pybullet.setPhysicsEngineParameter(
+        self._friction = float(require(config, "physics.friction")[0])
+        self._engine_parameters = dict(
             fixedTimeStep=self.dt,
             numSubSteps=0,
             numSolverIterations=int(require(config, "pybullet.solver_iterations")),
@@ -130,22 +121,47 @@ class PybulletAdapter:
             enableSAT=int(self.sat),
             # Bullet's default slop (0.01 mm) is every contact's resting penetration.
             contactSlop=float(require(config, "pybullet.contact_slop")),
-            physicsClientId=c,
         )
-        peg_p, peg_r = robot.flange_to_peg(float(require(config, "peg_length_m")))
-        base, chain = robot.urdf_chain()
+        density = float(require(config, "peg_density"))
+        peg = [prisms.prism(v) for v in require(config, "peg_pieces")]
+        hole = [prisms.prism(v) for v in require(config, "hole_pieces")]
         # A compound holds at most 16 shapes (MAX_COMPOUND_CHILD_SHAPES; more are dropped
         # without a word), so the peg is several fixed links and the block several bodies.
-        peg_chunks = _chunks(peg_eroded)
+        self._peg_chunks = _chunks(prisms.erode_all(peg, self.margin, "peg"))
+        self._hole_chunks = _chunks(prisms.erode_all(hole, self.margin, "hole"))
+        # Inertia from the pieces as given (not eroded): the mass is the part's.
+        self._peg_inertials = [prisms.inertial(chunk, density) for chunk in _chunks(peg)]
+        self._peg_mount = robot.flange_to_peg(float(require(config, "peg_length_m")))
+        self._joint_damping = float(require(config, "robot.joint_damping"))
+        self._joint_friction = float(require(config, "robot.joint_friction"))
+        self._hole = ([0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0])
+        self.client = pybullet.connect(pybullet.DIRECT)
+        self._build_world()
+        self._time = 0.0
+        self._q = np.zeros(self.dof)
+        self._qd = np.zeros(self.dof)
+        self._contacts = ()
+
+    def _build_world(self):
+        """The bodies and settings of an empty world, the same every time: a reset builds
+        the world again, since Bullet keeps what a saved state does not hold (its
+        broadphase tree, its pair and manifold order) and its solver's sums depend on it
+        (measured: a cross search reached at 28.3 s after another trial in the same
+        process, at 57.0 s in a fresh one)."""
+        c = self.client
+        pybullet.setGravity(0.0, 0.0, -9.81, physicsClientId=c)
+        pybullet.setPhysicsEngineParameter(**self._engine_parameters, physicsClientId=c)
+        peg_p, peg_r = self._peg_mount
+        base, chain = robot.urdf_chain()
         with tempfile.TemporaryDirectory(prefix="insertion_envs_") as folder:
             try:
-                peg_shapes = [_mesh_shape(c, folder, f"peg{k}", chunk, self.margin, self.sat) for k, chunk in enumerate(peg_chunks)]
+                peg_shapes = [_mesh_shape(c, folder, f"peg{k}", chunk, self.margin, self.sat)
+                              for k, chunk in enumerate(self._peg_chunks)]
                 hole_shapes = [_mesh_shape(c, folder, f"hole{k}", chunk, self.margin, self.sat)
-                               for k, chunk in enumerate(_chunks(hole_eroded))]
+                               for k, chunk in enumerate(self._hole_chunks)]
             except pybullet.error as exc:
                 raise ConfigError(f"PyBullet could not build the part shapes: {exc}") from exc
-        # Inertia from the pieces as given (not eroded): the mass is the part's.
-        peg_inertials = [prisms.inertial(chunk, density) for chunk in _chunks(peg)]
+        peg_inertials = self._peg_inertials
         names = [j["name"] for j in chain]
         link_names = [j["child"] for j in chain]
         parents = [link_names.index(j["parent"]) + 1 if j["parent"] in link_names else 0 for j in chain]
@@ -173,11 +189,10 @@ class PybulletAdapter:
         self.peg_link = len(chain)  # the first peg link; its origin is the TCP
         self.peg_links = list(range(len(chain), len(chain) + n_peg))
         self.flange_link = flange_index
-        damping = float(require(config, "robot.joint_damping"))
         for index, j in zip(range(len(chain)), chain):
             # createMultiBody derives inertia from the (absent) collision shape: set the URDF's.
             pybullet.changeDynamics(
-                self.body, index, localInertiaDiagonal=j["inertia"], jointDamping=damping,
+                self.body, index, localInertiaDiagonal=j["inertia"], jointDamping=self._joint_damping,
                 jointLowerLimit=j["limits"][0], jointUpperLimit=j["limits"][1],
                 linearDamping=0.0, angularDamping=0.0, physicsClientId=c,
             )
@@ -188,18 +203,13 @@ class PybulletAdapter:
             )
         # The velocity motors, held at zero velocity, are the joints' dry friction: they
         # resist up to this torque and torque control acts on top of them.
-        friction_nm = float(require(config, "robot.joint_friction"))
         pybullet.setJointMotorControlArray(
             self.body, self.joints, pybullet.VELOCITY_CONTROL, targetVelocities=[0.0] * self.dof,
-            forces=[friction_nm] * self.dof, physicsClientId=c
+            forces=[self._joint_friction] * self.dof, physicsClientId=c
         )
-        _set_contact_friction(c, self.body, self.peg_links, self.holes, friction)
-        self._hole = ([0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0])
+        _set_contact_friction(c, self.body, self.peg_links, self.holes, self._friction)
+        self._place_hole()
         self._initial = pybullet.saveState(physicsClientId=c)
-        self._time = 0.0
-        self._q = np.zeros(self.dof)
-        self._qd = np.zeros(self.dof)
-        self._contacts = ()
 
     # --- state -----------------------------------------------------------------
     def q(self):
@@ -217,11 +227,9 @@ class PybulletAdapter:
         self._qd = np.array([s[1] for s in states])
 
     def reset_state(self, q):
-        c = self.client
-        # Restoring the saved state clears contact caches and solver warm starts, so a
-        # reset is the same whatever ran before it.
-        pybullet.restoreState(self._initial, physicsClientId=c)
-        self._place_hole()
+        # A new world, not a restored state: see _build_world.
+        pybullet.resetSimulation(physicsClientId=self.client)
+        self._build_world()
         self.set_kinematic_state(q)
         self._time = 0.0
         self._contacts = ()

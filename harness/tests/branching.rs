@@ -86,3 +86,52 @@ fn a_branched_trial_equals_each_strategy_run_alone_on_each_engine() {
         );
     }
 }
+
+#[test]
+fn a_trial_is_the_same_whatever_trial_ran_before_it_on_each_engine() {
+    // A worker runs many trials in one process; each must be what it would be alone.
+    // PyBullet kept its broadphase and contact-manifold order across a reset until the
+    // world was rebuilt on every reset: these draws (cross, seed 31, trial 27 after 20)
+    // parted in the 1e-7 mm within 3 s, and a whole search reached at 28.3 s after
+    // trial 20 against 57.0 s alone.
+    let policies: Vec<String> = vec!["direct".to_owned()];
+    let cross = |backend: Backend, dir: &Path| {
+        let mut runner = runner(backend, dir);
+        let path = common::root().join("scenarios/cross-beyond.yaml");
+        let mut scenario = Scenario::load(&path).unwrap();
+        scenario.backend = backend;
+        scenario.seed = 31;
+        scenario.success.time_limit_s = 3.0;
+        scenario.validate(&path).unwrap();
+        runner.part = Part::build(&scenario.part).unwrap();
+        runner.cell = PyEnv::new(&scene_config(&scenario, &runner.part).to_json()).unwrap();
+        runner.scenario_text = serde_saphyr::to_string(&scenario).unwrap();
+        runner.scenario = scenario;
+        runner
+    };
+    for backend in Backend::ALL {
+        let after_dir = tempfile::tempdir().unwrap();
+        let mut after_runner = cross(backend, after_dir.path());
+        let mut after = Vec::new();
+        for trial in [20, 27] {
+            after_runner
+                .run_trial(trial, &policies, &mut |_, done| after.push(done.record))
+                .unwrap();
+        }
+        let alone_dir = tempfile::tempdir().unwrap();
+        let mut alone = Vec::new();
+        cross(backend, alone_dir.path())
+            .run_trial(27, &policies, &mut |_, done| alone.push(done.record))
+            .unwrap();
+        assert!(after[1].trial == 27 && alone[0].trial == 27, "{backend:?}");
+        assert!(
+            alone[0].peak_force_n > 1.0,
+            "{backend:?}: the peg touched the block within the 3 s"
+        );
+        assert_eq!(
+            serde_json::to_string(&after[1]).unwrap(),
+            serde_json::to_string(&alone[0]).unwrap(),
+            "{backend:?}: trial 27 after trial 20 differs from trial 27 alone"
+        );
+    }
+}
