@@ -11,6 +11,9 @@
 //! - what holds the tip pushes back like the commanded impedance would: the sensed force
 //!   is `k` times how far the target lies beyond the surface, along the surface's normal.
 //!
+//! - optionally a catch ([`Catch`]): a point of the face that holds the tip back, as a
+//!   mouth's edge holds a tilted peg, until the target pulls far enough away.
+//!
 //! Yaw and tilt do not matter to it, so it says nothing about part geometry; it is for
 //! the control flow, not for physics claims.
 
@@ -30,6 +33,15 @@ pub struct StandInHole {
     pub clearance_mm: f64,
 }
 
+/// A point on the face (hole frame, mm) that holds the tip's x-y once the target comes
+/// within `grab_mm` of it, until the target lies more than `release_mm` from it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Catch {
+    pub at_mm: [f64; 2],
+    pub grab_mm: f64,
+    pub release_mm: f64,
+}
+
 #[derive(Debug, Clone)]
 pub struct StandInRobot {
     pub hole: StandInHole,
@@ -38,6 +50,10 @@ pub struct StandInRobot {
     pub contact_threshold_n: f64,
     /// Report the simulator as unstable from this time on (to test `sim_fault`).
     pub unstable_from_s: Option<f64>,
+    pub catch: Option<Catch>,
+    /// Whether the catch holds the tip now, and for how long it has held it in all, s.
+    caught: bool,
+    pub caught_s: f64,
 }
 
 impl StandInRobot {
@@ -48,6 +64,9 @@ impl StandInRobot {
             state: RobotState::at_rest(start),
             contact_threshold_n: 2.0,
             unstable_from_s: None,
+            catch: None,
+            caught: false,
+            caught_s: 0.0,
         }
     }
 
@@ -57,6 +76,7 @@ impl StandInRobot {
         *self = Self {
             unstable_from_s: self.unstable_from_s,
             contact_threshold_n: self.contact_threshold_n,
+            catch: self.catch.clone(),
             ..Self::new(self.hole.clone(), start)
         };
         self.state.clone()
@@ -65,7 +85,7 @@ impl StandInRobot {
     /// Where the tip ends up for `target` (both hole frame, m), and the force (hole frame,
     /// N) that holds it there.
     fn settle(
-        &self,
+        &mut self,
         current: &Isometry3<f64>,
         target: &Isometry3<f64>,
         k: &[f64; 6],
@@ -88,7 +108,22 @@ impl StandInRobot {
                 force.y = -k[1] * excess.y;
             }
         }
-        let over_hole = inside || xy.norm() <= capture;
+        if let Some(catch) = self.catch.as_ref().filter(|_| !inside) {
+            let at = nalgebra::Vector2::new(catch.at_mm[0], catch.at_mm[1]) * 1e-3;
+            let pull = (xy - at).norm();
+            self.caught = if self.caught {
+                pull <= catch.release_mm * 1e-3
+            } else {
+                pull <= catch.grab_mm * 1e-3
+            };
+            if self.caught {
+                tip.translation.x = at.x;
+                tip.translation.y = at.y;
+                force.x = -k[0] * (xy.x - at.x);
+                force.y = -k[1] * (xy.y - at.y);
+            }
+        }
+        let over_hole = inside || (!self.caught && xy.norm() <= capture);
         let floor = if over_hole { -h.depth_mm * 1e-3 } else { 0.0 };
         if target.translation.z < floor {
             force.z = k[2] * (floor - target.translation.z);
@@ -113,6 +148,9 @@ impl Robot for StandInRobot {
             let hole = self.hole.pose;
             let current = hole.inverse() * self.state.peg;
             let (tip, force) = self.settle(&current, &(hole.inverse() * target), stiffness);
+            if self.caught {
+                self.caught_s += command.duration_s;
+            }
             let peg = hole * tip;
             let f = hole.rotation * force;
             self.state.peg = peg;

@@ -15,7 +15,7 @@ use policies::primitives::{self, PushParams};
 use policies::projection::{Projection, ProjectionError};
 use policies::search::{self, Search, SearchKind, SearchParams};
 use policies::session::{Limits, Session, Stop};
-use policies::standin::{StandInHole, StandInRobot};
+use policies::standin::{Catch, StandInHole, StandInRobot};
 
 const PERIOD_S: f64 = 0.004;
 
@@ -177,6 +177,41 @@ fn the_search_finds_an_offset_hole_and_records_when() {
         assert_eq!(found.ended_at_s, s.time_s());
         assert!(depth_mm(&s, &hole) > 1.0, "{}", depth_mm(&s, &hole));
     }
+}
+
+#[test]
+fn the_dwell_waits_where_a_catch_holds_the_tip_and_the_search_goes_on() {
+    // The spiral about the nominal mouth passes (2, 0) mm and then (-3.5, 0) mm (1 mm a
+    // turn). The hole is at the second; a catch at the first holds the tip until the
+    // target is 3 mm away.
+    let held = |dwell_s: f64| {
+        let hole = hole_at(-3.5, 0.0);
+        let mut r = robot(hole.clone());
+        r.catch = Some(Catch {
+            at_mm: [2.0 + 3.5, 0.0], // hole frame
+            grab_mm: 0.2,
+            release_mm: 3.0,
+        });
+        let mut params = spiral();
+        params.dwell_s = dwell_s;
+        let reached = {
+            let mut s = session(&mut r, limits(60.0, 60.0));
+            search::reach_partial_insertion(&mut s, &nominal(), &spiral_search(&params))
+                .unwrap()
+                .reached()
+        };
+        (r.caught_s, reached)
+    };
+    let (without, reached_without) = held(0.0);
+    let (with, reached_with) = held(1.5);
+    // Without a dwell the spiral's target pulls the tip free within 3 mm at 15 mm/s.
+    assert!(without > 0.05 && without < 0.4, "{without}");
+    // With one it waits 1.5 s, once the tip has been still for up to the 0.2 s window.
+    assert!(
+        with > 1.5 + without && with < 1.5 + without + 0.25,
+        "{with}"
+    );
+    assert!(reached_without && reached_with);
 }
 
 #[test]

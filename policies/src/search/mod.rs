@@ -50,6 +50,10 @@ pub struct SearchParams {
     /// The search succeeds once the tip is this far below the mouth (task frame).
     pub engage_depth_mm: f64,
     pub max_time_s: f64,
+    /// Where the mouth holds the tip back (its x-y speed under a quarter of the
+    /// spiral's), the spiral waits this long, s, so the oscillating yaw can pass the
+    /// hole's; 0: never (the paper's search).
+    pub dwell_s: f64,
     /// The probe search's settings (`kind: probe`).
     pub probe: probe::ProbeParams,
 }
@@ -103,6 +107,7 @@ impl Default for SearchParams {
             },
             engage_depth_mm: 1.0,
             max_time_s: 60.0,
+            dwell_s: 0.0,
             probe: probe::ProbeParams::default(),
         }
     }
@@ -124,6 +129,7 @@ impl Ranged for SearchParams {
         f.section("oscillation", &self.oscillation);
         f.one("engage_depth_mm", self.engage_depth_mm, PART_MM);
         f.one("max_time_s", self.max_time_s, DURATION_S);
+        f.one("dwell_s", self.dwell_s, between(0.0, 60.0));
         f.section("probe", &self.probe);
     }
 }

@@ -56,9 +56,80 @@ fn spiral_radius(unrolled: f64, max_radius: f64) -> f64 {
     }
 }
 
+/// The tip's x-y speed over this window tells a tip held back by the mouth from one
+/// sliding behind the spiral on friction (which lags it by a steady `press * mu / k`, but
+/// moves at the spiral's speed).
+const STALL_WINDOW_S: f64 = 0.2;
+/// Held back: the tip moved less than this share of the spiral's speed over the window.
+const STALL_BELOW: f64 = 0.25;
+/// Free again (another stall may start a dwell): the tip moves at this share or more.
+const FREE_ABOVE: f64 = 0.5;
+
+/// Whether the spiral waits where the mouth holds the tip back (`search.dwell_s`): a
+/// caught tip near the axis enters only when the yaw sway passes the hole's yaw, and the
+/// spiral's spring, moving on at the search speed, would pull it out of the catch first.
+/// Blind: it reads only the measured and commanded tip.
+#[derive(Debug, Clone)]
+struct Dwell {
+    duration_s: f64,
+    window: std::collections::VecDeque<(f64, [f64; 2])>,
+    until_s: f64,
+    armed: bool,
+    count: usize,
+}
+
+impl Dwell {
+    fn new(duration_s: f64) -> Self {
+        Self {
+            duration_s,
+            window: std::collections::VecDeque::new(),
+            until_s: f64::NEG_INFINITY,
+            armed: true,
+            count: 0,
+        }
+    }
+
+    /// Whether the spiral holds still this period, given the tip's x-y at time `t`.
+    fn holds(&mut self, t: f64, tip: [f64; 2], spiral_speed: f64) -> bool {
+        if self.duration_s <= 0.0 {
+            return false;
+        }
+        self.window.push_back((t, tip));
+        while self
+            .window
+            .front()
+            .is_some_and(|(t0, _)| t - t0 > STALL_WINDOW_S)
+        {
+            self.window.pop_front();
+        }
+        if t < self.until_s {
+            return true;
+        }
+        let Some(&(t0, first)) = self.window.front() else {
+            return false;
+        };
+        let span = t - t0;
+        if span < 0.9 * STALL_WINDOW_S {
+            return false; // not a whole window yet
+        }
+        let speed = (tip[0] - first[0]).hypot(tip[1] - first[1]) / span;
+        if self.armed && speed < STALL_BELOW * spiral_speed {
+            self.armed = false;
+            self.count += 1;
+            self.until_s = t + self.duration_s;
+            return true;
+        }
+        if speed > FREE_ABOVE * spiral_speed {
+            self.armed = true;
+        }
+        false
+    }
+}
+
 /// Spiral in x, y (out and back, see [`spiral_radius`]) with oscillation in alpha, beta,
 /// gamma, pressing along -z, until the tip sinks below the engage depth or `max_time_s`
-/// passes. Returns whether a partial insertion was reached.
+/// passes; with `dwell_s`, the spiral waits that long wherever the tip is held back
+/// ([`Dwell`]). Returns whether a partial insertion was reached.
 pub(super) fn spiral_search(
     session: &mut Session<'_>,
     frame: &Isometry3<f64>,
@@ -71,14 +142,18 @@ pub(super) fn spiral_search(
     let speed = params.speed_mm_s * 1e-3;
     let t0 = session.time_s();
     let mut theta: f64 = 0.0;
+    let mut dwell = Dwell::new(params.dwell_s);
     loop {
         let t = session.time_s() - t0;
         if t > params.max_time_s {
             return Ok(false);
         }
         let radius = spiral_radius(pitch * theta / TAU, params.max_radius_mm * 1e-3);
-        // Constant speed along the spiral; near the centre limit the angular rate.
-        theta += speed * session.control_period_s / radius.max(pitch / 2.0);
+        let tip = measured_rel(session, frame).translation;
+        if !dwell.holds(t, [tip.x, tip.y], speed) {
+            // Constant speed along the spiral; near the centre limit the angular rate.
+            theta += speed * session.control_period_s / radius.max(pitch / 2.0);
+        }
         let rel = primitives::setpoint(
             [radius * theta.cos(), radius * theta.sin(), press_z],
             params.oscillation.angles_at(t),
@@ -92,7 +167,7 @@ pub(super) fn spiral_search(
 
 #[cfg(test)]
 mod tests {
-    use super::spiral_radius;
+    use super::{Dwell, STALL_WINDOW_S, spiral_radius};
 
     #[test]
     fn the_spiral_goes_out_and_back() {
@@ -111,5 +186,58 @@ mod tests {
             );
         }
         assert_eq!(spiral_radius(5.0, 0.0), 0.0);
+    }
+
+    /// The tip's x-y at time t of a path: free at the spiral's speed, then held still
+    /// from `caught_at`, then free again from `freed_at`.
+    fn path(t: f64, caught_at: f64, freed_at: f64, speed: f64) -> [f64; 2] {
+        let moving = t.min(caught_at) + (t - freed_at).max(0.0);
+        [speed * moving, 0.0]
+    }
+
+    #[test]
+    fn a_dwell_starts_where_the_tip_is_held_back_and_once_per_catch() {
+        let (speed, dt) = (0.015, 0.004);
+        let mut dwell = Dwell::new(1.0);
+        let mut held = Vec::new();
+        for k in 0..1500 {
+            let t = f64::from(k) * dt;
+            held.push(dwell.holds(t, path(t, 1.0, 2.5, speed), speed));
+        }
+        let first = held.iter().position(|h| *h).unwrap();
+        let t_first = first as f64 * dt;
+        // The window must empty of free motion: the stall shows within the window.
+        assert!(
+            t_first > 1.0 && t_first <= 1.0 + STALL_WINDOW_S,
+            "{t_first}"
+        );
+        let last = held.iter().rposition(|h| *h).unwrap();
+        assert!(((last - first + 1) as f64 * dt - 1.0).abs() < 1.5 * dt);
+        // Still held at the dwell's end (freed at 2.5 s), yet no second dwell: one per catch.
+        assert_eq!(dwell.count, 1);
+        // Caught again after moving freely: a second dwell.
+        for k in 1500..3000 {
+            let t = f64::from(k) * dt;
+            let tip = if t < 8.0 {
+                path(t, 1.0, 2.5, speed)
+            } else {
+                path(8.0, 1.0, 2.5, speed)
+            };
+            dwell.holds(t, tip, speed);
+        }
+        assert_eq!(dwell.count, 2);
+    }
+
+    #[test]
+    fn a_tip_lagging_on_friction_at_the_spirals_speed_starts_no_dwell() {
+        let (speed, dt) = (0.015, 0.004);
+        let mut dwell = Dwell::new(1.0);
+        for k in 0..2000 {
+            let t = f64::from(k) * dt;
+            // 1.5 mm behind the target, moving at its speed.
+            assert!(!dwell.holds(t, [speed * t - 0.0015, 0.0], speed), "{t}");
+        }
+        let mut off = Dwell::new(0.0);
+        assert!(!off.holds(1.0, [0.0, 0.0], speed) && !off.holds(2.0, [0.0, 0.0], speed));
     }
 }
