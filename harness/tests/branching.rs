@@ -15,10 +15,22 @@ use harness::scene::scene_config;
 use policies::part::Part;
 
 fn runner(backend: Backend, run_dir: &Path) -> TrialRunner<PyEnv> {
+    runner_for("scenarios/smoke.yaml", backend, run_dir, |_| {})
+}
+
+/// A runner of the scenario at `path` (from the repository root) on `backend`, with
+/// `adjust` applied before it is validated.
+fn runner_for(
+    path: &str,
+    backend: Backend,
+    run_dir: &Path,
+    adjust: impl FnOnce(&mut Scenario),
+) -> TrialRunner<PyEnv> {
     common::python();
-    let path = common::root().join("scenarios/smoke.yaml");
+    let path = common::root().join(path);
     let mut scenario = Scenario::load(&path).unwrap();
     scenario.backend = backend;
+    adjust(&mut scenario);
     scenario.validate(&path).unwrap();
     let part = Part::build(&scenario.part).unwrap();
     let env = PyEnv::new(&scene_config(&scenario, &part).to_json()).unwrap();
@@ -96,18 +108,10 @@ fn a_trial_is_the_same_whatever_trial_ran_before_it_on_each_engine() {
     // trial 20 against 57.0 s alone.
     let policies: Vec<String> = vec!["direct".to_owned()];
     let cross = |backend: Backend, dir: &Path| {
-        let mut runner = runner(backend, dir);
-        let path = common::root().join("scenarios/cross-beyond.yaml");
-        let mut scenario = Scenario::load(&path).unwrap();
-        scenario.backend = backend;
-        scenario.seed = 31;
-        scenario.success.time_limit_s = 3.0;
-        scenario.validate(&path).unwrap();
-        runner.part = Part::build(&scenario.part).unwrap();
-        runner.cell = PyEnv::new(&scene_config(&scenario, &runner.part).to_json()).unwrap();
-        runner.scenario_text = serde_saphyr::to_string(&scenario).unwrap();
-        runner.scenario = scenario;
-        runner
+        runner_for("scenarios/cross-beyond.yaml", backend, dir, |scenario| {
+            scenario.seed = 31;
+            scenario.success.time_limit_s = 3.0;
+        })
     };
     for backend in Backend::ALL {
         let after_dir = tempfile::tempdir().unwrap();

@@ -75,7 +75,6 @@ struct Dwell {
     window: std::collections::VecDeque<(f64, [f64; 2])>,
     until_s: f64,
     armed: bool,
-    count: usize,
 }
 
 impl Dwell {
@@ -85,7 +84,6 @@ impl Dwell {
             window: std::collections::VecDeque::new(),
             until_s: f64::NEG_INFINITY,
             armed: true,
-            count: 0,
         }
     }
 
@@ -115,7 +113,6 @@ impl Dwell {
         let speed = (tip[0] - first[0]).hypot(tip[1] - first[1]) / span;
         if self.armed && speed < STALL_BELOW * spiral_speed {
             self.armed = false;
-            self.count += 1;
             self.until_s = t + self.duration_s;
             return true;
         }
@@ -199,33 +196,25 @@ mod tests {
     fn a_dwell_starts_where_the_tip_is_held_back_and_once_per_catch() {
         let (speed, dt) = (0.015, 0.004);
         let mut dwell = Dwell::new(1.0);
-        let mut held = Vec::new();
-        for k in 0..1500 {
-            let t = f64::from(k) * dt;
-            held.push(dwell.holds(t, path(t, 1.0, 2.5, speed), speed));
+        // Caught at 1 s, free from 2.5 s, caught again (for good) at 8 s.
+        let held: Vec<bool> = (0..3000)
+            .map(|k| {
+                let t = f64::from(k) * dt;
+                dwell.holds(t, path(t.min(8.0), 1.0, 2.5, speed), speed)
+            })
+            .collect();
+        let starts: Vec<usize> = (1..held.len())
+            .filter(|&k| held[k] && !held[k - 1])
+            .collect();
+        // One dwell per catch: still held when the first dwell ends, no second one there.
+        assert_eq!(starts.len(), 2, "{starts:?}");
+        for (start, caught_at) in starts.iter().zip([1.0, 8.0]) {
+            let t = *start as f64 * dt;
+            // The window must empty of free motion: the stall shows within the window.
+            assert!(t > caught_at && t <= caught_at + STALL_WINDOW_S, "{t}");
+            let length = held[*start..].iter().take_while(|h| **h).count();
+            assert!((length as f64 * dt - 1.0).abs() < 1.5 * dt, "{length}");
         }
-        let first = held.iter().position(|h| *h).unwrap();
-        let t_first = first as f64 * dt;
-        // The window must empty of free motion: the stall shows within the window.
-        assert!(
-            t_first > 1.0 && t_first <= 1.0 + STALL_WINDOW_S,
-            "{t_first}"
-        );
-        let last = held.iter().rposition(|h| *h).unwrap();
-        assert!(((last - first + 1) as f64 * dt - 1.0).abs() < 1.5 * dt);
-        // Still held at the dwell's end (freed at 2.5 s), yet no second dwell: one per catch.
-        assert_eq!(dwell.count, 1);
-        // Caught again after moving freely: a second dwell.
-        for k in 1500..3000 {
-            let t = f64::from(k) * dt;
-            let tip = if t < 8.0 {
-                path(t, 1.0, 2.5, speed)
-            } else {
-                path(8.0, 1.0, 2.5, speed)
-            };
-            dwell.holds(t, tip, speed);
-        }
-        assert_eq!(dwell.count, 2);
     }
 
     #[test]
